@@ -1,0 +1,26 @@
+"""debrisflow — depth-integrated SPH debris-flow solver (the numerical core; numpy and numba only).
+
+The public API:
+
+- :class:`Terrain` — bed elevation on a regular grid;
+- :class:`NodeSet` — the initial SPH nodes (seed them with ``NodeSet.from_thickness``);
+- :class:`Rheology`, :class:`Material` — the basal law and the material;
+- :class:`Numerics`, :class:`Output`, :class:`Stopping` — how to run and what to keep;
+- :func:`simulate` — run, returning a :class:`SimulationResult` with xarray maps and snapshots.
+
+See ``MODEL.md`` (shipped in the docs of the repository) for the equations each module implements.
+"""
+
+from .config import Material, Numerics, Output, Stopping
+from .errors import DebrisflowError, InputError, SolverError
+from .nodes import NodeSet
+from .rheology import Rheology
+from .simulation import SimulationResult, fit_volumes, simulate
+from .terrain import Terrain
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Terrain", "NodeSet", "Rheology", "Material", "Numerics", "Output", "Stopping", "simulate",
+    "SimulationResult", "fit_volumes", "DebrisflowError", "InputError", "SolverError", "__version__",
+]

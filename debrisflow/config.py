@@ -1,0 +1,151 @@
+"""Run configuration: frozen, keyword-only dataclasses grouped by concern, validated at construction.
+
+Every error names the parameter and the allowed range. ``to_dict`` gives a plain, JSON/TOML-ready mapping, and
+``config_hash`` a short hash of a whole configuration for results' attributes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
+
+from .errors import InputError, check_finite_positive
+from .rheology import Rheology
+
+G = 9.81
+
+
+@dataclass(frozen=True, kw_only=True)
+class Material:
+    """The flowing material of the one-phase model (MODEL.md §1, §4).
+
+    density : mixture density ρ (kg/m³), > 0.
+    rheology : the basal law (:class:`Rheology`).
+    basal_density : density that loads the base in the friction law, ρ_b (kg/m³): ρ for a dry flow (default),
+        the submerged density ``ρ'`` for a saturated, drained one (MODEL.md §4).
+    """
+
+    density: float = 2000.0
+    rheology: Rheology = field(default_factory=lambda: Rheology(law="frictional", friction_angle=20.0))
+    basal_density: float | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "density", check_finite_positive("density (kg/m3)", self.density))
+        if not isinstance(self.rheology, Rheology):
+            raise InputError(f"rheology must be a debrisflow.Rheology, got {type(self.rheology).__name__}")
+        if self.basal_density is not None:
+            object.__setattr__(self, "basal_density",
+                               check_finite_positive("basal_density (kg/m3)", self.basal_density))
+
+    @property
+    def loading_density(self) -> float:
+        return self.density if self.basal_density is None else self.basal_density
+
+
+@dataclass(frozen=True, kw_only=True)
+class Numerics:
+    """Numerical parameters (MODEL.md §8).
+
+    cfl : Courant number C in ``dt = C min ℓ / (sqrt(g h) + |v|)``, 0 < C <= 0.5.
+    smoothing : κ in ``ℓ = κ sqrt(m / hv)`` (about 1.2–1.5 for the cubic spline: 20–30 neighbours).
+    max_smoothing_growth : cap on ℓ as a multiple of the release's median ℓ (a thin, spread front keeps a
+        bounded support, and the cell list stays tight), >= 1.
+    dimension : 2 for flows on the plan (default); 1 for a flume along x (nodes on one line, 1-D kernel;
+        volumes are then per unit width, m²), used by the 1-D reference cases.
+    resort_interval : steps between permutations of the node rows into cell order (memory locality).
+    max_dt : upper bound of the time step (s).
+    gravity : g (m/s²).
+    """
+
+    cfl: float = 0.3
+    smoothing: float = 1.3
+    max_smoothing_growth: float = 2.0
+    dimension: int = 2
+    resort_interval: int = 10
+    max_dt: float = 1.0
+    gravity: float = G
+
+    def __post_init__(self):
+        c = check_finite_positive("cfl", self.cfl)
+        if c > 0.5:
+            raise InputError(f"cfl must lie in (0, 0.5], got {c}")
+        k = check_finite_positive("smoothing", self.smoothing)
+        if not 0.8 <= k <= 3.0:
+            raise InputError(f"smoothing must lie in [0.8, 3.0], got {k}")
+        grow = check_finite_positive("max_smoothing_growth", self.max_smoothing_growth)
+        if grow < 1.0:
+            raise InputError(f"max_smoothing_growth must be >= 1, got {grow}")
+        if self.dimension not in (1, 2):
+            raise InputError(f"dimension must be 1 or 2, got {self.dimension!r}")
+        if int(self.resort_interval) < 1:
+            raise InputError(f"resort_interval must be >= 1, got {self.resort_interval}")
+        object.__setattr__(self, "cfl", c)
+        object.__setattr__(self, "smoothing", k)
+        object.__setattr__(self, "max_smoothing_growth", grow)
+        object.__setattr__(self, "resort_interval", int(self.resort_interval))
+        object.__setattr__(self, "max_dt", check_finite_positive("max_dt (s)", self.max_dt))
+        object.__setattr__(self, "gravity", check_finite_positive("gravity (m/s2)", self.gravity))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Output:
+    """What a run records.
+
+    snapshot_times : times (s) at which the node state is kept.
+    maps : accumulate the hazard maps on the terrain grid (MODEL.md §9).
+    arrival_threshold : flow height (m) whose first crossing defines the arrival time, > 0.
+    progress : print a progress line to stderr while running.
+    """
+
+    snapshot_times: tuple[float, ...] = ()
+    maps: bool = True
+    arrival_threshold: float = 0.05
+    progress: bool = False
+
+    def __post_init__(self):
+        times = tuple(float(t) for t in self.snapshot_times)
+        for t in times:
+            if not math.isfinite(t) or t < 0:
+                raise InputError(f"snapshot_times must be finite and >= 0, got {t}")
+        object.__setattr__(self, "snapshot_times", tuple(sorted(times)))
+        object.__setattr__(self, "arrival_threshold",
+                           check_finite_positive("arrival_threshold (m)", self.arrival_threshold))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Stopping:
+    """When a run ends before ``end_time``.
+
+    at_rest : stop when every node's speed is exactly zero (the implicit friction stops nodes exactly).
+    kinetic_energy_fraction : stop when the kinetic energy has fallen below this fraction of its peak
+        (0 disables), after the peak has been passed.
+    """
+
+    at_rest: bool = True
+    kinetic_energy_fraction: float = 0.0
+
+    def __post_init__(self):
+        f = check_finite_positive("kinetic_energy_fraction", self.kinetic_energy_fraction, allow_zero=True)
+        if f >= 1.0:
+            raise InputError(f"kinetic_energy_fraction must lie in [0, 1), got {f}")
+        object.__setattr__(self, "kinetic_energy_fraction", f)
+
+
+def to_dict(obj) -> dict:
+    """A dataclass (nested) as a plain dict of JSON-ready values."""
+    if is_dataclass(obj):
+        return {f.name: to_dict(getattr(obj, f.name)) for f in fields(obj) if not f.name.startswith("_")}
+    if isinstance(obj, (list, tuple)):
+        return [to_dict(v) for v in obj]
+    return obj
+
+
+def config_hash(*objs) -> str:
+    """A 12-hex-digit hash of configuration objects, stable across runs and machines."""
+    blob = json.dumps([to_dict(o) for o in objs], sort_keys=True, default=str).encode()
+    return hashlib.sha256(blob).hexdigest()[:12]
+
+
+__all__ = ["Material", "Numerics", "Output", "Stopping", "to_dict", "config_hash", "asdict"]

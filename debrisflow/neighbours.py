@@ -1,0 +1,115 @@
+"""Cell-list neighbour search (MODEL.md §8).
+
+Nodes are binned into square cells at least one kernel support (``2 ℓmax``) wide over the bounding box of the
+live nodes, by a counting sort: ``order[start[c]:start[c + 1]]`` are the nodes of cell ``c``. All neighbours of a
+node then lie in its own cell and the eight around it. The list is rebuilt every step (it costs one pass over the
+nodes); every few steps the node rows themselves are permuted into cell order (``permute_rows``) so that the
+neighbours of a node sit close in memory.
+
+A periodic direction spans the whole period with a whole number of cells (at least three, so that the 3 x 3 block
+never holds a cell twice), and cell indices wrap.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._jit import kernel
+
+
+@kernel
+def cell_grid(xs, ys, alive, n, support, periodic_x, periodic_y, px0, py0, period_x, period_y):
+    """Geometry of the cell grid: ``(ox, oy, wx, wy, ncx, ncy)`` — origin, cell widths, counts.
+
+    Non-periodic directions cover the live nodes' bounding box; periodic ones cover the period exactly.
+    """
+    xmin = np.inf
+    xmax = -np.inf
+    ymin = np.inf
+    ymax = -np.inf
+    for i in range(n):
+        if alive[i]:
+            x = xs[i]
+            y = ys[i]
+            if x < xmin:
+                xmin = x
+            if x > xmax:
+                xmax = x
+            if y < ymin:
+                ymin = y
+            if y > ymax:
+                ymax = y
+    if xmin > xmax:  # no live node
+        xmin = 0.0
+        xmax = 0.0
+        ymin = 0.0
+        ymax = 0.0
+    if periodic_x:
+        ncx = max(int(np.floor(period_x / support)), 3)
+        ox = px0
+        wx = period_x / ncx
+    else:
+        # One empty cell of margin on each side: grid points just beyond the outermost nodes are in reach.
+        ncx = int(np.floor((xmax - xmin) / support)) + 3
+        ox = xmin - support
+        wx = support
+    if periodic_y:
+        ncy = max(int(np.floor(period_y / support)), 3)
+        oy = py0
+        wy = period_y / ncy
+    else:
+        ncy = int(np.floor((ymax - ymin) / support)) + 3
+        oy = ymin - support
+        wy = support
+    return ox, oy, wx, wy, ncx, ncy
+
+
+@kernel
+def cell_index(x, y, ox, oy, wx, wy, ncx, ncy):
+    cx = int(np.floor((x - ox) / wx))
+    cy = int(np.floor((y - oy) / wy))
+    # Round-off at the top edge of a non-periodic box, or a coordinate a hair past a wrapped period.
+    cx = min(max(cx, 0), ncx - 1)
+    cy = min(max(cy, 0), ncy - 1)
+    return cx, cy
+
+
+@kernel
+def build_cells(xs, ys, alive, n, ox, oy, wx, wy, ncx, ncy, cell_of, start, cursor, order):
+    """Counting sort of the live nodes into cells. ``start`` and ``cursor`` need ``ncx*ncy + 1`` entries,
+    ``order`` ``n``. Returns the number of live nodes placed (``order[:count]``)."""
+    ncell = ncx * ncy
+    for c in range(ncell + 1):
+        start[c] = 0
+    for i in range(n):
+        if alive[i]:
+            cx, cy = cell_index(xs[i], ys[i], ox, oy, wx, wy, ncx, ncy)
+            c = cy * ncx + cx
+            cell_of[i] = c
+            start[c + 1] += 1
+        else:
+            cell_of[i] = -1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    for c in range(ncell):
+        cursor[c] = start[c]
+    for i in range(n):
+        c = cell_of[i]
+        if c >= 0:
+            order[cursor[c]] = i
+            cursor[c] += 1
+    return start[ncell]
+
+
+@kernel
+def permute_rows(a, order, count, scratch):
+    """Reorder the rows of ``a`` so that row ``k`` becomes old row ``order[k]`` for ``k < count``
+    (``scratch`` at least as large as ``a``'s first ``count`` rows)."""
+    m = a.shape[1]
+    for k in range(count):
+        src = order[k]
+        for q in range(m):
+            scratch[k, q] = a[src, q]
+    for k in range(count):
+        for q in range(m):
+            a[k, q] = scratch[k, q]

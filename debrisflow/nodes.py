@@ -1,0 +1,128 @@
+"""SPH nodes: the user-facing node set, and the row layout the kernels use.
+
+A :class:`NodeSet` is what a run starts from: plan positions (m), plan velocities (m/s), fictitious volumes
+``m`` (m³, MODEL.md §8) and the bed-normal heights (m) the release prescribes at the nodes.
+
+Inside a run the nodes live in one float64 array, one row per node, with the columns of ``sph.py``:
+
+======  =========================================================  ======
+column  meaning                                                    unit
+======  =========================================================  ======
+X, Y    plan position                                              m
+VX, VY  plan velocity (the bed-tangent velocity's plan components)  m/s
+VOL     fictitious volume m                                        m³
+HV      volume per plan area (vertical thickness)                  m
+H       bed-normal height, hv cos θ                                m
+ELL     smoothing length ℓ                                         m
+PRES    pressure per density, ½ g cos²θ hv²                        m³/s²
+DPB     basal excess pore pressure Δpb (0 in the one-phase model)  Pa
+X0, Y0  position at the start of the run                           m
+Z       bed elevation at the node                                  m
+SPEED   speed along the bed                                        m/s
+ZX..ZYY bed slope and curvature at the node                        1, 1/m
+AX, AY  scratch: plan acceleration                                 m/s²
+ALIVE   1 while the node is on the terrain, 0 once it left          -
+ID      the node's index in the initial NodeSet                    -
+======  =========================================================  ======
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError, check_finite_positive
+from .terrain import Terrain
+
+
+@dataclass(frozen=True, eq=False)
+class NodeSet:
+    """Initial SPH nodes.
+
+    x, y : plan positions (m). volume : fictitious volumes m (m³), > 0. height : bed-normal height at each
+    node (m), > 0. vx, vy : plan velocities (m/s), zero by default.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    volume: np.ndarray
+    height: np.ndarray
+    vx: np.ndarray | None = None
+    vy: np.ndarray | None = None
+
+    def __post_init__(self):
+        arrays = {}
+        n = None
+        for name in ("x", "y", "volume", "height", "vx", "vy"):
+            a = getattr(self, name)
+            if a is None:
+                continue
+            a = np.ascontiguousarray(a, dtype=np.float64).ravel()
+            if n is None:
+                n = a.size
+            elif a.size != n:
+                raise InputError(f"node arrays differ in length: {name} has {a.size}, x has {n}")
+            if not np.all(np.isfinite(a)):
+                raise InputError(f"node {name} has NaN or inf values")
+            arrays[name] = a
+        if n == 0:
+            raise InputError("the node set is empty: the release has no node (is the release area empty?)")
+        if np.any(arrays["volume"] <= 0):
+            raise InputError("node volume must be > 0 (m3)")
+        if np.any(arrays["height"] <= 0):
+            raise InputError("node height must be > 0 (m); a release thickness <= 0 gives no flow")
+        for name in ("vx", "vy"):
+            if name not in arrays:
+                arrays[name] = np.zeros(n)
+        for name, a in arrays.items():
+            object.__setattr__(self, name, a)
+
+    @property
+    def count(self) -> int:
+        return self.x.size
+
+    @property
+    def total_volume(self) -> float:
+        return float(self.volume.sum())
+
+    @classmethod
+    def from_thickness(cls, terrain: Terrain, thickness, *, spacing: float, bounds=None) -> "NodeSet":
+        """Nodes on a square plan lattice of ``spacing`` (m) wherever the bed-normal ``thickness`` > 0.
+
+        ``thickness`` is a callable ``f(x, y) -> h`` (m, arrays in, array out), or an array on the terrain grid
+        (sampled at the nodes bilinearly). ``bounds`` = (xmin, xmax, ymin, ymax) limits the lattice (default:
+        the terrain extent). A node's volume is its vertical thickness times its plan cell,
+        ``m = h / cos θ · spacing²``.
+        """
+        spacing = check_finite_positive("spacing (node spacing, m)", spacing)
+        xmin, xmax, ymin, ymax = bounds if bounds is not None else terrain.extent
+        xs = np.arange(xmin + 0.5 * spacing, xmax, spacing)
+        ys = np.arange(ymin + 0.5 * spacing, ymax, spacing)
+        if xs.size == 0 or ys.size == 0:
+            raise InputError(f"spacing {spacing} m is larger than the seeding area {bounds}")
+        X, Y = np.meshgrid(xs, ys)
+        X = X.ravel()
+        Y = Y.ravel()
+        if callable(thickness):
+            h = np.asarray(thickness(X, Y), dtype=np.float64).ravel()
+        else:
+            grid = np.asarray(thickness, dtype=np.float64)
+            if grid.shape != terrain.shape:
+                raise InputError(f"thickness grid shape {grid.shape} differs from the terrain's {terrain.shape}")
+            if np.any(grid < 0) or not np.all(np.isfinite(grid)):
+                raise InputError("thickness grid must be finite and >= 0 (m)")
+            t2 = Terrain(grid, x0=terrain.x0, y0=terrain.y0, dx=terrain.dx, dy=terrain.dy,
+                         periodic=terrain.periodic)
+            h = t2.sample(X, Y)["elevation"]
+        if np.any(~np.isfinite(h)):
+            raise InputError("thickness gave NaN or inf at some nodes")
+        if np.any(h < 0):
+            raise InputError("thickness must be >= 0 (m), got negative values")
+        s = terrain.sample(X, Y)
+        keep = (h > 0) & (s["valid"] > 0.5)
+        if not keep.any():
+            raise InputError("no node has a positive thickness on the terrain: the release is empty or off the DTM")
+        cos = 1.0 / np.sqrt(1.0 + s["dzdx"] ** 2 + s["dzdy"] ** 2)
+        vol = h / cos * spacing**2
+        return cls(x=X[keep], y=Y[keep], volume=vol[keep], height=h[keep])

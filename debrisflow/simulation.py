@@ -1,0 +1,312 @@
+"""The Python API of a run: :func:`simulate` takes typed inputs and returns a :class:`SimulationResult`.
+
+The compiled loop (``stepper.advance``) runs many steps per call; Python only regains control between chunks to
+keep snapshots, print progress and check the state, so there is no Python work per step.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import stepper
+from .config import Material, Numerics, Output, Stopping, config_hash, to_dict
+from .errors import InputError, SolverError, check_finite_positive
+from .maps import new_accumulator, to_dataset
+from .nodes import NodeSet
+from .sph import (ALIVE, ELL, H, HV, ID, NCOL, SPEED, VOL, VX, VY, X, X0, Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY,
+                  sum_heights)
+from .terrain import Terrain
+
+CHUNK_STEPS = 200
+
+
+@dataclass
+class SimulationResult:
+    """What a run returns.
+
+    maps : ``xarray.Dataset`` of the hazard maps on the terrain grid (``None`` if maps were off).
+    snapshots : ``xarray.Dataset`` of node states at the requested times (dims ``time``, ``node``; NaN for nodes
+        that had left).
+    final : the node rows at the end (``nodes`` layout, live nodes only).
+    time, steps, status : end time (s), steps taken, why the run ended.
+    volume : released, on the terrain at the end, and left the terrain (m³).
+    wall_time : seconds.
+    attrs : the configuration and its hash.
+    """
+
+    maps: object
+    snapshots: object
+    final: np.ndarray
+    time: float
+    steps: int
+    status: str
+    volume: dict
+    wall_time: float
+    attrs: dict = field(default_factory=dict)
+    terrain: Terrain | None = None
+    dimension: int = 2
+
+    @property
+    def node_count(self) -> int:
+        return int(self.final.shape[0])
+
+    def field_at(self, x, y) -> dict[str, np.ndarray]:
+        """Bed-normal height (m) and speed (m/s) of the final state at plan points, by SPH interpolation."""
+        return interpolate(self.final, x, y, self.terrain, self.dimension)
+
+
+def interpolate(rows: np.ndarray, x, y, terrain: Terrain, dim: int = 2) -> dict[str, np.ndarray]:
+    """SPH interpolation of node rows at plan points: vertical thickness ``hv`` (m), bed-normal ``h`` (m) and
+    volume-weighted speed (m/s)."""
+    x = np.ascontiguousarray(x, dtype=np.float64).ravel()
+    y = np.ascontiguousarray(y, dtype=np.float64).ravel()
+    out = np.empty((x.size, 2))
+    px, py = _periods(terrain)
+    stepper.interpolate_points(rows, rows.shape[0], x, y, terrain.periodic[0], terrain.periodic[1], px, py, dim,
+                               out)
+    s = terrain.sample(x, y)
+    cos = 1.0 / np.sqrt(1.0 + s["dzdx"] ** 2 + s["dzdy"] ** 2)
+    return {"hv": out[:, 0], "height": out[:, 0] * cos, "speed": out[:, 1]}
+
+
+def _periods(terrain: Terrain) -> tuple[float, float]:
+    ny, nx = terrain.shape
+    return nx * terrain.dx, ny * terrain.dy
+
+
+def prepare_rows(terrain: Terrain, nodes: NodeSet, numerics: Numerics) -> tuple[np.ndarray, float, float]:
+    """Node rows for the kernels, and the smoothing-length bounds ``(ell_min, ell_max)``.
+
+    Heights start as the release prescribes (vertical thickness ``h / cos θ``); smoothing lengths from
+    ``ℓ = κ sqrt(m / hv)``.
+    """
+    n = nodes.count
+    rows = np.zeros((n, NCOL))
+    s = terrain.sample(nodes.x, nodes.y)
+    if np.any(s["valid"] < 0.5):
+        k = int(np.argmax(s["valid"] < 0.5))
+        raise InputError(
+            f"{int(np.sum(s['valid'] < 0.5))} node(s) start off the terrain or over nodata "
+            f"(first at x={nodes.x[k]:.3f}, y={nodes.y[k]:.3f}); move the release inside the DTM"
+        )
+    rows[:, X] = nodes.x
+    rows[:, Y] = nodes.y
+    rows[:, X0] = nodes.x
+    rows[:, Y0] = nodes.y
+    rows[:, VX] = nodes.vx
+    rows[:, VY] = nodes.vy
+    rows[:, VOL] = nodes.volume
+    rows[:, Z] = s["elevation"]
+    rows[:, ZX] = s["dzdx"]
+    rows[:, ZY] = s["dzdy"]
+    rows[:, ZXX] = s["d2zdx2"]
+    rows[:, ZXY] = s["d2zdxdy"]
+    rows[:, ZYY] = s["d2zdy2"]
+    gg = 1.0 + s["dzdx"] ** 2 + s["dzdy"] ** 2
+    rows[:, HV] = nodes.height * np.sqrt(gg)
+    rows[:, H] = nodes.height
+    rows[:, SPEED] = np.sqrt(nodes.vx**2 + nodes.vy**2 + (s["dzdx"] * nodes.vx + s["dzdy"] * nodes.vy) ** 2)
+    rows[:, ALIVE] = 1.0
+    rows[:, ID] = np.arange(n)
+    spacing = rows[:, VOL] / rows[:, HV]
+    ell = numerics.smoothing * (np.sqrt(spacing) if numerics.dimension == 2 else spacing)
+    ell_ref = float(np.median(ell))
+    ell_max = numerics.max_smoothing_growth * ell_ref
+    ell_min = ell_ref / 4.0
+    px, py = _periods(terrain)
+    for periodic, period, axis in ((terrain.periodic[0], px, "x"), (terrain.periodic[1], py, "y")):
+        if periodic:
+            limit = period / 6.0
+            if ell_ref > limit:
+                raise InputError(
+                    f"the periodic {axis} period ({period:.4g} m) is narrower than six smoothing lengths "
+                    f"({6 * ell_ref:.4g} m); widen the terrain or refine the node spacing"
+                )
+            ell_max = min(ell_max, limit)
+    rows[:, ELL] = np.clip(ell, ell_min, ell_max)
+    return rows, ell_min, ell_max
+
+
+def fit_volumes(terrain: Terrain, nodes: NodeSet, numerics: Numerics | None = None, *,
+                iterations: int = 8) -> NodeSet:
+    """Adjust node volumes so that the SPH heights by summation reproduce the prescribed heights.
+
+    Seeding puts ``m = h/cos θ · spacing²`` on a lattice, but the kernel sum smooths that field (edges fall,
+    curvature flattens), so a release would start out of balance. Iterating ``m ← m h_prescribed / h_summed``
+    (a few passes) removes that start-up error; it is what makes a lake at rest start at rest.
+    """
+    numerics = numerics or Numerics()
+    rows, _, _ = prepare_rows(terrain, nodes, numerics)
+    target = rows[:, HV].copy()
+    vol = rows[:, VOL].copy()
+    px, py = _periods(terrain)
+    for _ in range(iterations):
+        hv = _summed(rows, terrain, numerics, px, py)
+        vol = vol * target / np.maximum(hv, 1e-12)
+        rows[:, VOL] = vol
+        rows[:, HV] = target
+    return NodeSet(x=nodes.x, y=nodes.y, volume=vol, height=nodes.height, vx=nodes.vx, vy=nodes.vy)
+
+
+def _summed(rows, terrain, numerics, px, py):
+    from .neighbours import build_cells, cell_grid
+
+    n = rows.shape[0]
+    support = 2.0 * rows[:, ELL].max()
+    ox, oy, wx, wy, ncx, ncy = cell_grid(rows[:, X], rows[:, Y], rows[:, ALIVE], n, support,
+                                         terrain.periodic[0], terrain.periodic[1],
+                                         terrain.extent[0], terrain.extent[2], px, py)
+    start = np.empty(ncx * ncy + 1, dtype=np.int64)
+    cursor = np.empty_like(start)
+    cell_of = np.empty(n, dtype=np.int64)
+    order = np.empty(n, dtype=np.int64)
+    build_cells(rows[:, X], rows[:, Y], rows[:, ALIVE], n, ox, oy, wx, wy, ncx, ncy, cell_of, start, cursor,
+                order)
+    out = np.empty(n)
+    sum_heights(rows, n, order, start, cell_of, ncx, ncy, terrain.periodic[0], terrain.periodic[1], px, py,
+                numerics.dimension, out)
+    return out
+
+
+def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: float,
+             numerics: Numerics | None = None, output: Output | None = None,
+             stopping: Stopping | None = None, max_steps: int = 10_000_000) -> SimulationResult:
+    """Run the one-phase model (MODEL.md §3) from ``nodes`` on ``terrain`` until ``end_time`` (s) or a stopping
+    criterion.
+
+    Raises :class:`InputError` for invalid inputs before anything runs, :class:`SolverError` if the state turns
+    non-finite (with the simulated time and the node position).
+    """
+    t_wall = time.perf_counter()
+    if not isinstance(terrain, Terrain):
+        raise InputError(f"terrain must be a debrisflow.Terrain, got {type(terrain).__name__}")
+    if not isinstance(nodes, NodeSet):
+        raise InputError(f"nodes must be a debrisflow.NodeSet, got {type(nodes).__name__}")
+    if not isinstance(material, Material):
+        raise InputError(f"material must be a debrisflow.Material, got {type(material).__name__}")
+    end_time = check_finite_positive("end_time (s)", end_time)
+    numerics = numerics or Numerics()
+    output = output or Output()
+    stopping = stopping or Stopping()
+
+    rows, ell_min, ell_max = prepare_rows(terrain, nodes, numerics)
+    released = float(rows[:, VOL].sum())
+    grids, gx0, gy0, gdx, gdy, pxf, pyf = terrain.kernel_args()
+    px, py = _periods(terrain)
+    ext = terrain.extent
+    acc = new_accumulator(terrain.shape) if output.maps else np.zeros((1, 1, 5))
+    law, tan_phi, inv_xi, mu, tau_y = material.rheology.kernel_args()
+    counters = np.zeros(stepper.NCOUNTER)
+    cells = np.zeros((3, 1024), dtype=np.int64)
+    n = rows.shape[0]
+    t = 0.0
+    step = 0
+    status = stepper.REACHED_TIME
+    targets = [s for s in output.snapshot_times if s <= end_time]
+    snaps: list[tuple[float, np.ndarray]] = []
+    if targets and targets[0] == 0.0:
+        snaps.append((0.0, rows[:n].copy()))
+        targets = targets[1:]
+    last_print = 0.0
+    while True:
+        t_stop = min(targets[0], end_time) if targets else end_time
+        t, step, n, code, cells = stepper.advance(
+            rows, n, t, t_stop, step, CHUNK_STEPS,
+            grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2], px, py,
+            law, tan_phi, inv_xi, mu, tau_y, material.density, material.loading_density, numerics.gravity,
+            numerics.cfl, numerics.smoothing, ell_min, ell_max, numerics.dimension,
+            numerics.resort_interval, numerics.max_dt,
+            output.maps, acc, output.arrival_threshold, stopping.at_rest, stopping.kinetic_energy_fraction,
+            counters, cells)
+        if code == stepper.NOT_FINITE:
+            live = rows[:n]
+            bad = ~np.all(np.isfinite(live[:, :4]), axis=1)
+            where = live[np.argmax(bad)] if bad.any() else live[0]
+            raise SolverError(
+                f"non-finite state at t = {t:.4g} s, step {step}, near x = {where[X]:.4g}, y = {where[Y]:.4g} m; "
+                "reduce cfl or check the material parameters"
+            )
+        if output.progress and (time.perf_counter() - last_print > 1.0 or code != stepper.STEP_LIMIT):
+            last_print = time.perf_counter()
+            print(f"\r  t = {t:8.2f} / {end_time:.2f} s   steps {step:7d}   nodes {int(rows[:n, ALIVE].sum()):7d}"
+                  f"   wall {last_print - t_wall:6.1f} s", end="", file=sys.stderr, flush=True)
+        if code == stepper.STEP_LIMIT:
+            if step >= max_steps:
+                raise SolverError(f"step limit {max_steps} reached at t = {t:.4g} s; the time step collapsed "
+                                  "(a node with a vanishing smoothing length?)")
+            continue
+        if code == stepper.REACHED_TIME and targets and t >= targets[0] and t < end_time:
+            snaps.append((t, rows[:n].copy()))
+            targets = targets[1:]
+            continue
+        status = code
+        break
+    if output.progress:
+        print(file=sys.stderr)
+    # Times asked for past an early stop see the final (resting) state.
+    while targets:
+        snaps.append((targets.pop(0), rows[:n].copy()))
+    final = rows[:n][rows[:n, ALIVE] != 0.0].copy()
+    if output.maps:
+        cells = stepper.final_maps(final, final.shape[0], grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2],
+                                   px, py, material.density, t, output.arrival_threshold, False,
+                                   numerics.dimension, acc, cells)
+        stepper.final_maps(final, final.shape[0], grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2],
+                           px, py, material.density, t, output.arrival_threshold, True, numerics.dimension,
+                           acc, cells)
+    volume = {
+        "released": released,
+        "final": float(final[:, VOL].sum()),
+        "left_terrain": float(counters[stepper.C_VOLUME_LEFT]),
+        "nodes_left_terrain": int(counters[stepper.C_NODES_LEFT]),
+    }
+    attrs = {
+        "model": "1P",
+        "status": stepper.STATUS_NAMES[status],
+        "config_hash": config_hash(material, numerics, output, stopping),
+        "material": to_dict(material),
+        "numerics": to_dict(numerics),
+        "end_time_requested": end_time,
+    }
+    maps = None
+    if output.maps:
+        maps = to_dataset(acc, terrain.x, terrain.y, attrs={
+            "source": "debrisflow one-phase SPH", "model": "1P", "simulated_time_s": t,
+            "config_hash": attrs["config_hash"],
+            "height_convention": "bed-normal flow height (thickness measured normal to the bed)",
+            "arrival_threshold_m": output.arrival_threshold,
+        })
+    snapshots = _snapshot_dataset(snaps, nodes.count) if snaps else None
+    return SimulationResult(maps=maps, snapshots=snapshots, final=final, time=t, steps=step,
+                            status=stepper.STATUS_NAMES[status], volume=volume,
+                            wall_time=time.perf_counter() - t_wall, attrs=attrs, terrain=terrain,
+                            dimension=numerics.dimension)
+
+
+def _snapshot_dataset(snaps, n_total):
+    import xarray as xr
+
+    times = np.array([s[0] for s in snaps])
+    fields = {"x": (X, "m", "plan x position"), "y": (Y, "m", "plan y position"),
+              "velocity_x": (VX, "m s-1", "plan x velocity"), "velocity_y": (VY, "m s-1", "plan y velocity"),
+              "speed": (SPEED, "m s-1", "speed along the bed"), "flow_height": (H, "m", "bed-normal height"),
+              "volume": (VOL, "m3", "node volume")}
+    data = {k: np.full((times.size, n_total), np.nan) for k in fields}
+    for k, (_, r) in enumerate(snaps):
+        live = r[r[:, ALIVE] != 0.0]
+        ids = live[:, ID].astype(np.int64)
+        for name, (col, _, _) in fields.items():
+            data[name][k, ids] = live[:, col]
+    return xr.Dataset(
+        {name: (("time", "node"), data[name], {"units": u, "long_name": ln}) for name, (_, u, ln) in fields.items()},
+        coords={"time": ("time", times, {"units": "s", "long_name": "simulated time"}),
+                "node": ("node", np.arange(n_total))},
+    )
+
+
+__all__ = ["simulate", "SimulationResult", "fit_volumes", "interpolate", "prepare_rows", "math"]

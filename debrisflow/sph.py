@@ -1,0 +1,158 @@
+"""SPH interpolation on the plan: the kernel, heights by summation, the pressure gradient (MODEL.md §8).
+
+Node ``I`` carries a fictitious volume ``mI`` (m³). Summed over the plan, ``Σ_J mJ W_IJ`` is the volume per unit
+plan area, i.e. the *vertical* thickness ``hv``; the bed-normal height is ``h = hv cos θ`` (θ the local bed
+slope). Working with plan density keeps volume conservation exact (``Σ mI`` is the volume) on any slope.
+
+- Cubic-spline kernel, ``W(r, ℓ) = σ w(r/ℓ)``, ``σ = 10 / (7 π ℓ²)``, support ``2ℓ``; pairs use the mean
+  smoothing length ``ℓ_IJ = (ℓI + ℓJ)/2`` so ``W_IJ = W_JI`` and ``∇I W_IJ = -∇J W_JI``.
+- Heights by plain summation (thesis 2.66): ``hv_I = Σ_J mJ W_IJ``. The normalised form of thesis 2.67,
+  ``Σ mJ WIJ / Σ (mJ/hJ) WIJ``, evaluated with the previous step's heights, has every uniform field as a fixed
+  point whatever the node spacing (a spreading layer would never thin), so it is not used; the plain sum
+  tapers to zero over one support at a free edge, which is what a wet/dry front needs.
+- Pressure gradient, symmetric (thesis 2.72–2.73): ``-(1/hv_I) ∇P_I ≈ -Σ_J mJ (P_I/hv_I² + P_J/hv_J²) ∇I W_IJ``,
+  where ``P = ½ g cos²θ hv²`` (so that ``(1/hv) ∇P = g cos θ ∇h`` on a plane: the bed-normal hydrostatic
+  pressure of Savage–Hutter, MODEL.md §1). Each pair's contributions are equal and opposite: momentum is
+  conserved pairwise.
+
+The loops run over a cell list (``neighbours``), in parallel over nodes; each node writes only its own row.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ._jit import kernel, parallel_kernel, prange
+
+SIGMA2D = 10.0 / (7.0 * math.pi)
+SIGMA1D = 2.0 / 3.0
+
+# Node row layout (one row per node; columns documented in ``nodes.py``).
+X, Y, VX, VY, VOL, HV, H, ELL, PRES, DPB, X0, Y0, Z, SPEED, ZX, ZY, ZXX, ZXY, ZYY, AX, AY, ALIVE, ID = range(23)
+NCOL = 23
+
+
+@kernel
+def w_cubic(r, ell, dim):
+    """Cubic-spline kernel value (1/m² on the plan; 1/m for ``dim = 1``, a flume along x)."""
+    q = r / ell
+    s = SIGMA2D / (ell * ell) if dim == 2 else SIGMA1D / ell
+    if q < 1.0:
+        return s * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+    if q < 2.0:
+        t = 2.0 - q
+        return s * 0.25 * t * t * t
+    return 0.0
+
+
+@kernel
+def dw_cubic(r, ell, dim):
+    """Radial derivative dW/dr of the cubic spline (1/m³, 1/m² in 1-D); times ``r_vec / r`` for the gradient."""
+    q = r / ell
+    s = SIGMA2D / (ell * ell * ell) if dim == 2 else SIGMA1D / (ell * ell)
+    if q < 1.0:
+        return s * (-3.0 * q + 2.25 * q * q)
+    if q < 2.0:
+        t = 2.0 - q
+        return -s * 0.75 * t * t
+    return 0.0
+
+
+@kernel
+def wrap(d, period, periodic):
+    """Minimum-image separation along a periodic direction."""
+    if periodic:
+        return d - period * math.floor(d / period + 0.5)
+    return d
+
+
+@parallel_kernel
+def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, periodic_x, periodic_y, period_x, period_y,
+                dim, out):
+    """``out[I] = hv_I = Σ_J mJ W_IJ``: volume per plan area (m) by kernel summation (thesis 2.66)."""
+    for i in prange(n):
+        if nodes[i, ALIVE] == 0.0:
+            out[i] = 0.0
+            continue
+        xi = nodes[i, X]
+        yi = nodes[i, Y]
+        li = nodes[i, ELL]
+        c = cell_of[i]
+        cx = c % ncx
+        cy = c // ncx
+        num = 0.0
+        for oy in range(-1, 2):
+            jy = cy + oy
+            if periodic_y:
+                jy = (jy + ncy) % ncy
+            elif jy < 0 or jy >= ncy:
+                continue
+            for ox in range(-1, 2):
+                jx = cx + ox
+                if periodic_x:
+                    jx = (jx + ncx) % ncx
+                elif jx < 0 or jx >= ncx:
+                    continue
+                cc = jy * ncx + jx
+                for k in range(start[cc], start[cc + 1]):
+                    j = order[k]
+                    rx = wrap(xi - nodes[j, X], period_x, periodic_x)
+                    ry = wrap(yi - nodes[j, Y], period_y, periodic_y)
+                    ell = 0.5 * (li + nodes[j, ELL])
+                    r2 = rx * rx + ry * ry
+                    if r2 >= 4.0 * ell * ell:
+                        continue
+                    w = w_cubic(math.sqrt(r2), ell, dim)
+                    num += nodes[j, VOL] * w
+        out[i] = num
+
+
+@parallel_kernel
+def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, periodic_x, periodic_y, period_x,
+                          period_y, dim):
+    """Plan acceleration (m/s²) from the depth-integrated pressure into ``nodes[:, AX:AY+1]``:
+    ``-Σ_J mJ (P_I/hv_I² + P_J/hv_J²) ∇I W_IJ``."""
+    for i in prange(n):
+        if nodes[i, ALIVE] == 0.0:
+            nodes[i, AX] = 0.0
+            nodes[i, AY] = 0.0
+            continue
+        xi = nodes[i, X]
+        yi = nodes[i, Y]
+        li = nodes[i, ELL]
+        pi_ = nodes[i, PRES] / (nodes[i, HV] * nodes[i, HV])
+        c = cell_of[i]
+        cx = c % ncx
+        cy = c // ncx
+        ax = 0.0
+        ay = 0.0
+        for oy in range(-1, 2):
+            jy = cy + oy
+            if periodic_y:
+                jy = (jy + ncy) % ncy
+            elif jy < 0 or jy >= ncy:
+                continue
+            for ox in range(-1, 2):
+                jx = cx + ox
+                if periodic_x:
+                    jx = (jx + ncx) % ncx
+                elif jx < 0 or jx >= ncx:
+                    continue
+                cc = jy * ncx + jx
+                for k in range(start[cc], start[cc + 1]):
+                    j = order[k]
+                    if j == i:
+                        continue
+                    rx = wrap(xi - nodes[j, X], period_x, periodic_x)
+                    ry = wrap(yi - nodes[j, Y], period_y, periodic_y)
+                    ell = 0.5 * (li + nodes[j, ELL])
+                    r2 = rx * rx + ry * ry
+                    if r2 >= 4.0 * ell * ell or r2 == 0.0:
+                        continue
+                    r = math.sqrt(r2)
+                    hj = nodes[j, HV]
+                    f = nodes[j, VOL] * (pi_ + nodes[j, PRES] / (hj * hj)) * dw_cubic(r, ell, dim) / r
+                    ax -= f * rx
+                    ay -= f * ry
+        nodes[i, AX] = ax
+        nodes[i, AY] = ay

@@ -1,0 +1,308 @@
+"""The time-step loop of the one-phase model (MODEL.md §3, §4, §8), compiled whole.
+
+Motion on the bed. A node moves on the bed surface ``z = Z(x, y)``; its state is the plan position ``q`` and the
+plan velocity ``q̇`` (the bed-tangent velocity's plan components). With ``G = I + ∇Z ∇Zᵀ`` the surface metric and
+``κ(q̇) = q̇ᵀ ∇∇Z q̇`` the bed's curvature along the motion, the constrained equation of motion is
+
+    q̈ = G⁻¹ [ F_p - ∇Z (g + κ) ] - (τb / (ρ h)) q̇ / |v|,    |v|² = |q̇|² + (∇Z·q̇)²
+
+where ``F_p = -(1/hv) ∇P`` is the SPH pressure term (``sph.py``) and ``G⁻¹ = I - ∇Z ∇Zᵀ / (1 + |∇Z|²)``.
+On a plane this gives the slope-aligned Savage–Hutter equations exactly: plan acceleration ``g sin θ cos θ``
+downslope (``g sin θ`` along the bed) and pressure ``g cos θ ∂h/∂s`` along the bed. The basal normal stress uses
+the normal acceleration ``g_n = cos θ (g + κ)`` (curved beds load the base more, or less; clamped at 0).
+
+One step, from ``t`` to ``t + dt``:
+
+1. cell list of the live nodes (``neighbours``), and the running maxima of the maps at ``t`` (``maps``);
+2. heights by summation, bed-normal heights, pressures, and ``dt = C min ℓ / (sqrt(g h) + |v|)``;
+3. pressure accelerations;
+4. trial velocity from every force but the basal one, then the basal law implicitly on the speed along the bed
+   (``rheology.implicit_speed``: nodes stop exactly); positions by the new velocity (semi-implicit Euler);
+5. terrain at the new positions; a node off the terrain or over nodata is removed and its volume booked as
+   ``volume_left``; smoothing lengths follow the node spacing, ``ℓ = κ sqrt(m / hv)``, within bounds.
+
+Every few steps the rows are permuted into cell order and the removed nodes dropped.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import kernel, parallel_kernel, prange
+from .maps import accumulate, mark_active_cells
+from .neighbours import build_cells, cell_grid, permute_rows
+from .rheology import implicit_speed
+from .sph import (ALIVE, AX, AY, DPB, ELL, H, HV, NCOL, PRES, SPEED, VOL, VX, VY, X, Y, Z, ZX, ZXX, ZXY, ZY,
+                  ZYY, pressure_acceleration, sum_heights, w_cubic)
+from .terrain import sample_point
+
+# Status codes returned by ``advance``.
+REACHED_TIME, AT_REST, ENERGY_DECAYED, ALL_LEFT, STEP_LIMIT, NOT_FINITE = range(6)
+STATUS_NAMES = ("reached end time", "all nodes at rest", "kinetic energy below threshold",
+                "all nodes left the terrain", "step limit", "non-finite state")
+
+# Layout of the ``counters`` array shared between Python and the loop.
+C_VOLUME_LEFT, C_PEAK_KE, C_KE, C_MOVING, C_NODES_LEFT, C_PREV_KE = range(6)
+NCOUNTER = 6
+
+HV_FLOOR = 1e-9  # m: a node alone on the plan still has a finite height
+
+
+@parallel_kernel
+def node_state(nodes, n, hv_new, g, cfl, dt_node):
+    """Take the summed heights; set bed-normal height and pressure; each node's stable step into ``dt_node``."""
+    for i in prange(n):
+        if nodes[i, ALIVE] == 0.0:
+            dt_node[i] = np.inf
+            continue
+        hv = max(hv_new[i], HV_FLOOR)
+        zx = nodes[i, ZX]
+        zy = nodes[i, ZY]
+        cos2 = 1.0 / (1.0 + zx * zx + zy * zy)
+        h = hv * math.sqrt(cos2)
+        nodes[i, HV] = hv
+        nodes[i, H] = h
+        nodes[i, PRES] = 0.5 * g * cos2 * hv * hv
+        dt_node[i] = cfl * nodes[i, ELL] / (math.sqrt(g * h) + nodes[i, SPEED])
+
+
+@parallel_kernel
+def move_nodes(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density,
+               grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
+               kappa, ell_min, ell_max, dim, sample, lost, energy, moving, bad):
+    """Step 4 and 5 for every live node; per-node volume lost, kinetic energy (per density), moving flag and
+    non-finite flag go to ``lost``, ``energy``, ``moving``, ``bad`` for the caller to reduce."""
+    for i in prange(n):
+        lost[i] = 0.0
+        energy[i] = 0.0
+        moving[i] = 0
+        bad[i] = 0
+        if nodes[i, ALIVE] == 0.0:
+            continue
+        zx = nodes[i, ZX]
+        zy = nodes[i, ZY]
+        gg = 1.0 + zx * zx + zy * zy
+        vx = nodes[i, VX]
+        vy = nodes[i, VY]
+        curv = nodes[i, ZXX] * vx * vx + 2.0 * nodes[i, ZXY] * vx * vy + nodes[i, ZYY] * vy * vy
+        fx = nodes[i, AX] - zx * (g + curv)
+        fy = nodes[i, AY] - zy * (g + curv)
+        dot = (zx * fx + zy * fy) / gg
+        vx += dt * (fx - zx * dot)
+        vy += dt * (fy - zy * dot)
+        vz = zx * vx + zy * vy
+        trial = math.sqrt(vx * vx + vy * vy + vz * vz)
+        gn = (g + curv) / math.sqrt(gg)
+        if gn < 0.0:
+            gn = 0.0
+        h = nodes[i, H]
+        sigma = loading_density * gn * h - nodes[i, DPB]
+        if sigma < 0.0:
+            sigma = 0.0
+        s = implicit_speed(law, trial, dt, h, density, sigma, tan_phi, inv_xi, viscosity, yield_stress, g)
+        if trial > 0.0:
+            f = s / trial
+            vx *= f
+            vy *= f
+        else:
+            vx = 0.0
+            vy = 0.0
+        x = nodes[i, X] + dt * vx
+        y = nodes[i, Y] + dt * vy
+        if periodic_x:
+            x = px0 + (x - px0) - period_x * math.floor((x - px0) / period_x)
+        if periodic_y:
+            y = py0 + (y - py0) - period_y * math.floor((y - py0) / period_y)
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(s)):
+            bad[i] = 1
+            continue
+        nodes[i, X] = x
+        nodes[i, Y] = y
+        nodes[i, VX] = vx
+        nodes[i, VY] = vy
+        nodes[i, SPEED] = s
+        sample_point(grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, x, y, sample[i])
+        nodes[i, Z] = sample[i, 0]
+        nodes[i, ZX] = sample[i, 1]
+        nodes[i, ZY] = sample[i, 2]
+        nodes[i, ZXX] = sample[i, 3]
+        nodes[i, ZXY] = sample[i, 4]
+        nodes[i, ZYY] = sample[i, 5]
+        if sample[i, 6] < 0.5:
+            nodes[i, ALIVE] = 0.0
+            lost[i] = nodes[i, VOL]
+            continue
+        energy[i] = 0.5 * nodes[i, VOL] * s * s
+        if s > 0.0:
+            moving[i] = 1
+        spacing = nodes[i, VOL] / nodes[i, HV]
+        ell = kappa * (math.sqrt(spacing) if dim == 2 else spacing)
+        nodes[i, ELL] = min(max(ell, ell_min), ell_max)
+
+
+@kernel
+def advance(nodes, n, t, t_stop, step, max_steps,
+            grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
+            law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density, g,
+            cfl, kappa, ell_min, ell_max, dim, resort_interval, max_dt,
+            do_maps, acc, arrival_threshold, stop_at_rest, ke_fraction,
+            counters, cells):
+    """Advance the live nodes ``nodes[:n]`` from ``t`` until ``t_stop``, a stopping criterion, or
+    ``max_steps`` steps. Returns ``(t, step, n, status, cells)``; ``cells`` is the integer work buffer of the
+    cell list (reallocated here when the flow outgrows it)."""
+    hv_new = np.empty(n)
+    dt_node = np.empty(n)
+    cell_of = np.empty(n, dtype=np.int64)
+    order = np.empty(n, dtype=np.int64)
+    sample = np.empty((n, 7))
+    lost = np.empty(n)
+    energy = np.empty(n)
+    moving = np.empty(n, dtype=np.int64)
+    bad = np.empty(n, dtype=np.int64)
+    scratch = np.empty((n, NCOL))
+    status = STEP_LIMIT
+    taken = 0
+    while taken < max_steps:
+        if t >= t_stop:
+            status = REACHED_TIME
+            break
+        # 1. cell list over the live nodes (the largest support sets the cell size)
+        lmax = 0.0
+        for i in range(n):
+            if nodes[i, ALIVE] != 0.0 and nodes[i, ELL] > lmax:
+                lmax = nodes[i, ELL]
+        ox, oy, wx, wy, ncx, ncy = cell_grid(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, 2.0 * lmax,
+                                             periodic_x, periodic_y, px0, py0, period_x, period_y)
+        ncell = ncx * ncy
+        if cells.shape[1] < ncell + 1:
+            cells = np.empty((3, 2 * ncell + 1), dtype=np.int64)
+        start = cells[0]
+        cursor = cells[1]
+        active = cells[2]
+        count = build_cells(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, ox, oy, wx, wy, ncx, ncy, cell_of,
+                            start, cursor, order)
+        if count == 0:
+            status = ALL_LEFT
+            break
+        live = count
+        if do_maps:
+            mark_active_cells(cell_of, n, nodes[:, ALIVE], ncx, ncy, periodic_x, periodic_y, active)
+            accumulate(nodes, order, start, active, ncx, ncy, ox, oy, wx, wy, periodic_x, periodic_y,
+                       period_x, period_y, grids, gx0, gy0, gdx, gdy, density, t, arrival_threshold, False,
+                       dim, acc)
+        # 2. heights, pressures, time step
+        sum_heights(nodes, n, order, start, cell_of, ncx, ncy, periodic_x, periodic_y, period_x, period_y,
+                    dim, hv_new)
+        node_state(nodes, n, hv_new, g, cfl, dt_node)
+        dt = max_dt
+        for i in range(n):
+            if dt_node[i] < dt:
+                dt = dt_node[i]
+        last = False
+        if t + dt >= t_stop:
+            dt = t_stop - t
+            last = True
+        # 3. pressure accelerations
+        pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, periodic_x, periodic_y, period_x,
+                              period_y, dim)
+        # 4.–5. move
+        move_nodes(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density,
+                   grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
+                   kappa, ell_min, ell_max, dim, sample, lost, energy, moving, bad)
+        n_bad = 0
+        n_moving = 0
+        ke = 0.0
+        vol_lost = 0.0
+        n_left = 0
+        for i in range(n):
+            n_bad += bad[i]
+            n_moving += moving[i]
+            ke += energy[i]
+            if lost[i] > 0.0:
+                vol_lost += lost[i]
+                n_left += 1
+        t = t_stop if last else t + dt
+        step += 1
+        taken += 1
+        counters[C_VOLUME_LEFT] += vol_lost
+        counters[C_NODES_LEFT] += n_left
+        counters[C_PREV_KE] = counters[C_KE]
+        counters[C_KE] = ke
+        counters[C_MOVING] = n_moving
+        if ke > counters[C_PEAK_KE]:
+            counters[C_PEAK_KE] = ke
+        if n_bad > 0:
+            status = NOT_FINITE
+            break
+        if step % resort_interval == 0:
+            # compact: live nodes in cell order, removed ones dropped
+            count = build_cells(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, ox, oy, wx, wy, ncx, ncy,
+                                cell_of, start, cursor, order)
+            permute_rows(nodes, order, count, scratch)
+            n = count
+        if n_left == live:
+            status = ALL_LEFT
+            break
+        if n_moving == 0 and stop_at_rest:
+            status = AT_REST
+            break
+        if (ke_fraction > 0.0 and counters[C_PEAK_KE] > 0.0 and ke < counters[C_PREV_KE]
+                and ke < ke_fraction * counters[C_PEAK_KE]):
+            status = ENERGY_DECAYED
+            break
+    return t, step, n, status, cells
+
+
+@kernel
+def final_maps(nodes, n, grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
+               density, t, arrival_threshold, final, dim, acc, cells):
+    """One map pass over the current state (``final``: write the deposit layer; else update the maxima)."""
+    cell_of = np.empty(n, dtype=np.int64)
+    order = np.empty(n, dtype=np.int64)
+    lmax = 0.0
+    for i in range(n):
+        if nodes[i, ALIVE] != 0.0 and nodes[i, ELL] > lmax:
+            lmax = nodes[i, ELL]
+    if lmax == 0.0:
+        return cells
+    ox, oy, wx, wy, ncx, ncy = cell_grid(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, 2.0 * lmax,
+                                         periodic_x, periodic_y, px0, py0, period_x, period_y)
+    ncell = ncx * ncy
+    if cells.shape[1] < ncell + 1:
+        cells = np.empty((3, 2 * ncell + 1), dtype=np.int64)
+    build_cells(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, ox, oy, wx, wy, ncx, ncy, cell_of, cells[0],
+                cells[1], order)
+    mark_active_cells(cell_of, n, nodes[:, ALIVE], ncx, ncy, periodic_x, periodic_y, cells[2])
+    accumulate(nodes, order, cells[0], cells[2], ncx, ncy, ox, oy, wx, wy, periodic_x, periodic_y, period_x,
+               period_y, grids, gx0, gy0, gdx, gdy, density, t, arrival_threshold, final, dim, acc)
+    return cells
+
+
+@kernel
+def interpolate_points(nodes, n, xs, ys, periodic_x, periodic_y, period_x, period_y, dim, out):
+    """SPH interpolation at arbitrary plan points (brute force over nodes; for verification and profiles):
+    ``out[k] = (hv, speed)`` with ``hv = Σ mJ W(|x - xJ|, ℓJ)``."""
+    for k in range(xs.shape[0]):
+        hv = 0.0
+        ms = 0.0
+        for j in range(n):
+            if nodes[j, ALIVE] == 0.0:
+                continue
+            rx = xs[k] - nodes[j, X]
+            ry = ys[k] - nodes[j, Y] if dim == 2 else 0.0
+            if periodic_x:
+                rx -= period_x * math.floor(rx / period_x + 0.5)
+            if periodic_y:
+                ry -= period_y * math.floor(ry / period_y + 0.5)
+            lj = nodes[j, ELL]
+            r2 = rx * rx + ry * ry
+            if r2 >= 4.0 * lj * lj:
+                continue
+            from_sph = nodes[j, VOL] * w_cubic(math.sqrt(r2), lj, dim)
+            hv += from_sph
+            ms += from_sph * nodes[j, SPEED]
+        out[k, 0] = hv
+        out[k, 1] = ms / hv if hv > 0.0 else 0.0
+

@@ -1,0 +1,267 @@
+"""Bed elevation on a regular grid, and its value, slope and curvature at node positions (MODEL.md §1, §8).
+
+The grid holds elevations at points ``x = x0 + i dx``, ``y = y0 + j dy`` (``i`` the column, ``j`` the row, both
+spacings positive, so row 0 is the southern edge). A node is on the terrain while it lies inside the grid's
+cell-centred extent ``[x0 - dx/2, x0 + (nx - 1/2) dx]`` (same in y) and not over a nodata cell.
+
+Slope and curvature are computed once on the grid by central differences and then interpolated bilinearly to the
+nodes, so the slope a node sees varies continuously as it crosses cell boundaries (bilinear interpolation of the
+elevation itself would give a slope that jumps at every cell edge, and no curvature at all).
+
+A direction may be periodic (for idealised verification cases: a strip that stands for a 1-D problem, a lake with
+no shore). Then positions wrap with period ``nx dx`` (or ``ny dy``), and ``background_slope`` may add a constant
+elevation gradient that the periodic grid cannot hold (an inclined plane that is periodic down the slope).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._jit import kernel
+from .errors import InputError, check_finite_positive
+
+
+@dataclass(frozen=True, eq=False)
+class Terrain:
+    """Bed elevation (m) on a regular grid.
+
+    Parameters
+    ----------
+    elevation : 2-D array (ny, nx), m. Must be finite; mark cells outside the DTM with ``nodata_mask``.
+    x0, y0 : coordinates of the grid point ``elevation[0, 0]`` (m).
+    dx, dy : grid spacings (m), > 0. Rows go north (increasing y).
+    nodata_mask : optional boolean (ny, nx), True where the DTM has no data; a node over such a cell leaves the
+        terrain (its volume is reported, MODEL.md §8).
+    periodic : (periodic in x, periodic in y).
+    background_slope : constant (dZ/dx, dZ/dy) added to the grid's own gradient (periodic verification cases).
+    """
+
+    elevation: np.ndarray
+    x0: float = 0.0
+    y0: float = 0.0
+    dx: float = 1.0
+    dy: float = 1.0
+    nodata_mask: np.ndarray | None = None
+    periodic: tuple[bool, bool] = (False, False)
+    background_slope: tuple[float, float] = (0.0, 0.0)
+    _derived: dict = field(default_factory=dict, init=False, repr=False)
+
+    def __post_init__(self):
+        z = np.asarray(self.elevation, dtype=np.float64)
+        if z.ndim != 2 or z.shape[0] < 2 or z.shape[1] < 2:
+            raise InputError(f"elevation must be a 2-D array of at least 2 x 2 points, got shape {z.shape}")
+        dx = check_finite_positive("terrain dx (grid spacing in x, m)", self.dx)
+        dy = check_finite_positive("terrain dy (grid spacing in y, m)", self.dy)
+        for name in ("x0", "y0"):
+            v = float(getattr(self, name))
+            if not np.isfinite(v):
+                raise InputError(f"terrain {name} must be finite, got {v}")
+        mask = None
+        if self.nodata_mask is not None:
+            mask = np.asarray(self.nodata_mask, dtype=bool)
+            if mask.shape != z.shape:
+                raise InputError(f"nodata_mask shape {mask.shape} differs from elevation shape {z.shape}")
+        bad = ~np.isfinite(z)
+        if mask is not None:
+            bad &= ~mask
+        if bad.any():
+            j, i = np.argwhere(bad)[0]
+            raise InputError(
+                f"elevation has {int(bad.sum())} NaN/inf value(s) (first at row {j}, column {i}); "
+                "fill them and mark them in nodata_mask, or crop the DTM"
+            )
+        if mask is not None and mask.all():
+            raise InputError("nodata_mask covers the whole terrain: no valid elevation")
+        sx, sy = (float(s) for s in self.background_slope)
+        if not (np.isfinite(sx) and np.isfinite(sy)):
+            raise InputError(f"background_slope must be finite, got {self.background_slope}")
+        object.__setattr__(self, "elevation", z)
+        object.__setattr__(self, "dx", dx)
+        object.__setattr__(self, "dy", dy)
+        object.__setattr__(self, "x0", float(self.x0))
+        object.__setattr__(self, "y0", float(self.y0))
+        object.__setattr__(self, "nodata_mask", mask)
+        object.__setattr__(self, "periodic", (bool(self.periodic[0]), bool(self.periodic[1])))
+        object.__setattr__(self, "background_slope", (sx, sy))
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.elevation.shape
+
+    @property
+    def x(self) -> np.ndarray:
+        """Grid point x coordinates (m)."""
+        return self.x0 + self.dx * np.arange(self.shape[1])
+
+    @property
+    def y(self) -> np.ndarray:
+        """Grid point y coordinates (m)."""
+        return self.y0 + self.dy * np.arange(self.shape[0])
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) of the cell-centred extent (m)."""
+        ny, nx = self.shape
+        return (
+            self.x0 - 0.5 * self.dx,
+            self.x0 + (nx - 0.5) * self.dx,
+            self.y0 - 0.5 * self.dy,
+            self.y0 + (ny - 0.5) * self.dy,
+        )
+
+    # ------------------------------------------------------------------ derived grids
+    def surface_grids(self) -> np.ndarray:
+        """Stacked grids ``[Z, Zx, Zy, Zxx, Zxy, Zyy, valid]`` (ny, nx, 7), computed once and cached.
+
+        Derivatives by second-order central differences (one-sided at non-periodic edges); ``valid`` is 1 over
+        data cells, 0 over nodata.
+        """
+        if "grids" not in self._derived:
+            z = self.elevation
+            if self.nodata_mask is not None:
+                z = _fill_nodata(z, self.nodata_mask)
+            zx = _derivative(z, self.dx, axis=1, periodic=self.periodic[0]) + self.background_slope[0]
+            zy = _derivative(z, self.dy, axis=0, periodic=self.periodic[1]) + self.background_slope[1]
+            zxx = _derivative(zx, self.dx, axis=1, periodic=self.periodic[0])
+            zyy = _derivative(zy, self.dy, axis=0, periodic=self.periodic[1])
+            zxy = 0.5 * (
+                _derivative(zx, self.dy, axis=0, periodic=self.periodic[1])
+                + _derivative(zy, self.dx, axis=1, periodic=self.periodic[0])
+            )
+            valid = np.ones_like(z) if self.nodata_mask is None else (~self.nodata_mask).astype(np.float64)
+            self._derived["grids"] = np.ascontiguousarray(np.stack([z, zx, zy, zxx, zxy, zyy, valid], axis=-1))
+        return self._derived["grids"]
+
+    def kernel_args(self) -> tuple:
+        """The plain values the kernels take: ``(grids, x0, y0, dx, dy, periodic_x, periodic_y)``."""
+        return (self.surface_grids(), self.x0, self.y0, self.dx, self.dy, self.periodic[0], self.periodic[1])
+
+    def sample(self, x, y) -> dict[str, np.ndarray]:
+        """Elevation, slope, curvature and validity at plan points ``(x, y)`` (m), by bilinear interpolation."""
+        x = np.ascontiguousarray(x, dtype=np.float64).ravel()
+        y = np.ascontiguousarray(y, dtype=np.float64).ravel()
+        out = np.empty((x.size, 7))
+        sample_surface(*self.kernel_args(), x, y, out)
+        names = ("elevation", "dzdx", "dzdy", "d2zdx2", "d2zdxdy", "d2zdy2", "valid")
+        return {n: out[:, k] for k, n in enumerate(names)}
+
+    def contains(self, x, y) -> np.ndarray:
+        """True where a plan point is on the terrain: inside the extent (or periodic) and over data."""
+        s = self.sample(x, y)
+        return s["valid"] > 0.5
+
+    @classmethod
+    def inclined_plane(cls, *, slope_deg: float, length: float, width: float, spacing: float,
+                       x0: float = 0.0, y0: float = 0.0, periodic_y: bool = False) -> "Terrain":
+        """A plane falling in +x at ``slope_deg`` (Z = -(x - x0) tan slope), ``length`` by ``width`` metres."""
+        nx = int(round(length / spacing)) + 1
+        ny = int(round(width / spacing)) + 1 if not periodic_y else int(round(width / spacing))
+        x = x0 + spacing * np.arange(nx)
+        z = -(x - x0) * np.tan(np.radians(slope_deg))
+        return cls(np.tile(z, (ny, 1)), x0=x0, y0=y0, dx=spacing, dy=spacing, periodic=(False, periodic_y))
+
+
+def _derivative(z: np.ndarray, h: float, *, axis: int, periodic: bool) -> np.ndarray:
+    if periodic:
+        return (np.roll(z, -1, axis=axis) - np.roll(z, 1, axis=axis)) / (2.0 * h)
+    return np.gradient(z, h, axis=axis, edge_order=2 if z.shape[axis] >= 3 else 1)
+
+
+def _fill_nodata(z: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Fill nodata cells with the mean of their valid neighbours, repeatedly, so derivatives near holes stay tame.
+
+    The filled values are never used as terrain (nodes over nodata leave the run); they only keep the central
+    differences of the cells next to a hole finite.
+    """
+    z = np.where(mask, np.nan, z).astype(np.float64)
+    for _ in range(64):
+        holes = np.isnan(z)
+        if not holes.any():
+            break
+        padded = np.pad(z, 1, mode="edge")
+        stack = np.stack([padded[:-2, 1:-1], padded[2:, 1:-1], padded[1:-1, :-2], padded[1:-1, 2:]])
+        count = np.sum(~np.isnan(stack), axis=0)
+        total = np.nansum(stack, axis=0)
+        fill = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+        z = np.where(holes, fill, z)
+    return np.where(np.isnan(z), np.nanmean(z), z)
+
+
+@kernel
+def locate(x, y, x0, y0, dx, dy, nx, ny, periodic_x, periodic_y):
+    """Return ``(i, j, fx, fy, inside)``: the lower-left grid index, the bilinear weights, and whether the point
+    lies on the cell-centred extent. Periodic directions wrap, so their indices are taken modulo the size."""
+    gx = (x - x0) / dx
+    gy = (y - y0) / dy
+    inside = True
+    if not (np.isfinite(gx) and np.isfinite(gy)):
+        return 0, 0, 0.0, 0.0, False
+    if periodic_x:
+        gx = gx - nx * np.floor(gx / nx)
+        if gx >= nx:  # a hair below zero wraps to exactly nx in floating point
+            gx = 0.0
+    elif gx < -0.5 or gx > nx - 0.5:
+        inside = False
+    if periodic_y:
+        gy = gy - ny * np.floor(gy / ny)
+        if gy >= ny:
+            gy = 0.0
+    elif gy < -0.5 or gy > ny - 0.5:
+        inside = False
+    if not periodic_x:
+        gx = min(max(gx, 0.0), nx - 1.0)
+    if not periodic_y:
+        gy = min(max(gy, 0.0), ny - 1.0)
+    i = int(np.floor(gx))
+    j = int(np.floor(gy))
+    fx = gx - i
+    fy = gy - j
+    if not periodic_x and i >= nx - 1:
+        i = nx - 2
+        fx = 1.0
+    if not periodic_y and j >= ny - 1:
+        j = ny - 2
+        fy = 1.0
+    return i, j, fx, fy, inside
+
+
+@kernel
+def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, x, y, out):
+    """Bilinear interpolation of every terrain grid at one point into ``out`` (7 values, see ``surface_grids``).
+
+    A point outside the extent, or in a cell with a nodata corner, gets ``valid = 0``.
+    """
+    ny = grids.shape[0]
+    nx = grids.shape[1]
+    nq = grids.shape[2]
+    i, j, fx, fy, inside = locate(x, y, x0, y0, dx, dy, nx, ny, periodic_x, periodic_y)
+    i1 = i + 1
+    j1 = j + 1
+    if i1 >= nx:
+        i1 -= nx
+    if j1 >= ny:
+        j1 -= ny
+    w00 = (1.0 - fx) * (1.0 - fy)
+    w10 = fx * (1.0 - fy)
+    w01 = (1.0 - fx) * fy
+    w11 = fx * fy
+    for q in range(nq - 1):
+        out[q] = (w00 * grids[j, i, q] + w10 * grids[j, i1, q]
+                  + w01 * grids[j1, i, q] + w11 * grids[j1, i1, q])
+    # A node is over data only if the cell it interpolates from has data at all four corners it leans on.
+    valid = inside
+    if valid:
+        if ((w00 > 0.0 and grids[j, i, nq - 1] < 0.5) or (w10 > 0.0 and grids[j, i1, nq - 1] < 0.5)
+                or (w01 > 0.0 and grids[j1, i, nq - 1] < 0.5) or (w11 > 0.0 and grids[j1, i1, nq - 1] < 0.5)):
+            valid = False
+    out[nq - 1] = 1.0 if valid else 0.0
+
+
+@kernel
+def sample_surface(grids, x0, y0, dx, dy, periodic_x, periodic_y, xs, ys, out):
+    """``sample_point`` for arrays of points; ``out`` has shape (n, 7)."""
+    for k in range(xs.shape[0]):
+        sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, xs[k], ys[k], out[k])
