@@ -55,6 +55,7 @@ class Numerics:
     dimension : 2 for flows on the plan (default); 1 for a flume along x (nodes on one line, 1-D kernel;
         volumes are then per unit width, m²), used by the 1-D reference cases.
     resort_interval : steps between permutations of the node rows into cell order (memory locality).
+    artificial_viscosity : α of the SPH artificial viscosity (``sph.pressure_acceleration``), >= 0.
     max_dt : upper bound of the time step (s).
     gravity : g (m/s²).
     """
@@ -64,6 +65,7 @@ class Numerics:
     max_smoothing_growth: float = 2.0
     dimension: int = 2
     resort_interval: int = 10
+    artificial_viscosity: float = 0.1
     max_dt: float = 1.0
     gravity: float = G
 
@@ -85,6 +87,8 @@ class Numerics:
         object.__setattr__(self, "smoothing", k)
         object.__setattr__(self, "max_smoothing_growth", grow)
         object.__setattr__(self, "resort_interval", int(self.resort_interval))
+        object.__setattr__(self, "artificial_viscosity",
+                           check_finite_positive("artificial_viscosity", self.artificial_viscosity, allow_zero=True))
         object.__setattr__(self, "max_dt", check_finite_positive("max_dt (s)", self.max_dt))
         object.__setattr__(self, "gravity", check_finite_positive("gravity (m/s2)", self.gravity))
 

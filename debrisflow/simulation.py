@@ -220,7 +220,7 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
             grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2], px, py,
             law, tan_phi, inv_xi, mu, tau_y, material.density, material.loading_density, numerics.gravity,
             numerics.cfl, numerics.smoothing, ell_min, ell_max, numerics.dimension,
-            numerics.resort_interval, numerics.max_dt,
+            numerics.resort_interval, numerics.max_dt, numerics.artificial_viscosity,
             output.maps, acc, output.arrival_threshold, stopping.at_rest, stopping.kinetic_energy_fraction,
             counters, cells)
         if code == stepper.NOT_FINITE:
@@ -295,7 +295,7 @@ def _snapshot_dataset(snaps, n_total):
     fields = {"x": (X, "m", "plan x position"), "y": (Y, "m", "plan y position"),
               "velocity_x": (VX, "m s-1", "plan x velocity"), "velocity_y": (VY, "m s-1", "plan y velocity"),
               "speed": (SPEED, "m s-1", "speed along the bed"), "flow_height": (H, "m", "bed-normal height"),
-              "volume": (VOL, "m3", "node volume")}
+              "volume": (VOL, "m3", "node volume"), "smoothing_length": (ELL, "m", "SPH smoothing length")}
     data = {k: np.full((times.size, n_total), np.nan) for k in fields}
     for k, (_, r) in enumerate(snaps):
         live = r[r[:, ALIVE] != 0.0]

@@ -109,9 +109,15 @@ def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, periodic_x, periodic_
 
 @parallel_kernel
 def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, periodic_x, periodic_y, period_x,
-                          period_y, dim):
+                          period_y, dim, g, alpha):
     """Plan acceleration (m/s²) from the depth-integrated pressure into ``nodes[:, AX:AY+1]``:
-    ``-Σ_J mJ (P_I/hv_I² + P_J/hv_J²) ∇I W_IJ``."""
+    ``-Σ_J mJ (P_I/hv_I² + P_J/hv_J² + Π_IJ) ∇I W_IJ``.
+
+    ``Π_IJ`` is Monaghan's artificial viscosity for approaching pairs, written for shallow water:
+    ``Π_IJ = -α c̄ μ_IJ / h̄``, ``μ_IJ = ℓ (v_IJ · r_IJ) / (r² + 0.01 ℓ²)`` (0 for receding pairs),
+    ``c = sqrt(g h)``. Without it the sharp corners of a release ring on without damping and, at fine
+    resolution, grow into node clumping; ``α`` of 0.05–0.1 removes that at an error cost the Ritter case shows.
+    It is symmetric in I and J, so momentum stays conserved."""
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             nodes[i, AX] = 0.0
@@ -121,6 +127,9 @@ def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, periodic_x,
         yi = nodes[i, Y]
         li = nodes[i, ELL]
         pi_ = nodes[i, PRES] / (nodes[i, HV] * nodes[i, HV])
+        vxi = nodes[i, VX]
+        vyi = nodes[i, VY]
+        ci = math.sqrt(g * nodes[i, H])
         c = cell_of[i]
         cx = c % ncx
         cy = c // ncx
@@ -151,7 +160,14 @@ def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, periodic_x,
                         continue
                     r = math.sqrt(r2)
                     hj = nodes[j, HV]
-                    f = nodes[j, VOL] * (pi_ + nodes[j, PRES] / (hj * hj)) * dw_cubic(r, ell, dim) / r
+                    visc = 0.0
+                    if alpha > 0.0:
+                        vr = (vxi - nodes[j, VX]) * rx + (vyi - nodes[j, VY]) * ry
+                        if vr < 0.0:
+                            mu = ell * vr / (r2 + 0.01 * ell * ell)
+                            cbar = 0.5 * (ci + math.sqrt(g * nodes[j, H]))
+                            visc = -alpha * cbar * mu / (0.5 * (nodes[i, HV] + hj))
+                    f = nodes[j, VOL] * (pi_ + nodes[j, PRES] / (hj * hj) + visc) * dw_cubic(r, ell, dim) / r
                     ax -= f * rx
                     ay -= f * ry
         nodes[i, AX] = ax

@@ -11,15 +11,20 @@ On a plane this gives the slope-aligned Savage–Hutter equations exactly: plan 
 downslope (``g sin θ`` along the bed) and pressure ``g cos θ ∂h/∂s`` along the bed. The basal normal stress uses
 the normal acceleration ``g_n = cos θ (g + κ)`` (curved beds load the base more, or less; clamped at 0).
 
-One step, from ``t`` to ``t + dt``:
+The pieces of a step:
 
 1. cell list of the live nodes (``neighbours``), and the running maxima of the maps at ``t`` (``maps``);
 2. heights by summation, bed-normal heights, pressures, and ``dt = C min ℓ / (sqrt(g h) + |v|)``;
 3. pressure accelerations;
 4. trial velocity from every force but the basal one, then the basal law implicitly on the speed along the bed
-   (``rheology.implicit_speed``: nodes stop exactly); positions by the new velocity (semi-implicit Euler);
+   (``rheology.implicit_speed``: nodes stop exactly);
 5. terrain at the new positions; a node off the terrain or over nodata is removed and its volume booked as
    ``volume_left``; smoothing lengths follow the node spacing, ``ℓ = κ sqrt(m / hv)``, within bounds.
+
+Time integration is kick-drift-kick (velocity Verlet): half a step of velocity update (4), a full step of
+positions at that velocity (5), forces at the new positions (1–3), the second half-step of velocity (4). It is
+second order and costs one force evaluation per step; the basal law acts implicitly in each half kick, so a node
+whose resistance exceeds what a half step can give it stays at rest, exactly.
 
 Every few steps the rows are permuted into cell order and the removed nodes dropped.
 """
@@ -48,16 +53,27 @@ C_VOLUME_LEFT, C_PEAK_KE, C_KE, C_MOVING, C_NODES_LEFT, C_PREV_KE = range(6)
 NCOUNTER = 6
 
 HV_FLOOR = 1e-9  # m: a node alone on the plan still has a finite height
+ELL_GROWTH = 1.05  # largest growth of a smoothing length in one evaluation
 
 
 @parallel_kernel
-def node_state(nodes, n, hv_new, g, cfl, dt_node):
-    """Take the summed heights; set bed-normal height and pressure; each node's stable step into ``dt_node``."""
+def node_state(nodes, n, hv_new, g, cfl, kappa, ell_min, ell_max, dim, dt_node):
+    """Take the summed heights; set bed-normal height, pressure and the smoothing length that goes with the new
+    height; each node's stable step into ``dt_node``.
+
+    ``ℓ = κ (m / hv)^(1/d)`` is set from the height just summed, so the forces of this evaluation use a
+    smoothing length consistent with the node spacing now (one step of lag between ℓ and hv drives a slow
+    grid-scale instability in expanding flows). It may grow by at most ``ELL_GROWTH`` per evaluation, which
+    the cell list's margin covers."""
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             dt_node[i] = np.inf
             continue
         hv = max(hv_new[i], HV_FLOOR)
+        spacing = nodes[i, VOL] / hv
+        ell = kappa * (math.sqrt(spacing) if dim == 2 else spacing)
+        ell = min(ell, ELL_GROWTH * nodes[i, ELL])
+        nodes[i, ELL] = min(max(ell, ell_min), ell_max)
         zx = nodes[i, ZX]
         zy = nodes[i, ZY]
         cos2 = 1.0 / (1.0 + zx * zx + zy * zy)
@@ -69,16 +85,10 @@ def node_state(nodes, n, hv_new, g, cfl, dt_node):
 
 
 @parallel_kernel
-def move_nodes(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density,
-               grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
-               kappa, ell_min, ell_max, dim, sample, lost, energy, moving, bad):
-    """Step 4 and 5 for every live node; per-node volume lost, kinetic energy (per density), moving flag and
-    non-finite flag go to ``lost``, ``energy``, ``moving``, ``bad`` for the caller to reduce."""
+def kick(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density):
+    """Velocity update over ``dt`` (a half step) with the pressure acceleration in ``AX, AY``, gravity on the
+    bed and, implicitly, the basal law (module docstring). Sets ``SPEED``."""
     for i in prange(n):
-        lost[i] = 0.0
-        energy[i] = 0.0
-        moving[i] = 0
-        bad[i] = 0
         if nodes[i, ALIVE] == 0.0:
             continue
         zx = nodes[i, ZX]
@@ -109,20 +119,32 @@ def move_nodes(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, d
         else:
             vx = 0.0
             vy = 0.0
-        x = nodes[i, X] + dt * vx
-        y = nodes[i, Y] + dt * vy
+        nodes[i, VX] = vx
+        nodes[i, VY] = vy
+        nodes[i, SPEED] = s
+
+
+@parallel_kernel
+def drift(nodes, n, dt, grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
+          sample, lost, bad):
+    """Positions over ``dt`` at the half-step velocity; terrain at the new positions; removal of the nodes that
+    left the terrain (their volume into ``lost``)."""
+    for i in prange(n):
+        lost[i] = 0.0
+        bad[i] = 0
+        if nodes[i, ALIVE] == 0.0:
+            continue
+        x = nodes[i, X] + dt * nodes[i, VX]
+        y = nodes[i, Y] + dt * nodes[i, VY]
         if periodic_x:
-            x = px0 + (x - px0) - period_x * math.floor((x - px0) / period_x)
+            x = x - period_x * math.floor((x - px0) / period_x)
         if periodic_y:
-            y = py0 + (y - py0) - period_y * math.floor((y - py0) / period_y)
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(s)):
+            y = y - period_y * math.floor((y - py0) / period_y)
+        if not (math.isfinite(x) and math.isfinite(y)):
             bad[i] = 1
             continue
         nodes[i, X] = x
         nodes[i, Y] = y
-        nodes[i, VX] = vx
-        nodes[i, VY] = vy
-        nodes[i, SPEED] = s
         sample_point(grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, x, y, sample[i])
         nodes[i, Z] = sample[i, 0]
         nodes[i, ZX] = sample[i, 1]
@@ -133,99 +155,113 @@ def move_nodes(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, d
         if sample[i, 6] < 0.5:
             nodes[i, ALIVE] = 0.0
             lost[i] = nodes[i, VOL]
-            continue
-        energy[i] = 0.5 * nodes[i, VOL] * s * s
-        if s > 0.0:
-            moving[i] = 1
-        spacing = nodes[i, VOL] / nodes[i, HV]
-        ell = kappa * (math.sqrt(spacing) if dim == 2 else spacing)
-        nodes[i, ELL] = min(max(ell, ell_min), ell_max)
+
+
+@kernel
+def evaluate(nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
+             dim, max_dt, alpha, cells, cell_of, order, hv_new, dt_node):
+    """Cell list, heights, pressures and pressure accelerations at the current positions.
+
+    Returns ``(dt, count, ox, oy, wx, wy, ncx, ncy, cells)``: the stable step, the live-node count and the cell
+    geometry (``cells`` rows: start, cursor, active flags; reallocated when the flow outgrows it)."""
+    lmax = 0.0
+    for i in range(n):
+        if nodes[i, ALIVE] != 0.0 and nodes[i, ELL] > lmax:
+            lmax = nodes[i, ELL]
+    # The margin lets every smoothing length grow by ELL_GROWTH in node_state and still find all its pairs.
+    ox, oy, wx, wy, ncx, ncy = cell_grid(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, 2.0 * ELL_GROWTH * lmax,
+                                         periodic_x, periodic_y, px0, py0, period_x, period_y)
+    ncell = ncx * ncy
+    if cells.shape[1] < ncell + 1:
+        cells = np.empty((3, 2 * ncell + 1), dtype=np.int64)
+    count = build_cells(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, ox, oy, wx, wy, ncx, ncy, cell_of,
+                        cells[0], cells[1], order)
+    dt = max_dt
+    if count == 0:
+        return dt, count, ox, oy, wx, wy, ncx, ncy, cells
+    sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, periodic_x, periodic_y, period_x, period_y,
+                dim, hv_new)
+    node_state(nodes, n, hv_new, g, cfl, kappa, ell_min, ell_max, dim, dt_node)
+    for i in range(n):
+        if dt_node[i] < dt:
+            dt = dt_node[i]
+    pressure_acceleration(nodes, n, order, cells[0], cell_of, ncx, ncy, periodic_x, periodic_y, period_x,
+                          period_y, dim, g, alpha)
+    return dt, count, ox, oy, wx, wy, ncx, ncy, cells
 
 
 @kernel
 def advance(nodes, n, t, t_stop, step, max_steps,
             grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
             law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density, g,
-            cfl, kappa, ell_min, ell_max, dim, resort_interval, max_dt,
+            cfl, kappa, ell_min, ell_max, dim, resort_interval, max_dt, alpha,
             do_maps, acc, arrival_threshold, stop_at_rest, ke_fraction,
             counters, cells):
     """Advance the live nodes ``nodes[:n]`` from ``t`` until ``t_stop``, a stopping criterion, or
-    ``max_steps`` steps. Returns ``(t, step, n, status, cells)``; ``cells`` is the integer work buffer of the
-    cell list (reallocated here when the flow outgrows it)."""
+    ``max_steps`` steps, by kick-drift-kick (velocity Verlet: second order, one force evaluation per step).
+    Returns ``(t, step, n, status, cells)``; ``cells`` is the integer work buffer of the cell list."""
     hv_new = np.empty(n)
     dt_node = np.empty(n)
     cell_of = np.empty(n, dtype=np.int64)
     order = np.empty(n, dtype=np.int64)
     sample = np.empty((n, 7))
     lost = np.empty(n)
-    energy = np.empty(n)
-    moving = np.empty(n, dtype=np.int64)
     bad = np.empty(n, dtype=np.int64)
     scratch = np.empty((n, NCOL))
     status = STEP_LIMIT
     taken = 0
+    # Forces at the current state (a chunk starts where the last one ended, so this repeats that evaluation).
+    dt, count, ox, oy, wx, wy, ncx, ncy, cells = evaluate(
+        nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
+        dim, max_dt, alpha, cells, cell_of, order, hv_new, dt_node)
+    if count == 0:
+        return t, step, n, ALL_LEFT, cells
+    if step == 0 and do_maps:
+        mark_active_cells(cell_of, n, nodes[:, ALIVE], ncx, ncy, periodic_x, periodic_y, cells[2])
+        accumulate(nodes, order, cells[0], cells[2], ncx, ncy, ox, oy, wx, wy, periodic_x, periodic_y,
+                   period_x, period_y, grids, gx0, gy0, gdx, gdy, density, t, arrival_threshold, False, dim,
+                   acc)
     while taken < max_steps:
         if t >= t_stop:
             status = REACHED_TIME
             break
-        # 1. cell list over the live nodes (the largest support sets the cell size)
-        lmax = 0.0
-        for i in range(n):
-            if nodes[i, ALIVE] != 0.0 and nodes[i, ELL] > lmax:
-                lmax = nodes[i, ELL]
-        ox, oy, wx, wy, ncx, ncy = cell_grid(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, 2.0 * lmax,
-                                             periodic_x, periodic_y, px0, py0, period_x, period_y)
-        ncell = ncx * ncy
-        if cells.shape[1] < ncell + 1:
-            cells = np.empty((3, 2 * ncell + 1), dtype=np.int64)
-        start = cells[0]
-        cursor = cells[1]
-        active = cells[2]
-        count = build_cells(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, ox, oy, wx, wy, ncx, ncy, cell_of,
-                            start, cursor, order)
-        if count == 0:
-            status = ALL_LEFT
-            break
-        live = count
-        if do_maps:
-            mark_active_cells(cell_of, n, nodes[:, ALIVE], ncx, ncy, periodic_x, periodic_y, active)
-            accumulate(nodes, order, start, active, ncx, ncy, ox, oy, wx, wy, periodic_x, periodic_y,
-                       period_x, period_y, grids, gx0, gy0, gdx, gdy, density, t, arrival_threshold, False,
-                       dim, acc)
-        # 2. heights, pressures, time step
-        sum_heights(nodes, n, order, start, cell_of, ncx, ncy, periodic_x, periodic_y, period_x, period_y,
-                    dim, hv_new)
-        node_state(nodes, n, hv_new, g, cfl, dt_node)
-        dt = max_dt
-        for i in range(n):
-            if dt_node[i] < dt:
-                dt = dt_node[i]
         last = False
         if t + dt >= t_stop:
             dt = t_stop - t
             last = True
-        # 3. pressure accelerations
-        pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, periodic_x, periodic_y, period_x,
-                              period_y, dim)
-        # 4.–5. move
-        move_nodes(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density,
-                   grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
-                   kappa, ell_min, ell_max, dim, sample, lost, energy, moving, bad)
+        live = count
+        kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density)
+        drift(nodes, n, dt, grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
+              sample, lost, bad)
         n_bad = 0
-        n_moving = 0
-        ke = 0.0
         vol_lost = 0.0
         n_left = 0
         for i in range(n):
             n_bad += bad[i]
-            n_moving += moving[i]
-            ke += energy[i]
             if lost[i] > 0.0:
                 vol_lost += lost[i]
                 n_left += 1
+        if n_bad > 0:
+            status = NOT_FINITE
+            break
+        dt_next, count, ox, oy, wx, wy, ncx, ncy, cells = evaluate(
+            nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
+            dim, max_dt, alpha, cells, cell_of, order, hv_new, dt_node)
+        kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density)
         t = t_stop if last else t + dt
+        dt = dt_next
         step += 1
         taken += 1
+        n_moving = 0
+        ke = 0.0
+        for i in range(n):
+            if nodes[i, ALIVE] != 0.0:
+                s = nodes[i, SPEED]
+                if not math.isfinite(s):
+                    n_bad += 1
+                if s > 0.0:
+                    n_moving += 1
+                ke += 0.5 * nodes[i, VOL] * s * s
         counters[C_VOLUME_LEFT] += vol_lost
         counters[C_NODES_LEFT] += n_left
         counters[C_PREV_KE] = counters[C_KE]
@@ -236,15 +272,19 @@ def advance(nodes, n, t, t_stop, step, max_steps,
         if n_bad > 0:
             status = NOT_FINITE
             break
-        if step % resort_interval == 0:
-            # compact: live nodes in cell order, removed ones dropped
-            count = build_cells(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, ox, oy, wx, wy, ncx, ncy,
-                                cell_of, start, cursor, order)
-            permute_rows(nodes, order, count, scratch)
-            n = count
-        if n_left == live:
+        if count == 0 or n_left == live:
             status = ALL_LEFT
             break
+        if do_maps:
+            mark_active_cells(cell_of, n, nodes[:, ALIVE], ncx, ncy, periodic_x, periodic_y, cells[2])
+            accumulate(nodes, order, cells[0], cells[2], ncx, ncy, ox, oy, wx, wy, periodic_x, periodic_y,
+                       period_x, period_y, grids, gx0, gy0, gdx, gdy, density, t, arrival_threshold, False,
+                       dim, acc)
+        if step % resort_interval == 0:
+            # Live nodes into cell order (the last cell list is current), removed ones dropped. The rows carry
+            # the evaluated heights and accelerations with them, so nothing needs recomputing.
+            permute_rows(nodes, order, count, scratch)
+            n = count
         if n_moving == 0 and stop_at_rest:
             status = AT_REST
             break

@@ -1,0 +1,468 @@
+"""Verification of the solver against analytical and published references: ``debrisflow verify``.
+
+Each case runs at three or more resolutions and reports, per resolution, its error next to its cost (nodes,
+steps, wall time). The tolerance of the issue applies at the finest resolution; the coarser rows show how the
+error falls (their ``passed`` says the error is not larger than the next coarser one's, give or take 10 %).
+The test suite runs each case at its cheapest resolution with the error asserted against ``coarse_tolerance``.
+
+The references are pure functions in :mod:`debrisflow.references`.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from . import references as ref
+from .config import Material, Numerics, Output, Stopping
+from .nodes import NodeSet
+from .rheology import Rheology
+from .simulation import fit_volumes, simulate
+from .sph import SPEED, VX, VY, X, X0, Y, Y0
+from .terrain import Terrain
+
+G = 9.81
+COLUMNS = ("case", "model", "resolution", "nodes", "steps", "wall_s", "metric", "error", "tolerance", "passed")
+
+
+@dataclass
+class Row:
+    case: str
+    model: str
+    resolution: str
+    nodes: int
+    steps: int
+    wall_s: float
+    metric: str
+    error: float
+    tolerance: str
+    passed: bool
+
+
+@dataclass
+class Measure:
+    """One metric of one run: its value, and the rule it must satisfy (``<= tol``, ``== 0``, ``> 0``)."""
+
+    metric: str
+    error: float
+    rule: str
+    tol: float
+    coarse_tol: float | None = None  # asserted by the test suite at the cheapest resolution
+
+    def holds(self, tol: float | None = None) -> bool:
+        tol = self.tol if tol is None else tol
+        if self.rule == "<=":
+            return bool(self.error <= tol)
+        if self.rule == "==":
+            return bool(self.error == tol)
+        if self.rule == ">":
+            return bool(self.error > tol)
+        raise ValueError(self.rule)
+
+    @property
+    def tolerance_text(self) -> str:
+        return f"{self.rule} {self.tol:g}"
+
+
+def _flume(length: float, x0: float, dx: float, slope_deg: float = 0.0) -> Terrain:
+    """A 1-D flume: three identical rows (the nodes run along the middle one, y = dx)."""
+    nx = int(round(length / dx)) + 1
+    x = x0 + dx * np.arange(nx)
+    z = -(x - x0) * math.tan(math.radians(slope_deg))
+    return Terrain(np.tile(z, (3, 1)), x0=x0, y0=0.0, dx=dx, dy=dx)
+
+
+def _line_nodes(x_lo: float, x_hi: float, dx: float, height, y: float, smoothing: float = 1.3) -> NodeSet:
+    """Nodes every ``dx`` along a flume. Volumes are divided by the kernel's lattice sum ``Σ_k W(k dx)`` dx
+    (1.0035 for the 1-D cubic spline at κ = 1.3), so that summation gives the prescribed height in the interior
+    (in 2-D the sum is 0.99995 and needs no correction)."""
+    from .sph import w_cubic
+
+    xs = np.arange(x_lo + 0.5 * dx, x_hi, dx)
+    h = np.broadcast_to(np.asarray(height(xs) if callable(height) else height, dtype=float), xs.shape).copy()
+    lattice = sum(w_cubic(abs(k) * dx, smoothing * dx, 1) for k in range(-4, 5)) * dx
+    return NodeSet(x=xs, y=np.full(xs.size, y), volume=h * dx / lattice, height=h)
+
+
+# ---------------------------------------------------------------------------------------------- cases
+def case_ritter(level: int):
+    """Ritter's dry-bed dam break, frictionless, h0 = 1 m, t = 3 s (1-D flume, 1-D kernel)."""
+    dx = (0.2, 0.1, 0.05, 0.025)[level]
+    h0, t_end = 1.0, 3.0
+    c0 = math.sqrt(G * h0)
+    # The reservoir is long enough (40 m) that its far end's rarefaction stays behind x = -2 c0 t.
+    terrain = _flume(140.0, -90.0, 0.1)
+    numerics = Numerics(dimension=1, max_smoothing_growth=200.0)
+    nodes = _line_nodes(-40.0, 0.0, dx, h0, terrain.dy)
+    material = Material(density=1000.0, rheology=Rheology(law="frictionless"))
+    res = simulate(terrain, nodes, material, end_time=t_end, numerics=numerics, output=Output(maps=False),
+                   stopping=Stopping(at_rest=False))
+    x = np.linspace(-2 * c0 * t_end, 3 * c0 * t_end, 8001)
+    h = res.field_at(x, np.full_like(x, terrain.dy))["height"]
+    exact = ref.ritter_height(x, t_end, h0=h0)
+    l1 = float(np.trapezoid(np.abs(h - exact), x) / (h0 * 3 * c0 * t_end))
+    front = float(x[h >= 0.01 * h0].max())
+    front_err = abs(front - ref.ritter_threshold_front(t_end, h0=h0)) / (2 * c0 * t_end)
+    return res, f"dx={dx} m", [
+        Measure("L1 height error / (h0 3 c0 t)", l1, "<=", 0.01, 0.015),
+        Measure("front (h >= 0.01 h0) error / (2 c0 t)", front_err, "<=", 0.02, 0.1),
+    ]
+
+
+def case_lake_at_rest(level: int):
+    """Still water (surface 1 m) over a doubly periodic bumpy bed, no friction, 20 s."""
+    spacing = (1.0, 0.5, 0.25)[level]
+    L, amp, eta, t_end = 20.0, 0.3, 1.0, 20.0
+    n = 80
+    d = L / n
+    xs = d * np.arange(n)
+    X_, Y_ = np.meshgrid(xs, xs)
+    z = amp * np.cos(2 * np.pi * X_ / L) * np.cos(2 * np.pi * Y_ / L)
+    terrain = Terrain(z, x0=0.0, y0=0.0, dx=d, dy=d, periodic=(True, True))
+    nodes = NodeSet.from_thickness(terrain, lambda x, y: eta - amp * np.cos(2 * np.pi * x / L)
+                                   * np.cos(2 * np.pi * y / L), spacing=spacing)
+    numerics = Numerics()
+    nodes = fit_volumes(terrain, nodes, numerics)
+    material = Material(density=1000.0, rheology=Rheology(law="frictionless"))
+    times = tuple(np.arange(0.5, t_end + 1e-9, 0.5))
+    res = simulate(terrain, nodes, material, end_time=t_end, numerics=numerics,
+                   output=Output(maps=False, snapshot_times=times), stopping=Stopping(at_rest=False))
+    snaps = res.snapshots
+    froude = (snaps["speed"] / np.sqrt(G * snaps["flow_height"])).max("node").values
+    half = froude.size // 2
+    growth = float(froude[half:].max() / max(froude[:half].max(), 1e-300))
+    return res, f"spacing={spacing} m", [
+        Measure("max speed / sqrt(g h) over 20 s", float(froude.max()), "<=", 1e-2, 1e-2),
+        Measure("growth: max Froude in 10-20 s / in 0-10 s", growth, "<=", 1.5, 1.5),
+    ]
+
+
+def case_bingham_arrest(level: int):
+    """Uniform Bingham layers on a 10° plane (periodic both ways): 0.10 m stays, 0.30 m flows."""
+    spacing = (0.5, 0.25, 0.125)[level]
+    theta, rho, tau_y, mu = 10.0, 2000.0, 500.0, 50.0
+    L = 6.0
+    n = 24
+    terrain = Terrain(np.zeros((n, n)), x0=0.0, y0=0.0, dx=L / n, dy=L / n, periodic=(True, True),
+                      background_slope=(-math.tan(math.radians(theta)), 0.0))
+    material = Material(density=rho, rheology=Rheology(law="bingham", yield_stress=tau_y, viscosity=mu))
+    measures = []
+    total_steps = 0
+    total_nodes = 0
+    res = None
+    for h in (0.10, 0.30):
+        nodes = NodeSet.from_thickness(terrain, lambda x, y, h=h: np.full_like(x, h), spacing=spacing)
+        res = simulate(terrain, nodes, material, end_time=10.0, output=Output(maps=False),
+                       stopping=Stopping(at_rest=False))
+        total_steps += res.steps
+        total_nodes += res.node_count
+        speed = float(res.final[:, SPEED].max() if h < 0.2 else res.final[:, SPEED].min())
+        if h < 0.2:
+            measures.append(Measure("h=0.10 m (< hc=0.1468 m): max speed after 10 s, m/s", speed, "==", 0.0, 0.0))
+        else:
+            measures.append(Measure("h=0.30 m (> hc): min speed after 10 s, m/s", speed, ">", 0.0, 0.0))
+    res.steps = total_steps
+    return res, f"spacing={spacing} m", measures, total_nodes
+
+
+def lock_deposit_height(x, *, lock_height, volume_per_side, yield_stress, density, g=G):
+    """Static deposit of a symmetric Bingham lock whose middle never yields (m): a plateau at the lock height,
+    and the yield profile ``h² = 2 k (x_f - |x|)``, ``k = τy/(ρ g)``, where that is lower. With
+    ``a = H0²/(2k)`` the plateau ends at ``x_f - a`` and the volume per side is ``H0 x_f - H0 a / 3``, so
+    ``x_f = V/H0 + a/3`` (valid while ``x_f >= a``). Returns ``(h, x_f)``."""
+    k = yield_stress / (density * g)
+    a = lock_height**2 / (2 * k)
+    xf = volume_per_side / lock_height + a / 3
+    if xf < a:
+        raise ValueError("the whole lock yields; use references.bingham_deposit_height")
+    h = ref.bingham_deposit_height(np.abs(np.asarray(x, dtype=float)), front=xf, yield_stress=yield_stress,
+                                   density=density, g=g)
+    return np.minimum(h, lock_height), xf
+
+
+def case_bingham_slump(level: int):
+    """A Bingham lock (ρ = 2000, τy = 500 Pa, μ = 50 Pa s), 0.3 m high and 4 m long, slumping on a horizontal
+    flume, against the static yield profile h² = 2 (τy/ρg)(x_f - |x|) over the part that yielded (the middle of
+    this lock never yields: 0.3 m is below its yield height). A taller lock flows fast enough for inertia to carry
+    it past the static profile (0.5 m high: 9 % thinner), which the static reference does not describe."""
+    dx = (0.04, 0.02, 0.01)[level]
+    rho, tau_y, mu = 2000.0, 500.0, 50.0
+    L0, H0 = 2.0, 0.3
+    terrain = _flume(12.0, -6.0, 0.02)
+    numerics = Numerics(dimension=1, max_smoothing_growth=50.0)
+    nodes = _line_nodes(-L0, L0, dx, H0, terrain.dy)
+    material = Material(density=rho, rheology=Rheology(law="bingham", yield_stress=tau_y, viscosity=mu))
+    res = simulate(terrain, nodes, material, end_time=60.0, numerics=numerics, output=Output(maps=False),
+                   stopping=Stopping(at_rest=True))
+    x = np.linspace(-4.0, 4.0, 1601)
+    exact, xf = lock_deposit_height(x, lock_height=H0, volume_per_side=res.volume["final"] / 2,
+                                    yield_stress=tau_y, density=rho)
+    h = res.field_at(x, np.full_like(x, terrain.dy))["height"]
+    part = (np.abs(x) < 0.9 * xf) & (exact < 0.999 * H0)
+    err = float(np.trapezoid(np.abs(h - exact) * part, x) / np.trapezoid(exact * part, x))
+    return res, f"dx={dx} m", [
+        Measure("deposit height L1 error / L1 of exact, yielded part, |x| < 0.9 x_f", err, "<=", 0.05, 0.02),
+        Measure("max speed at the end, m/s", float(res.final[:, SPEED].max()), "<=", 1e-2, 1e-2),
+    ]
+
+
+def _chute_terrain(spacing: float, slope_deg: float, ramp_length: float, flat_length: float, width: float,
+                   radius: float = 10.0) -> Terrain:
+    """A plane at ``slope_deg`` running into a flat plane through a circular arc of ``radius`` (m)."""
+    tan = math.tan(math.radians(slope_deg))
+    nx = int(round((ramp_length + flat_length) / spacing)) + 1
+    ny = int(round(width / spacing)) + 1
+    x = spacing * np.arange(nx)
+    # Elevation as the integral of a slope that goes from tan to 0 over the arc's plan length.
+    arc = radius * math.sin(math.radians(slope_deg))
+    s = np.where(x < ramp_length - arc, tan,
+                 np.where(x > ramp_length, 0.0, tan * (ramp_length - x) / arc))
+    z = -np.concatenate([[0.0], np.cumsum(0.5 * (s[1:] + s[:-1]) * spacing)])
+    z -= z[-1]
+    return Terrain(np.tile(z, (ny, 1)), x0=0.0, y0=-width / 2, dx=spacing, dy=spacing)
+
+
+def case_frictional_stop(level: int):
+    """A 1 m x 20 m x 20 m block on a 30° plane (φ = 20°) running out onto a flat plane: once it stops it stays
+    put (displacement over the next 100 s, speeds exactly zero)."""
+    spacing = (1.0, 0.7, 0.5)[level]
+    terrain = _chute_terrain(0.5, 30.0, 120.0, 200.0, 80.0)
+    cos30 = math.cos(math.radians(30.0))
+    x_lo, x_hi = 20.0, 20.0 + 20.0 * cos30
+    nodes = NodeSet.from_thickness(terrain, lambda x, y: np.where(np.abs(y) < 10.0, 1.0, 0.0), spacing=spacing,
+                                   bounds=(x_lo, x_hi, -10.0, 10.0))
+    material = Material(density=2000.0, rheology=Rheology(law="frictional", friction_angle=20.0))
+    first = simulate(terrain, nodes, material, end_time=300.0, output=Output(maps=False),
+                     stopping=Stopping(at_rest=True))
+    f = first.final
+    rest = NodeSet(x=f[:, X], y=f[:, Y], volume=f[:, 4], height=np.maximum(f[:, 6], 1e-6),
+                   vx=f[:, VX], vy=f[:, VY])
+    second = simulate(terrain, rest, material, end_time=100.0, output=Output(maps=False),
+                      stopping=Stopping(at_rest=False))
+    g = second.final
+    disp = float(np.max(np.hypot(g[:, X] - g[:, X0], g[:, Y] - g[:, Y0])))
+    speed = float(g[:, SPEED].max())
+    stopped = 1.0 if first.status == "all nodes at rest" else 0.0
+    first.steps += second.steps
+    runout = float(f[:, X].max())
+    return first, f"spacing={spacing} m", [
+        Measure(f"stopped (at rest at t={first.time:.1f} s, front at x={runout:.1f} m)", stopped, "==", 1.0, 1.0),
+        Measure("max displacement over the next 100 s, m", disp, "<=", 0.01, 0.01),
+        Measure("max speed over the next 100 s, m/s", speed, "==", 0.0, 0.0),
+    ]
+
+
+SH = dict(zeta_deg=35.0, delta_deg=25.0, Lx=80.0, Ly=80.0, H=4.0)
+
+
+def case_savage_hutter(level: int):
+    """Hutter et al. (1993) similarity solution: a parabolic cap released on a 35° plane, δ = 25°."""
+    spacing = (4.0, 2.83, 2.0)[level]
+    zeta = math.radians(SH["zeta_deg"])
+    cz = math.cos(zeta)
+    grid = 2.0
+    # Plan x = ξ cos ζ (ξ slope-aligned, from the cap's initial centre).
+    terrain = Terrain.inclined_plane(slope_deg=SH["zeta_deg"], length=420.0 * cz, width=320.0, spacing=grid,
+                                     x0=-130.0 * cz, y0=-160.0)
+    xi = np.arange(-80.0 + spacing / 2, 80.0, spacing)
+    XI, YY = np.meshgrid(xi, xi)
+    h = SH["H"] * (1 - (XI / SH["Lx"]) ** 2 - (YY / SH["Ly"]) ** 2)
+    keep = h > 0
+    # Volume = bed-normal height times the node's share of the bed (slope-aligned lattice cell).
+    nodes = NodeSet(x=XI[keep] * cz, y=YY[keep], volume=h[keep] * spacing**2, height=h[keep])
+    numerics = Numerics()
+    nodes = fit_volumes(terrain, nodes, numerics)
+    material = Material(density=2000.0, rheology=Rheology(law="frictional", friction_angle=SH["delta_deg"]))
+    res = simulate(terrain, nodes, material, end_time=10.0, numerics=numerics,
+                   output=Output(maps=False, snapshot_times=(5.0, 10.0)), stopping=Stopping(at_rest=False))
+    measures = []
+    for t in (5.0, 10.0):
+        snap = res.snapshots.sel(time=t)
+        rows = _rows_from_snapshot(snap)
+        gx, fy = ref.savage_hutter_shape(t, **SH)
+        xc = ref.savage_hutter_centre(t, **SH)
+        xs = np.linspace(xc - 1.1 * SH["Lx"] * gx, xc + 1.1 * SH["Lx"] * gx, 221)
+        ys = np.linspace(-1.1 * SH["Ly"] * fy, 1.1 * SH["Ly"] * fy, 221)
+        XS, YS = np.meshgrid(xs, ys)
+        from .simulation import interpolate
+
+        num = interpolate(rows, XS.ravel() * cz, YS.ravel(), terrain)["height"]
+        exact = ref.savage_hutter_height(XS.ravel(), YS.ravel(), t, **SH)
+        err = float(np.sqrt(np.sum((num - exact) ** 2) / np.sum(exact**2)))
+        measures.append(Measure(f"relative L2 error of h at t={t:g} s", err, "<=", 0.05, 0.08))
+    return res, f"spacing={spacing} m", measures
+
+
+def _rows_from_snapshot(snap):
+    from .sph import ALIVE, ELL, NCOL, VOL
+
+    ok = np.isfinite(snap["x"].values)
+    rows = np.zeros((int(ok.sum()), NCOL))
+    rows[:, X] = snap["x"].values[ok]
+    rows[:, Y] = snap["y"].values[ok]
+    rows[:, VOL] = snap["volume"].values[ok]
+    rows[:, SPEED] = snap["speed"].values[ok]
+    rows[:, ELL] = snap["smoothing_length"].values[ok]
+    rows[:, ALIVE] = 1.0
+    return rows
+
+
+SEED = {
+    "newtonian": ("viscosity", (10.0, 50.0, 100.0, 250.0), "Pa s"),
+    "bingham": ("yield_stress", (100.0, 500.0, 1000.0, 2000.0), "Pa"),
+    "frictional": ("friction_angle", (5.0, 10.0, 15.0, 20.0), "deg"),
+}
+
+
+def seed_chapter3_run(law: str, value: float, dx: float, end_time: float = 60.0):
+    """The seed's chapter-3 dam break: 10 m high, 10 m long (a symmetric 20 m lock stands for the back wall),
+    ρ = 1000 kg/m³, horizontal flume. Returns the result and the runout past the dam (m)."""
+    terrain = _flume(2400.0, -1200.0, 1.0)
+    numerics = Numerics(dimension=1, max_smoothing_growth=100.0)
+    nodes = _line_nodes(-10.0, 10.0, dx, 10.0, terrain.dy)
+    if law == "newtonian":
+        rh = Rheology(law="newtonian", viscosity=value)
+    elif law == "bingham":
+        rh = Rheology(law="bingham", yield_stress=value, viscosity=100.0)
+    else:
+        rh = Rheology(law="frictional", friction_angle=value)
+    res = simulate(terrain, nodes, Material(density=1000.0, rheology=rh), end_time=end_time,
+                   numerics=numerics, output=Output(maps=False), stopping=Stopping(at_rest=True))
+    return res, float(res.final[:, X].max() - 10.0)
+
+
+def case_seed_chapter3(level: int):
+    """Runout against time for Newtonian, Bingham (μ = 100 Pa s) and frictional flows (seed figs. 3.6–3.14)."""
+    dx = (0.5, 0.25, 0.125)[level]
+    measures = []
+    steps = 0
+    nodes = 0
+    last = None
+    for law, (param, values, unit) in SEED.items():
+        runouts = []
+        speeds = []
+        for v in values:
+            end = 60.0 if law == "newtonian" else 300.0
+            res, runout = seed_chapter3_run(law, v, dx, end)
+            steps += res.steps
+            nodes = res.node_count
+            runouts.append(runout)
+            speeds.append(float(res.final[:, SPEED].max()))
+            last = res
+        falls = sum(1 for a, b in zip(runouts, runouts[1:]) if not b < a)
+        desc = ", ".join(f"{v:g}{unit}:{r:.0f}m" for v, r in zip(values, runouts))
+        if law == "newtonian":
+            measures.append(Measure("newtonian: slowest flow's max speed at 60 s (never stops), m/s",
+                                    min(speeds), ">", 0.0, 0.0))
+        elif law == "bingham":
+            # A yield-stress deposit creeps towards its static profile; "stopped" is max speed < 1 cm/s.
+            measures.append(Measure("bingham: fastest flow's max speed at 300 s, m/s", max(speeds), "<=", 1e-2,
+                                    1e-2))
+        else:
+            measures.append(Measure("frictional: fastest flow's max speed at the end (exact stop), m/s",
+                                    max(speeds), "==", 0.0, 0.0))
+        measures.append(Measure(f"{law}: runout not falling as {param} rises [{desc}]", float(falls), "==", 0.0,
+                                0.0))
+    last.steps = steps
+    return last, f"dx={dx} m", measures, nodes
+
+
+CASES = {
+    "ritter": ("1P", case_ritter, 4),
+    "lake_at_rest": ("1P", case_lake_at_rest, 3),
+    "bingham_arrest": ("1P", case_bingham_arrest, 3),
+    "bingham_slump": ("1P", case_bingham_slump, 3),
+    "frictional_stop": ("1P", case_frictional_stop, 3),
+    "savage_hutter": ("1P", case_savage_hutter, 3),
+    "seed_chapter3": ("1P", case_seed_chapter3, 3),
+}
+
+
+def run_case(name: str, level: int) -> list[Row]:
+    """Run one case at one resolution level and return its rows (one per metric)."""
+    model, fn, _ = CASES[name]
+    t0 = time.perf_counter()
+    out = fn(level)
+    wall = time.perf_counter() - t0
+    res, resolution, measures = out[:3]
+    nodes = out[3] if len(out) > 3 else res.node_count
+    return [Row(name, model, resolution, int(nodes), int(res.steps), round(wall, 3), m.metric, m.error,
+                m.tolerance_text, m.holds()) for m in measures], measures
+
+
+def run_verification(*, quick: bool = False, cases=None, csv_path: str | None = "verification.csv",
+                     progress=print) -> list[Row]:
+    """Run every case (``quick``: the cheapest resolution only) and write the table to ``csv_path``."""
+    rows: list[Row] = []
+    for name in (cases or CASES):
+        _, _, nlevels = CASES[name]
+        levels = [0] if quick else list(range(nlevels))
+        previous = None
+        for level in levels:
+            case_rows, measures = run_case(name, level)
+            finest = level == levels[-1]
+            for k, (row, m) in enumerate(zip(case_rows, measures)):
+                if not finest:
+                    # Coarser rows: the error must not grow with resolution (10 % slack for noise).
+                    if m.rule == "<=":
+                        # falling with resolution, or already within the finest tolerance
+                        row.passed = (previous is None or m.error <= 1.1 * previous[k].error + 1e-12
+                                      or m.holds())
+                        row.tolerance = f"falls (finest {m.tolerance_text})"
+                    else:
+                        row.passed = m.holds()
+            previous = measures
+            rows.extend(case_rows)
+            if progress:
+                for row in case_rows:
+                    progress(_format_row(row))
+    if csv_path:
+        with open(csv_path, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=COLUMNS)
+            w.writeheader()
+            for row in rows:
+                w.writerow(asdict(row))
+    return rows
+
+
+def observed_orders(rows: list[Row]) -> dict[tuple[str, str], float]:
+    """Observed convergence order per (case, metric) from the two finest resolutions of a '<=' metric:
+    ``log(e_coarse/e_fine) / log(r_fine/r_coarse)`` with r the node spacing parsed from the resolution."""
+    out = {}
+    by = {}
+    for r in rows:
+        by.setdefault((r.case, r.metric.split(" [")[0]), []).append(r)
+    for key, rs in by.items():
+        if len(rs) < 2 or not all(math.isfinite(x.error) and x.error > 0 for x in rs[-2:]):
+            continue
+        try:
+            h1 = float(rs[-2].resolution.split("=")[1].split()[0])
+            h2 = float(rs[-1].resolution.split("=")[1].split()[0])
+        except (IndexError, ValueError):
+            continue
+        if h1 == h2:
+            continue
+        out[key] = math.log(rs[-2].error / rs[-1].error) / math.log(h1 / h2)
+    return out
+
+
+def _format_row(r: Row) -> str:
+    return (f"{r.case:16s} {r.model:4s} {r.resolution:16s} {r.nodes:7d} {r.steps:7d} {r.wall_s:8.2f}  "
+            f"{r.error:10.4g}  {'PASS' if r.passed else 'FAIL'}  {r.metric}  [{r.tolerance}]")
+
+
+def format_table(rows: list[Row]) -> str:
+    head = (f"{'case':16s} {'mod':4s} {'resolution':16s} {'nodes':>7s} {'steps':>7s} {'wall_s':>8s}  "
+            f"{'error':>10s}  pass  metric  [tolerance]")
+    lines = [head, "-" * len(head)] + [_format_row(r) for r in rows]
+    orders = observed_orders(rows)
+    if orders:
+        lines.append("")
+        lines.append("observed order (two finest resolutions):")
+        for (case, metric), p in orders.items():
+            lines.append(f"  {case:16s} {p:6.2f}  {metric}")
+    return "\n".join(lines)
