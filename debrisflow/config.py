@@ -49,7 +49,9 @@ class Numerics:
     """Numerical parameters (MODEL.md §8).
 
     cfl : Courant number C in ``dt = C min ℓ / (sqrt(g h) + |v|)``, 0 < C <= 0.5.
-    smoothing : κ in ``ℓ = κ sqrt(m / hv)`` (about 1.2–1.5 for the cubic spline: 20–30 neighbours).
+    smoothing : κ in ``ℓ = κ sqrt(m / hv)``. 1.2 (about 18 neighbours on a hexagonal lattice) is the default:
+        on the lattice a layer at rest starts from, the cubic spline is stable for κ ≈ 1.0–1.2 and 2.0 but not
+        for 1.3–1.8 (nodes at rest start to rearrange; measured on the lake-at-rest case).
     max_smoothing_growth : cap on ℓ as a multiple of the release's median ℓ (a thin, spread front keeps a
         bounded support, and the cell list stays tight), >= 1.
     dimension : 2 for flows on the plan (default); 1 for a flume along x (nodes on one line, 1-D kernel;
@@ -61,7 +63,7 @@ class Numerics:
     """
 
     cfl: float = 0.3
-    smoothing: float = 1.3
+    smoothing: float = 1.2
     max_smoothing_growth: float = 2.0
     dimension: int = 2
     resort_interval: int = 10

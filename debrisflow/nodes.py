@@ -87,23 +87,43 @@ class NodeSet:
         return float(self.volume.sum())
 
     @classmethod
-    def from_thickness(cls, terrain: Terrain, thickness, *, spacing: float, bounds=None) -> "NodeSet":
-        """Nodes on a square plan lattice of ``spacing`` (m) wherever the bed-normal ``thickness`` > 0.
+    def from_thickness(cls, terrain: Terrain, thickness, *, spacing: float, bounds=None,
+                       lattice: str = "hexagonal") -> "NodeSet":
+        """Nodes on a plan lattice of ``spacing`` (m) wherever the bed-normal ``thickness`` > 0.
 
         ``thickness`` is a callable ``f(x, y) -> h`` (m, arrays in, array out), or an array on the terrain grid
         (sampled at the nodes bilinearly). ``bounds`` = (xmin, xmax, ymin, ymax) limits the lattice (default:
-        the terrain extent). A node's volume is its vertical thickness times its plan cell,
-        ``m = h / cos θ · spacing²``.
+        the terrain extent). ``lattice`` is ``hexagonal`` (default: rows ``spacing √3/2`` apart, every other
+        row shifted by half a spacing — the arrangement SPH nodes settle into, so a layer at rest stays at rest;
+        on a square lattice nodes slowly rearrange and a lake at rest starts to stir) or ``square``. In a
+        periodic direction the lattice is stretched slightly to fit the period. A node's volume is its vertical
+        thickness times its plan cell, ``m = h / cos θ · cell area``.
         """
         spacing = check_finite_positive("spacing (node spacing, m)", spacing)
+        if lattice not in ("hexagonal", "square"):
+            raise InputError(f"lattice must be 'hexagonal' or 'square', got {lattice!r}")
         xmin, xmax, ymin, ymax = bounds if bounds is not None else terrain.extent
-        xs = np.arange(xmin + 0.5 * spacing, xmax, spacing)
-        ys = np.arange(ymin + 0.5 * spacing, ymax, spacing)
-        if xs.size == 0 or ys.size == 0:
+        hexagonal = lattice == "hexagonal"
+        row = spacing * (np.sqrt(3.0) / 2.0 if hexagonal else 1.0)
+        nx = int(np.floor((xmax - xmin) / spacing))
+        ny = int(np.floor((ymax - ymin) / row))
+        if bounds is None and terrain.periodic[0]:
+            nx = max(int(round((xmax - xmin) / spacing)), 1)
+        if bounds is None and terrain.periodic[1]:
+            ny = max(int(round((ymax - ymin) / row)), 2)
+            ny += ny % 2 if hexagonal else 0  # whole pairs of shifted rows across the period
+        if nx < 1 or ny < 1:
             raise InputError(f"spacing {spacing} m is larger than the seeding area {bounds}")
+        ddx = (xmax - xmin) / nx if (bounds is None and terrain.periodic[0]) else spacing
+        ddy = (ymax - ymin) / ny if (bounds is None and terrain.periodic[1]) else row
+        xs = xmin + ddx * (np.arange(nx) + 0.5)
+        ys = ymin + ddy * (np.arange(ny) + 0.5)
         X, Y = np.meshgrid(xs, ys)
+        if hexagonal:
+            X = X + 0.5 * ddx * (np.arange(ny)[:, None] % 2) - 0.25 * ddx
         X = X.ravel()
         Y = Y.ravel()
+        cell_area = ddx * ddy
         if callable(thickness):
             h = np.asarray(thickness(X, Y), dtype=np.float64).ravel()
         else:
@@ -124,5 +144,5 @@ class NodeSet:
         if not keep.any():
             raise InputError("no node has a positive thickness on the terrain: the release is empty or off the DTM")
         cos = 1.0 / np.sqrt(1.0 + s["dzdx"] ** 2 + s["dzdy"] ** 2)
-        vol = h / cos * spacing**2
+        vol = h / cos * cell_area
         return cls(x=X[keep], y=Y[keep], volume=vol[keep], height=h[keep])

@@ -35,7 +35,7 @@ class SimulationResult:
     final : the node rows at the end (``nodes`` layout, live nodes only).
     time, steps, status : end time (s), steps taken, why the run ended.
     volume : released, on the terrain at the end, and left the terrain (m³).
-    wall_time : seconds.
+    wall_time : seconds, the whole call; stepping_time : seconds inside the compiled time-step loop.
     attrs : the configuration and its hash.
     """
 
@@ -47,6 +47,7 @@ class SimulationResult:
     status: str
     volume: dict
     wall_time: float
+    stepping_time: float = 0.0
     attrs: dict = field(default_factory=dict)
     terrain: Terrain | None = None
     dimension: int = 2
@@ -175,10 +176,11 @@ def _summed(rows, terrain, numerics, px, py):
 
 def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: float,
              numerics: Numerics | None = None, output: Output | None = None,
-             stopping: Stopping | None = None, max_steps: int = 10_000_000) -> SimulationResult:
+             stopping: Stopping | None = None, max_steps: int = 50_000_000) -> SimulationResult:
     """Run the one-phase model (MODEL.md §3) from ``nodes`` on ``terrain`` until ``end_time`` (s) or a stopping
     criterion.
 
+    ``max_steps`` bounds the steps taken (the run then ends with status "step limit").
     Raises :class:`InputError` for invalid inputs before anything runs, :class:`SolverError` if the state turns
     non-finite (with the simulated time and the node position).
     """
@@ -213,16 +215,19 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         snaps.append((0.0, rows[:n].copy()))
         targets = targets[1:]
     last_print = 0.0
+    stepping = 0.0
     while True:
         t_stop = min(targets[0], end_time) if targets else end_time
+        t_chunk = time.perf_counter()
         t, step, n, code, cells = stepper.advance(
-            rows, n, t, t_stop, step, CHUNK_STEPS,
+            rows, n, t, t_stop, step, min(CHUNK_STEPS, max_steps - step),
             grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2], px, py,
             law, tan_phi, inv_xi, mu, tau_y, material.density, material.loading_density, numerics.gravity,
             numerics.cfl, numerics.smoothing, ell_min, ell_max, numerics.dimension,
             numerics.resort_interval, numerics.max_dt, numerics.artificial_viscosity,
             output.maps, acc, output.arrival_threshold, stopping.at_rest, stopping.kinetic_energy_fraction,
             counters, cells)
+        stepping += time.perf_counter() - t_chunk
         if code == stepper.NOT_FINITE:
             live = rows[:n]
             bad = ~np.all(np.isfinite(live[:, :4]), axis=1)
@@ -237,8 +242,8 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
                   f"   wall {last_print - t_wall:6.1f} s", end="", file=sys.stderr, flush=True)
         if code == stepper.STEP_LIMIT:
             if step >= max_steps:
-                raise SolverError(f"step limit {max_steps} reached at t = {t:.4g} s; the time step collapsed "
-                                  "(a node with a vanishing smoothing length?)")
+                status = code
+                break
             continue
         if code == stepper.REACHED_TIME and targets and t >= targets[0] and t < end_time:
             snaps.append((t, rows[:n].copy()))
@@ -284,7 +289,8 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     snapshots = _snapshot_dataset(snaps, nodes.count) if snaps else None
     return SimulationResult(maps=maps, snapshots=snapshots, final=final, time=t, steps=step,
                             status=stepper.STATUS_NAMES[status], volume=volume,
-                            wall_time=time.perf_counter() - t_wall, attrs=attrs, terrain=terrain,
+                            wall_time=time.perf_counter() - t_wall, stepping_time=stepping, attrs=attrs,
+                            terrain=terrain,
                             dimension=numerics.dimension)
 
 

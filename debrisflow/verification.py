@@ -78,8 +78,8 @@ def _flume(length: float, x0: float, dx: float, slope_deg: float = 0.0) -> Terra
 
 def _line_nodes(x_lo: float, x_hi: float, dx: float, height, y: float, smoothing: float = 1.3) -> NodeSet:
     """Nodes every ``dx`` along a flume. Volumes are divided by the kernel's lattice sum ``Σ_k W(k dx)`` dx
-    (1.0035 for the 1-D cubic spline at κ = 1.3), so that summation gives the prescribed height in the interior
-    (in 2-D the sum is 0.99995 and needs no correction)."""
+    (1.0035 for the 1-D cubic spline at κ = 1.3), so that summation gives the prescribed height in the interior.
+    The 1-D cases use κ = 1.3 (``FLUME``)."""
     from .sph import w_cubic
 
     xs = np.arange(x_lo + 0.5 * dx, x_hi, dx)
@@ -96,7 +96,7 @@ def case_ritter(level: int):
     c0 = math.sqrt(G * h0)
     # The reservoir is long enough (40 m) that its far end's rarefaction stays behind x = -2 c0 t.
     terrain = _flume(140.0, -90.0, 0.1)
-    numerics = Numerics(dimension=1, max_smoothing_growth=200.0)
+    numerics = Numerics(dimension=1, smoothing=1.3, max_smoothing_growth=200.0)
     nodes = _line_nodes(-40.0, 0.0, dx, h0, terrain.dy)
     material = Material(density=1000.0, rheology=Rheology(law="frictionless"))
     res = simulate(terrain, nodes, material, end_time=t_end, numerics=numerics, output=Output(maps=False),
@@ -193,7 +193,7 @@ def case_bingham_slump(level: int):
     rho, tau_y, mu = 2000.0, 500.0, 50.0
     L0, H0 = 2.0, 0.3
     terrain = _flume(12.0, -6.0, 0.02)
-    numerics = Numerics(dimension=1, max_smoothing_growth=50.0)
+    numerics = Numerics(dimension=1, smoothing=1.3, max_smoothing_growth=50.0)
     nodes = _line_nodes(-L0, L0, dx, H0, terrain.dy)
     material = Material(density=rho, rheology=Rheology(law="bingham", yield_stress=tau_y, viscosity=mu))
     res = simulate(terrain, nodes, material, end_time=60.0, numerics=numerics, output=Output(maps=False),
@@ -322,7 +322,7 @@ def seed_chapter3_run(law: str, value: float, dx: float, end_time: float = 60.0)
     """The seed's chapter-3 dam break: 10 m high, 10 m long (a symmetric 20 m lock stands for the back wall),
     ρ = 1000 kg/m³, horizontal flume. Returns the result and the runout past the dam (m)."""
     terrain = _flume(2400.0, -1200.0, 1.0)
-    numerics = Numerics(dimension=1, max_smoothing_growth=100.0)
+    numerics = Numerics(dimension=1, smoothing=1.3, max_smoothing_growth=100.0)
     nodes = _line_nodes(-10.0, 10.0, dx, 10.0, terrain.dy)
     if law == "newtonian":
         rh = Rheology(law="newtonian", viscosity=value)
