@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from ._jit import kernel, parallel_kernel, prange
+from .neighbours import far_from_cell
 from .sph import ALIVE, ELL, SPEED, VOL, X, Y, w_cubic, wrap
 
 # Layers of the running-maxima array, in order.
@@ -44,8 +45,9 @@ def new_accumulator(shape: tuple[int, int]) -> np.ndarray:
 
 
 @kernel
-def mark_active_cells(cell_of, n, alive, ncx, ncy, periodic_x, periodic_y, active):
-    """Flag the cells that hold a node, and the eight around each (their grid points may be in reach)."""
+def mark_active_cells(cell_of, n, alive, ncx, ncy, kc, periodic_x, periodic_y, active):
+    """Flag the cells that hold a node, and those within ``kc`` cells of one (their grid points may be in
+    reach)."""
     for c in range(ncx * ncy):
         active[c] = 0
     for i in range(n):
@@ -54,13 +56,13 @@ def mark_active_cells(cell_of, n, alive, ncx, ncy, periodic_x, periodic_y, activ
         c = cell_of[i]
         cx = c % ncx
         cy = c // ncx
-        for oy in range(-1, 2):
+        for oy in range(-kc, kc + 1):
             jy = cy + oy
             if periodic_y:
                 jy = (jy + ncy) % ncy
             elif jy < 0 or jy >= ncy:
                 continue
-            for ox in range(-1, 2):
+            for ox in range(-kc, kc + 1):
                 jx = cx + ox
                 if periodic_x:
                     jx = (jx + ncx) % ncx
@@ -70,12 +72,13 @@ def mark_active_cells(cell_of, n, alive, ncx, ncy, periodic_x, periodic_y, activ
 
 
 @parallel_kernel
-def accumulate(nodes, order, start, active, ncx, ncy, ox, oy, wx, wy, periodic_x, periodic_y, period_x,
-               period_y, grids, gx0, gy0, gdx, gdy, density, t, arrival_threshold, final, dim, acc):
+def accumulate(nodes, order, start, active, ncx, ncy, kc, ox, oy, wx, wy, reach, growth, periodic_x,
+               periodic_y, period_x, period_y, grids, gx0, gy0, gdx, gdy, density, t, arrival_threshold, final, dim, acc):
     """Update the running maxima in ``acc`` with the state at time ``t`` (or, with ``final``, write the
     current height into the deposit layer). ``grids`` are the terrain grids (slope for cos θ)."""
     gny = acc.shape[0]
     gnx = acc.shape[1]
+    filt = not (periodic_x or periodic_y)
     for c in prange(ncx * ncy):
         if active[c] == 0:
             continue
@@ -93,19 +96,24 @@ def accumulate(nodes, order, start, active, ncx, ncy, ox, oy, wx, wy, periodic_x
                 xc = gx0 + gi * gdx
                 hv = 0.0
                 ms = 0.0
-                for oyy in range(-1, 2):
+                for oyy in range(-kc, kc + 1):
                     jy = cy + oyy
                     if periodic_y:
                         jy = (jy + ncy) % ncy
                     elif jy < 0 or jy >= ncy:
                         continue
-                    for oxx in range(-1, 2):
+                    for oxx in range(-kc, kc + 1):
                         jx = cx + oxx
                         if periodic_x:
                             jx = (jx + ncx) % ncx
                         elif jx < 0 or jx >= ncx:
                             continue
                         cc = jy * ncx + jx
+                        if start[cc] == start[cc + 1]:
+                            continue
+                        # a node reaches 2 ℓ; reach holds growth ℓ with growth >= 1
+                        if filt and far_from_cell(xc, yc, jx, jy, ox, oy, wx, wy, 2.0 * reach[cc]):
+                            continue
                         for k in range(start[cc], start[cc + 1]):
                             j = order[k]
                             rx = wrap(xc - nodes[j, X], period_x, periodic_x)

@@ -1,8 +1,11 @@
 """Cell-list neighbour search (MODEL.md §8).
 
 Nodes are binned into square cells at least one kernel support (``2 ℓmax``) wide over the bounding box of the
-live nodes, by a counting sort: ``order[start[c]:start[c + 1]]`` are the nodes of cell ``c``. All neighbours of a
-node then lie in its own cell and the eight around it. The list is rebuilt every step (it costs one pass over the
+live nodes, by a counting sort: ``order[start[c]:start[c + 1]]`` are the nodes of cell ``c``. The cells are sized by the
+*mean* support, and a node looks ``k`` cells around its own, where ``k`` covers the largest support; a cell is
+skipped when even its nearest point lies beyond the node's reach (its own support plus the largest support in
+that cell, kept in ``reach``). So the few nodes with a wide support at a thin front do not make every node scan
+a wide neighbourhood. Periodic directions keep cells one largest support wide and ``k = 1``. The list is rebuilt every step (it costs one pass over the
 nodes); every few steps the node rows themselves are permuted into cell order (``permute_rows``) so that the
 neighbours of a node sit close in memory.
 
@@ -18,10 +21,11 @@ from ._jit import kernel
 
 
 @kernel
-def cell_grid(xs, ys, alive, n, support, periodic_x, periodic_y, px0, py0, period_x, period_y):
+def cell_grid(xs, ys, alive, n, support, margin, periodic_x, periodic_y, px0, py0, period_x, period_y):
     """Geometry of the cell grid: ``(ox, oy, wx, wy, ncx, ncy)`` — origin, cell widths, counts.
 
-    Non-periodic directions cover the live nodes' bounding box; periodic ones cover the period exactly.
+    Non-periodic directions cover the live nodes' bounding box plus ``margin`` empty cells on each side (grid
+    points just beyond the outermost nodes are in reach); periodic ones cover the period exactly.
     """
     xmin = np.inf
     xmax = -np.inf
@@ -49,17 +53,16 @@ def cell_grid(xs, ys, alive, n, support, periodic_x, periodic_y, px0, py0, perio
         ox = px0
         wx = period_x / ncx
     else:
-        # One empty cell of margin on each side: grid points just beyond the outermost nodes are in reach.
-        ncx = int(np.floor((xmax - xmin) / support)) + 3
-        ox = xmin - support
+        ncx = int(np.floor((xmax - xmin) / support)) + 1 + 2 * margin
+        ox = xmin - margin * support
         wx = support
     if periodic_y:
         ncy = max(int(np.floor(period_y / support)), 3)
         oy = py0
         wy = period_y / ncy
     else:
-        ncy = int(np.floor((ymax - ymin) / support)) + 3
-        oy = ymin - support
+        ncy = int(np.floor((ymax - ymin) / support)) + 1 + 2 * margin
+        oy = ymin - margin * support
         wy = support
     return ox, oy, wx, wy, ncx, ncy
 
@@ -99,6 +102,29 @@ def build_cells(xs, ys, alive, n, ox, oy, wx, wy, ncx, ncy, cell_of, start, curs
             order[cursor[c]] = i
             cursor[c] += 1
     return start[ncell]
+
+
+@kernel
+def cell_reach(cell_of, ells, alive, n, ncell, growth, reach):
+    """``reach[c]``: the largest ``growth * ℓ`` of the nodes in cell ``c`` (0 for an empty cell)."""
+    for c in range(ncell):
+        reach[c] = 0.0
+    for i in range(n):
+        if alive[i]:
+            r = growth * ells[i]
+            c = cell_of[i]
+            if r > reach[c]:
+                reach[c] = r
+
+
+@kernel
+def far_from_cell(x, y, cx, cy, ox, oy, wx, wy, dist):
+    """True if the point (x, y) is at least ``dist`` from every point of cell (cx, cy)."""
+    x0 = ox + cx * wx
+    y0 = oy + cy * wy
+    ddx = x0 - x if x < x0 else (x - x0 - wx if x > x0 + wx else 0.0)
+    ddy = y0 - y if y < y0 else (y - y0 - wy if y > y0 + wy else 0.0)
+    return ddx * ddx + ddy * ddy >= dist * dist
 
 
 @kernel

@@ -155,22 +155,17 @@ def fit_volumes(terrain: Terrain, nodes: NodeSet, numerics: Numerics | None = No
 
 
 def _summed(rows, terrain, numerics, px, py):
-    from .neighbours import build_cells, cell_grid
+    from .sph import sum_heights as _sum
 
     n = rows.shape[0]
-    support = 2.0 * rows[:, ELL].max()
-    ox, oy, wx, wy, ncx, ncy = cell_grid(rows[:, X], rows[:, Y], rows[:, ALIVE], n, support,
-                                         terrain.periodic[0], terrain.periodic[1],
-                                         terrain.extent[0], terrain.extent[2], px, py)
-    start = np.empty(ncx * ncy + 1, dtype=np.int64)
-    cursor = np.empty_like(start)
     cell_of = np.empty(n, dtype=np.int64)
     order = np.empty(n, dtype=np.int64)
-    build_cells(rows[:, X], rows[:, Y], rows[:, ALIVE], n, ox, oy, wx, wy, ncx, ncy, cell_of, start, cursor,
-                order)
+    count, ox, oy, wx, wy, ncx, ncy, k, cells, reach = stepper.build_cell_list(
+        rows, n, terrain.periodic[0], terrain.periodic[1], terrain.extent[0], terrain.extent[2], px, py,
+        numerics.dimension, np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), cell_of, order)
     out = np.empty(n)
-    sum_heights(rows, n, order, start, cell_of, ncx, ncy, terrain.periodic[0], terrain.periodic[1], px, py,
-                numerics.dimension, out)
+    _sum(rows, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, stepper.ELL_GROWTH,
+         terrain.periodic[0], terrain.periodic[1], px, py, numerics.dimension, out)
     return out
 
 
@@ -205,6 +200,7 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     law, tan_phi, inv_xi, mu, tau_y = material.rheology.kernel_args()
     counters = np.zeros(stepper.NCOUNTER)
     cells = np.zeros((3, 1024), dtype=np.int64)
+    reach = np.zeros(1024)
     n = rows.shape[0]
     t = 0.0
     step = 0
@@ -219,14 +215,14 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     while True:
         t_stop = min(targets[0], end_time) if targets else end_time
         t_chunk = time.perf_counter()
-        t, step, n, code, cells = stepper.advance(
+        t, step, n, code, cells, reach = stepper.advance(
             rows, n, t, t_stop, step, min(CHUNK_STEPS, max_steps - step),
             grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2], px, py,
             law, tan_phi, inv_xi, mu, tau_y, material.density, material.loading_density, numerics.gravity,
             numerics.cfl, numerics.smoothing, ell_min, ell_max, numerics.dimension,
             numerics.resort_interval, numerics.max_dt, numerics.artificial_viscosity,
             output.maps, acc, output.arrival_threshold, stopping.at_rest, stopping.kinetic_energy_fraction,
-            counters, cells)
+            counters, cells, reach)
         stepping += time.perf_counter() - t_chunk
         if code == stepper.NOT_FINITE:
             live = rows[:n]
@@ -258,12 +254,12 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         snaps.append((targets.pop(0), rows[:n].copy()))
     final = rows[:n][rows[:n, ALIVE] != 0.0].copy()
     if output.maps:
-        cells = stepper.final_maps(final, final.shape[0], grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2],
-                                   px, py, material.density, t, output.arrival_threshold, False,
-                                   numerics.dimension, acc, cells)
+        cells, reach = stepper.final_maps(final, final.shape[0], grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0],
+                                          ext[2], px, py, material.density, t, output.arrival_threshold, False,
+                                          numerics.dimension, acc, cells, reach)
         stepper.final_maps(final, final.shape[0], grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2],
                            px, py, material.density, t, output.arrival_threshold, True, numerics.dimension,
-                           acc, cells)
+                           acc, cells, reach)
     volume = {
         "released": released,
         "final": float(final[:, VOL].sum()),

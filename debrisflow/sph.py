@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 
 from ._jit import kernel, parallel_kernel, prange
+from .neighbours import far_from_cell
 
 SIGMA2D = 10.0 / (7.0 * math.pi)
 SIGMA1D = 2.0 / 3.0
@@ -67,8 +68,8 @@ def wrap(d, period, periodic):
 
 
 @parallel_kernel
-def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, periodic_x, periodic_y, period_x, period_y,
-                dim, out):
+def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, growth, periodic_x,
+                periodic_y, period_x, period_y, dim, out):
     """``out[I] = hv_I = Σ_J mJ W_IJ``: volume per plan area (m) by kernel summation (thesis 2.66)."""
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
@@ -81,19 +82,25 @@ def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, periodic_x, periodic_
         cx = c % ncx
         cy = c // ncx
         num = 0.0
-        for oy in range(-1, 2):
-            jy = cy + oy
+        filt = not (periodic_x or periodic_y)
+        own = growth * li
+        for dy_ in range(-kc, kc + 1):
+            jy = cy + dy_
             if periodic_y:
                 jy = (jy + ncy) % ncy
             elif jy < 0 or jy >= ncy:
                 continue
-            for ox in range(-1, 2):
-                jx = cx + ox
+            for dx_ in range(-kc, kc + 1):
+                jx = cx + dx_
                 if periodic_x:
                     jx = (jx + ncx) % ncx
                 elif jx < 0 or jx >= ncx:
                     continue
                 cc = jy * ncx + jx
+                if start[cc] == start[cc + 1]:
+                    continue
+                if filt and far_from_cell(xi, yi, jx, jy, ox, oy, wx, wy, own + reach[cc]):
+                    continue
                 for k in range(start[cc], start[cc + 1]):
                     j = order[k]
                     rx = wrap(xi - nodes[j, X], period_x, periodic_x)
@@ -108,8 +115,8 @@ def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, periodic_x, periodic_
 
 
 @parallel_kernel
-def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, periodic_x, periodic_y, period_x,
-                          period_y, dim, g, alpha):
+def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, growth,
+                          periodic_x, periodic_y, period_x, period_y, dim, g, alpha):
     """Plan acceleration (m/s²) from the depth-integrated pressure into ``nodes[:, AX:AY+1]``:
     ``-Σ_J mJ (P_I/hv_I² + P_J/hv_J² + Π_IJ) ∇I W_IJ``.
 
@@ -135,19 +142,25 @@ def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, periodic_x,
         cy = c // ncx
         ax = 0.0
         ay = 0.0
-        for oy in range(-1, 2):
-            jy = cy + oy
+        filt = not (periodic_x or periodic_y)
+        own = growth * li
+        for dy_ in range(-kc, kc + 1):
+            jy = cy + dy_
             if periodic_y:
                 jy = (jy + ncy) % ncy
             elif jy < 0 or jy >= ncy:
                 continue
-            for ox in range(-1, 2):
-                jx = cx + ox
+            for dx_ in range(-kc, kc + 1):
+                jx = cx + dx_
                 if periodic_x:
                     jx = (jx + ncx) % ncx
                 elif jx < 0 or jx >= ncx:
                     continue
                 cc = jy * ncx + jx
+                if start[cc] == start[cc + 1]:
+                    continue
+                if filt and far_from_cell(xi, yi, jx, jy, ox, oy, wx, wy, own + reach[cc]):
+                    continue
                 for k in range(start[cc], start[cc + 1]):
                     j = order[k]
                     if j == i:

@@ -37,7 +37,7 @@ import numpy as np
 
 from ._jit import kernel, parallel_kernel, prange
 from .maps import accumulate, mark_active_cells
-from .neighbours import build_cells, cell_grid, permute_rows
+from .neighbours import build_cells, cell_grid, cell_reach, permute_rows
 from .rheology import implicit_speed
 from .sph import (ALIVE, AX, AY, DPB, ELL, H, HV, NCOL, PRES, SPEED, VOL, VX, VY, X, Y, Z, ZX, ZXX, ZXY, ZY,
                   ZYY, pressure_acceleration, sum_heights, w_cubic)
@@ -158,36 +158,68 @@ def drift(nodes, n, dt, grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, 
 
 
 @kernel
-def evaluate(nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
-             dim, max_dt, alpha, cells, cell_of, order, hv_new, dt_node):
-    """Cell list, heights, pressures and pressure accelerations at the current positions.
+def build_cell_list(nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, dim, cells, reach,
+                    cell_of, order):
+    """Cell list of the live nodes: ``(count, ox, oy, wx, wy, ncx, ncy, k, cells, reach)``.
 
-    Returns ``(dt, count, ox, oy, wx, wy, ncx, ncy, cells)``: the stable step, the live-node count and the cell
-    geometry (``cells`` rows: start, cursor, active flags; reallocated when the flow outgrows it)."""
+    Cells are ``2 G ℓ_mean`` wide (``G = ELL_GROWTH``) and a node looks ``k = ceil(ℓ_max / ℓ_mean)`` cells
+    around its own; periodic and 1-D runs use cells ``2 G ℓ_max`` wide and ``k = 1`` (a flume's nodes are few,
+    and a wide neighbourhood in y would only cost empty cells). ``cells`` rows: start, cursor,
+    active flags; ``cells`` and ``reach`` are reallocated when the flow outgrows them."""
     lmax = 0.0
+    lsum = 0.0
+    live = 0
     for i in range(n):
-        if nodes[i, ALIVE] != 0.0 and nodes[i, ELL] > lmax:
-            lmax = nodes[i, ELL]
-    # The margin lets every smoothing length grow by ELL_GROWTH in node_state and still find all its pairs.
-    ox, oy, wx, wy, ncx, ncy = cell_grid(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, 2.0 * ELL_GROWTH * lmax,
+        if nodes[i, ALIVE] != 0.0:
+            live += 1
+            lsum += nodes[i, ELL]
+            if nodes[i, ELL] > lmax:
+                lmax = nodes[i, ELL]
+    if live == 0:
+        return 0, 0.0, 0.0, 1.0, 1.0, 1, 1, 1, cells, reach
+    lmean = lsum / live
+    if periodic_x or periodic_y or dim == 1:
+        width = 2.0 * ELL_GROWTH * lmax
+        k = 1
+    else:
+        width = 2.0 * ELL_GROWTH * lmean
+        k = int(math.ceil(lmax / lmean - 1e-12))
+        if k < 1:
+            k = 1
+    ox, oy, wx, wy, ncx, ncy = cell_grid(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, width, k,
                                          periodic_x, periodic_y, px0, py0, period_x, period_y)
     ncell = ncx * ncy
     if cells.shape[1] < ncell + 1:
         cells = np.empty((3, 2 * ncell + 1), dtype=np.int64)
+        reach = np.empty(2 * ncell + 1)
     count = build_cells(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, ox, oy, wx, wy, ncx, ncy, cell_of,
                         cells[0], cells[1], order)
+    cell_reach(cell_of, nodes[:, ELL], nodes[:, ALIVE], n, ncell, ELL_GROWTH, reach)
+    return count, ox, oy, wx, wy, ncx, ncy, k, cells, reach
+
+
+@kernel
+def evaluate(nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
+             dim, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node):
+    """Cell list, heights, pressures and pressure accelerations at the current positions.
+
+    Returns ``(dt, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach)``: the stable step, the live-node count and
+    the cell geometry."""
+    count, ox, oy, wx, wy, ncx, ncy, k, cells, reach = build_cell_list(
+        nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, dim, cells, reach, cell_of, order)
     dt = max_dt
     if count == 0:
-        return dt, count, ox, oy, wx, wy, ncx, ncy, cells
-    sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, periodic_x, periodic_y, period_x, period_y,
-                dim, hv_new)
+        return dt, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach
+    sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
+                periodic_x, periodic_y, period_x, period_y, dim, hv_new)
     node_state(nodes, n, hv_new, g, cfl, kappa, ell_min, ell_max, dim, dt_node)
     for i in range(n):
         if dt_node[i] < dt:
             dt = dt_node[i]
-    pressure_acceleration(nodes, n, order, cells[0], cell_of, ncx, ncy, periodic_x, periodic_y, period_x,
-                          period_y, dim, g, alpha)
-    return dt, count, ox, oy, wx, wy, ncx, ncy, cells
+    # node_state may have grown some ℓ (by at most ELL_GROWTH, which ``reach`` already allows for).
+    pressure_acceleration(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, 1.0,
+                          periodic_x, periodic_y, period_x, period_y, dim, g, alpha)
+    return dt, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach
 
 
 @kernel
@@ -196,10 +228,10 @@ def advance(nodes, n, t, t_stop, step, max_steps,
             law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density, g,
             cfl, kappa, ell_min, ell_max, dim, resort_interval, max_dt, alpha,
             do_maps, acc, arrival_threshold, stop_at_rest, ke_fraction,
-            counters, cells):
+            counters, cells, reach):
     """Advance the live nodes ``nodes[:n]`` from ``t`` until ``t_stop``, a stopping criterion, or
     ``max_steps`` steps, by kick-drift-kick (velocity Verlet: second order, one force evaluation per step).
-    Returns ``(t, step, n, status, cells)``; ``cells`` is the integer work buffer of the cell list."""
+    Returns ``(t, step, n, status, cells, reach)``; ``cells``, ``reach`` are the cell list's work buffers."""
     hv_new = np.empty(n)
     dt_node = np.empty(n)
     cell_of = np.empty(n, dtype=np.int64)
@@ -211,16 +243,16 @@ def advance(nodes, n, t, t_stop, step, max_steps,
     status = STEP_LIMIT
     taken = 0
     # Forces at the current state (a chunk starts where the last one ended, so this repeats that evaluation).
-    dt, count, ox, oy, wx, wy, ncx, ncy, cells = evaluate(
+    dt, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach = evaluate(
         nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
-        dim, max_dt, alpha, cells, cell_of, order, hv_new, dt_node)
+        dim, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node)
     if count == 0:
-        return t, step, n, ALL_LEFT, cells
+        return t, step, n, ALL_LEFT, cells, reach
     if step == 0 and do_maps:
-        mark_active_cells(cell_of, n, nodes[:, ALIVE], ncx, ncy, periodic_x, periodic_y, cells[2])
-        accumulate(nodes, order, cells[0], cells[2], ncx, ncy, ox, oy, wx, wy, periodic_x, periodic_y,
-                   period_x, period_y, grids, gx0, gy0, gdx, gdy, density, t, arrival_threshold, False, dim,
-                   acc)
+        mark_active_cells(cell_of, n, nodes[:, ALIVE], ncx, ncy, k, periodic_x, periodic_y, cells[2])
+        accumulate(nodes, order, cells[0], cells[2], ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
+                   periodic_x, periodic_y, period_x, period_y, grids, gx0, gy0, gdx, gdy, density, t,
+                   arrival_threshold, False, dim, acc)
     while taken < max_steps:
         if t >= t_stop:
             status = REACHED_TIME
@@ -244,9 +276,9 @@ def advance(nodes, n, t, t_stop, step, max_steps,
         if n_bad > 0:
             status = NOT_FINITE
             break
-        dt_next, count, ox, oy, wx, wy, ncx, ncy, cells = evaluate(
+        dt_next, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach = evaluate(
             nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
-            dim, max_dt, alpha, cells, cell_of, order, hv_new, dt_node)
+            dim, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node)
         kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density)
         t = t_stop if last else t + dt
         dt = dt_next
@@ -276,10 +308,10 @@ def advance(nodes, n, t, t_stop, step, max_steps,
             status = ALL_LEFT
             break
         if do_maps:
-            mark_active_cells(cell_of, n, nodes[:, ALIVE], ncx, ncy, periodic_x, periodic_y, cells[2])
-            accumulate(nodes, order, cells[0], cells[2], ncx, ncy, ox, oy, wx, wy, periodic_x, periodic_y,
-                       period_x, period_y, grids, gx0, gy0, gdx, gdy, density, t, arrival_threshold, False,
-                       dim, acc)
+            mark_active_cells(cell_of, n, nodes[:, ALIVE], ncx, ncy, k, periodic_x, periodic_y, cells[2])
+            accumulate(nodes, order, cells[0], cells[2], ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
+                       periodic_x, periodic_y, period_x, period_y, grids, gx0, gy0, gdx, gdy, density, t,
+                       arrival_threshold, False, dim, acc)
         if step % resort_interval == 0:
             # Live nodes into cell order (the last cell list is current), removed ones dropped. The rows carry
             # the evaluated heights and accelerations with them, so nothing needs recomputing.
@@ -292,32 +324,24 @@ def advance(nodes, n, t, t_stop, step, max_steps,
                 and ke < ke_fraction * counters[C_PEAK_KE]):
             status = ENERGY_DECAYED
             break
-    return t, step, n, status, cells
+    return t, step, n, status, cells, reach
 
 
 @kernel
 def final_maps(nodes, n, grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
-               density, t, arrival_threshold, final, dim, acc, cells):
+               density, t, arrival_threshold, final, dim, acc, cells, reach):
     """One map pass over the current state (``final``: write the deposit layer; else update the maxima)."""
     cell_of = np.empty(n, dtype=np.int64)
     order = np.empty(n, dtype=np.int64)
-    lmax = 0.0
-    for i in range(n):
-        if nodes[i, ALIVE] != 0.0 and nodes[i, ELL] > lmax:
-            lmax = nodes[i, ELL]
-    if lmax == 0.0:
-        return cells
-    ox, oy, wx, wy, ncx, ncy = cell_grid(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, 2.0 * lmax,
-                                         periodic_x, periodic_y, px0, py0, period_x, period_y)
-    ncell = ncx * ncy
-    if cells.shape[1] < ncell + 1:
-        cells = np.empty((3, 2 * ncell + 1), dtype=np.int64)
-    build_cells(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, ox, oy, wx, wy, ncx, ncy, cell_of, cells[0],
-                cells[1], order)
-    mark_active_cells(cell_of, n, nodes[:, ALIVE], ncx, ncy, periodic_x, periodic_y, cells[2])
-    accumulate(nodes, order, cells[0], cells[2], ncx, ncy, ox, oy, wx, wy, periodic_x, periodic_y, period_x,
-               period_y, grids, gx0, gy0, gdx, gdy, density, t, arrival_threshold, final, dim, acc)
-    return cells
+    count, ox, oy, wx, wy, ncx, ncy, k, cells, reach = build_cell_list(
+        nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, dim, cells, reach, cell_of, order)
+    if count == 0:
+        return cells, reach
+    mark_active_cells(cell_of, n, nodes[:, ALIVE], ncx, ncy, k, periodic_x, periodic_y, cells[2])
+    accumulate(nodes, order, cells[0], cells[2], ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH, periodic_x,
+               periodic_y, period_x, period_y, grids, gx0, gy0, gdx, gdy, density, t, arrival_threshold, final,
+               dim, acc)
+    return cells, reach
 
 
 @kernel
