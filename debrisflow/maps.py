@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from ._jit import kernel, parallel_kernel, prange
-from .neighbours import far_from_cell
+from .neighbours import cell_at, far_from_cell
 from .sph import ALIVE, ELL, SPEED, VOL, X, Y, w_cubic, wrap
 
 # Layers of the running-maxima array, in order.
@@ -57,18 +57,10 @@ def mark_active_cells(cell_of, n, alive, ncx, ncy, kc, periodic_x, periodic_y, a
         cx = c % ncx
         cy = c // ncx
         for oy in range(-kc, kc + 1):
-            jy = cy + oy
-            if periodic_y:
-                jy = (jy + ncy) % ncy
-            elif jy < 0 or jy >= ncy:
-                continue
             for ox in range(-kc, kc + 1):
-                jx = cx + ox
-                if periodic_x:
-                    jx = (jx + ncx) % ncx
-                elif jx < 0 or jx >= ncx:
-                    continue
-                active[jy * ncx + jx] = 1
+                cc = cell_at(cx, cy, ox, oy, ncx, ncy, periodic_x, periodic_y)
+                if cc >= 0:
+                    active[cc] = 1
 
 
 @parallel_kernel
@@ -97,22 +89,13 @@ def accumulate(nodes, order, start, active, ncx, ncy, kc, ox, oy, wx, wy, reach,
                 hv = 0.0
                 ms = 0.0
                 for oyy in range(-kc, kc + 1):
-                    jy = cy + oyy
-                    if periodic_y:
-                        jy = (jy + ncy) % ncy
-                    elif jy < 0 or jy >= ncy:
-                        continue
                     for oxx in range(-kc, kc + 1):
-                        jx = cx + oxx
-                        if periodic_x:
-                            jx = (jx + ncx) % ncx
-                        elif jx < 0 or jx >= ncx:
-                            continue
-                        cc = jy * ncx + jx
-                        if start[cc] == start[cc + 1]:
+                        cc = cell_at(cx, cy, oxx, oyy, ncx, ncy, periodic_x, periodic_y)
+                        if cc < 0 or start[cc] == start[cc + 1]:
                             continue
                         # a node reaches 2 ℓ; reach holds growth ℓ with growth >= 1
-                        if filt and far_from_cell(xc, yc, jx, jy, ox, oy, wx, wy, 2.0 * reach[cc]):
+                        if filt and far_from_cell(xc, yc, cc % ncx, cc // ncx, ox, oy, wx, wy,
+                                                  2.0 * reach[cc]):
                             continue
                         for k in range(start[cc], start[cc + 1]):
                             j = order[k]

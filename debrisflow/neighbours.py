@@ -118,6 +118,23 @@ def cell_reach(cell_of, ells, alive, n, ncell, growth, reach):
 
 
 @kernel
+def cell_at(cx, cy, ox, oy, ncx, ncy, periodic_x, periodic_y):
+    """Index of the cell offset by (ox, oy) from cell (cx, cy), wrapped in periodic directions; -1 when it
+    falls outside the grid."""
+    jx = cx + ox
+    jy = cy + oy
+    if periodic_x:
+        jx = (jx + ncx) % ncx
+    elif jx < 0 or jx >= ncx:
+        return -1
+    if periodic_y:
+        jy = (jy + ncy) % ncy
+    elif jy < 0 or jy >= ncy:
+        return -1
+    return jy * ncx + jx
+
+
+@kernel
 def far_from_cell(x, y, cx, cy, ox, oy, wx, wy, dist):
     """True if the point (x, y) is at least ``dist`` from every point of cell (cx, cy)."""
     x0 = ox + cx * wx

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 from ._jit import kernel, parallel_kernel, prange
-from .neighbours import far_from_cell
+from .neighbours import cell_at, far_from_cell
 
 SIGMA2D = 10.0 / (7.0 * math.pi)
 SIGMA1D = 2.0 / 3.0
@@ -85,21 +85,11 @@ def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, r
         filt = not (periodic_x or periodic_y)
         own = growth * li
         for dy_ in range(-kc, kc + 1):
-            jy = cy + dy_
-            if periodic_y:
-                jy = (jy + ncy) % ncy
-            elif jy < 0 or jy >= ncy:
-                continue
             for dx_ in range(-kc, kc + 1):
-                jx = cx + dx_
-                if periodic_x:
-                    jx = (jx + ncx) % ncx
-                elif jx < 0 or jx >= ncx:
+                cc = cell_at(cx, cy, dx_, dy_, ncx, ncy, periodic_x, periodic_y)
+                if cc < 0 or start[cc] == start[cc + 1]:
                     continue
-                cc = jy * ncx + jx
-                if start[cc] == start[cc + 1]:
-                    continue
-                if filt and far_from_cell(xi, yi, jx, jy, ox, oy, wx, wy, own + reach[cc]):
+                if filt and far_from_cell(xi, yi, cc % ncx, cc // ncx, ox, oy, wx, wy, own + reach[cc]):
                     continue
                 for k in range(start[cc], start[cc + 1]):
                     j = order[k]
@@ -145,21 +135,11 @@ def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy,
         filt = not (periodic_x or periodic_y)
         own = growth * li
         for dy_ in range(-kc, kc + 1):
-            jy = cy + dy_
-            if periodic_y:
-                jy = (jy + ncy) % ncy
-            elif jy < 0 or jy >= ncy:
-                continue
             for dx_ in range(-kc, kc + 1):
-                jx = cx + dx_
-                if periodic_x:
-                    jx = (jx + ncx) % ncx
-                elif jx < 0 or jx >= ncx:
+                cc = cell_at(cx, cy, dx_, dy_, ncx, ncy, periodic_x, periodic_y)
+                if cc < 0 or start[cc] == start[cc + 1]:
                     continue
-                cc = jy * ncx + jx
-                if start[cc] == start[cc + 1]:
-                    continue
-                if filt and far_from_cell(xi, yi, jx, jy, ox, oy, wx, wy, own + reach[cc]):
+                if filt and far_from_cell(xi, yi, cc % ncx, cc // ncx, ox, oy, wx, wy, own + reach[cc]):
                     continue
                 for k in range(start[cc], start[cc + 1]):
                     j = order[k]
