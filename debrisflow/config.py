@@ -9,7 +9,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field, fields, is_dataclass
 
 from .errors import InputError, check_finite_positive
 from .rheology import Rheology
@@ -154,4 +154,4 @@ def config_hash(*objs) -> str:
     return hashlib.sha256(blob).hexdigest()[:12]
 
 
-__all__ = ["Material", "Numerics", "Output", "Stopping", "to_dict", "config_hash", "asdict"]
+__all__ = ["Material", "Numerics", "Output", "Stopping", "to_dict", "config_hash"]

@@ -20,7 +20,7 @@ import numpy as np
 
 from ._jit import kernel, parallel_kernel, prange
 from .neighbours import cell_at, far_from_cell
-from .sph import ALIVE, ELL, SPEED, VOL, X, Y, w_cubic, wrap
+from .sph import ELL, SPEED, VOL, X, Y, w_cubic, wrap
 
 # Layers of the running-maxima array, in order.
 MAX_HEIGHT, MAX_SPEED, MAX_PRESSURE, ARRIVAL, FINAL_HEIGHT = range(5)

@@ -6,7 +6,6 @@ keep snapshots, print progress and check the state, so there is no Python work p
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -18,8 +17,7 @@ from .config import Material, Numerics, Output, Stopping, config_hash, to_dict
 from .errors import InputError, SolverError, check_finite_positive
 from .maps import new_accumulator, to_dataset
 from .nodes import NodeSet
-from .sph import (ALIVE, ELL, H, HV, ID, NCOL, SPEED, VOL, VX, VY, X, X0, Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY,
-                  sum_heights)
+from .sph import (ALIVE, ELL, H, HV, ID, NCOL, SPEED, VOL, VX, VY, X, X0, Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY)
 from .terrain import Terrain
 
 CHUNK_STEPS = 200
@@ -311,4 +309,4 @@ def _snapshot_dataset(snaps, n_total):
     )
 
 
-__all__ = ["simulate", "SimulationResult", "fit_volumes", "interpolate", "prepare_rows", "math"]
+__all__ = ["simulate", "SimulationResult", "fit_volumes", "interpolate", "prepare_rows"]
