@@ -54,6 +54,10 @@ class Numerics:
         for 1.3–1.8 (nodes at rest start to rearrange; measured on the lake-at-rest case).
     max_smoothing_growth : cap on ℓ as a multiple of the release's median ℓ (a thin, spread front keeps a
         bounded support, and the cell list stays tight), >= 1.
+    normalise_heights : heights by the summation normalised near edges (thesis 2.67, ``sph.sum_heights``
+        mode 2; MODEL.md §8), the default; ``False`` uses the plain sum and saves one neighbour pass (about a
+        fifth of a step). The verification cases give the same errors either way within a few tenths of a
+        per cent, the Ritter front is closer with normalisation.
     dimension : 2 for flows on the plan (default); 1 for a flume along x (nodes on one line, 1-D kernel;
         volumes are then per unit width, m²), used by the 1-D reference cases.
     resort_interval : steps between permutations of the node rows into cell order (memory locality).
@@ -66,6 +70,7 @@ class Numerics:
     smoothing: float = 1.2
     max_smoothing_growth: float = 2.0
     dimension: int = 2
+    normalise_heights: bool = True
     resort_interval: int = 10
     artificial_viscosity: float = 0.1
     max_dt: float = 1.0

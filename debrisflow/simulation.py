@@ -162,8 +162,14 @@ def _summed(rows, terrain, numerics, px, py):
         rows, n, terrain.periodic[0], terrain.periodic[1], terrain.extent[0], terrain.extent[2], px, py,
         numerics.dimension, np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), cell_of, order)
     out = np.empty(n)
-    _sum(rows, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, stepper.ELL_GROWTH,
-         terrain.periodic[0], terrain.periodic[1], px, py, numerics.dimension, out)
+    args = (rows, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, stepper.ELL_GROWTH,
+            terrain.periodic[0], terrain.periodic[1], px, py, numerics.dimension)
+    if numerics.normalise_heights:
+        density = np.empty(n)
+        _sum(*args, 1, out, density)
+        _sum(*args, 2, density, out)
+    else:
+        _sum(*args, 0, out, out)
     return out
 
 
@@ -217,7 +223,7 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
             rows, n, t, t_stop, step, min(CHUNK_STEPS, max_steps - step),
             grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2], px, py,
             law, tan_phi, inv_xi, mu, tau_y, material.density, material.loading_density, numerics.gravity,
-            numerics.cfl, numerics.smoothing, ell_min, ell_max, numerics.dimension,
+            numerics.cfl, numerics.smoothing, ell_min, ell_max, numerics.dimension, numerics.normalise_heights,
             numerics.resort_interval, numerics.max_dt, numerics.artificial_viscosity,
             output.maps, acc, output.arrival_threshold, stopping.at_rest, stopping.kinetic_energy_fraction,
             counters, cells, reach)

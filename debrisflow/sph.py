@@ -6,10 +6,12 @@ slope). Working with plan density keeps volume conservation exact (``Σ mI`` is 
 
 - Cubic-spline kernel, ``W(r, ℓ) = σ w(r/ℓ)``, ``σ = 10 / (7 π ℓ²)``, support ``2ℓ``; pairs use the mean
   smoothing length ``ℓ_IJ = (ℓI + ℓJ)/2`` so ``W_IJ = W_JI`` and ``∇I W_IJ = -∇J W_JI``.
-- Heights by plain summation (thesis 2.66): ``hv_I = Σ_J mJ W_IJ``. The normalised form of thesis 2.67,
-  ``Σ mJ WIJ / Σ (mJ/hJ) WIJ``, evaluated with the previous step's heights, has every uniform field as a fixed
-  point whatever the node spacing (a spreading layer would never thin), so it is not used; the plain sum
-  tapers to zero over one support at a free edge, which is what a wet/dry front needs.
+- Heights by summation (thesis 2.66): ``hv_I = Σ_J mJ W_IJ``, or normalised near edges (thesis 2.67,
+  ``Numerics.normalise_heights``): ``Σ mJ WIJ / Σ (mJ/hJ) WIJ``. Evaluated with the previous step's ``hJ``,
+  that form has every uniform field as a fixed point whatever the node spacing (a spreading layer would never
+  thin), so ``mJ/hJ`` — the node's plan area — is taken instead from the number density, ``1 / Σ_K W_JK``.
+  The normalised sum (the default) keeps the full height up to the last node; the plain sum tapers to zero
+  over one support at a free edge.
 - Pressure gradient, symmetric (thesis 2.72–2.73): ``-(1/hv_I) ∇P_I ≈ -Σ_J mJ (P_I/hv_I² + P_J/hv_J²) ∇I W_IJ``,
   where ``P = ½ g cos²θ hv²`` (so that ``(1/hv) ∇P = g cos θ ∇h`` on a plane: the bed-normal hydrostatic
   pressure of Savage–Hutter, MODEL.md §1). Each pair's contributions are equal and opposite: momentum is
@@ -69,8 +71,14 @@ def wrap(d, period, periodic):
 
 @parallel_kernel
 def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, growth, periodic_x,
-                periodic_y, period_x, period_y, dim, out):
-    """``out[I] = hv_I = Σ_J mJ W_IJ``: volume per plan area (m) by kernel summation (thesis 2.66)."""
+                periodic_y, period_x, period_y, dim, mode, density, out):
+    """Kernel sums over the neighbours, by ``mode``:
+
+    - 0: ``out[I] = hv_I = Σ_J mJ W_IJ``, volume per plan area (m) by summation (thesis 2.66);
+    - 1: ``out[I] = ν_I = Σ_J W_IJ``, the node number density (1/m²), whose inverse is the node's plan area;
+    - 2: ``out[I] = Σ_J mJ W_IJ / Σ_J W_IJ / ν_J``, the summation normalised near edges (thesis 2.67) with
+      ``mJ / hJ`` taken as the node's plan area ``1/ν_J`` from ``density`` (a mode-1 pass).
+    """
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             out[i] = 0.0
@@ -82,6 +90,7 @@ def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, r
         cx = c % ncx
         cy = c // ncx
         num = 0.0
+        den = 0.0
         filt = not (periodic_x or periodic_y)
         own = growth * li
         for dy_ in range(-kc, kc + 1):
@@ -100,8 +109,13 @@ def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, r
                     if r2 >= 4.0 * ell * ell:
                         continue
                     w = w_cubic(math.sqrt(r2), ell, dim)
-                    num += nodes[j, VOL] * w
-        out[i] = num
+                    if mode == 1:
+                        num += w
+                    else:
+                        num += nodes[j, VOL] * w
+                        if mode == 2:
+                            den += w / density[j]
+        out[i] = num / den if (mode == 2 and den > 0.0) else num
 
 
 @parallel_kernel

@@ -200,7 +200,7 @@ def build_cell_list(nodes, n, periodic_x, periodic_y, px0, py0, period_x, period
 
 @kernel
 def evaluate(nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
-             dim, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node):
+             dim, normalise, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node):
     """Cell list, heights, pressures and pressure accelerations at the current positions.
 
     Returns ``(dt, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach)``: the stable step, the live-node count and
@@ -210,8 +210,14 @@ def evaluate(nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, 
     dt = max_dt
     if count == 0:
         return dt, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach
-    sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
-                periodic_x, periodic_y, period_x, period_y, dim, hv_new)
+    if normalise:
+        sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
+                    periodic_x, periodic_y, period_x, period_y, dim, 1, hv_new, dt_node)
+        sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
+                    periodic_x, periodic_y, period_x, period_y, dim, 2, dt_node, hv_new)
+    else:
+        sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
+                    periodic_x, periodic_y, period_x, period_y, dim, 0, dt_node, hv_new)
     node_state(nodes, n, hv_new, g, cfl, kappa, ell_min, ell_max, dim, dt_node)
     for i in range(n):
         if dt_node[i] < dt:
@@ -226,7 +232,7 @@ def evaluate(nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, 
 def advance(nodes, n, t, t_stop, step, max_steps,
             grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
             law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density, g,
-            cfl, kappa, ell_min, ell_max, dim, resort_interval, max_dt, alpha,
+            cfl, kappa, ell_min, ell_max, dim, normalise, resort_interval, max_dt, alpha,
             do_maps, acc, arrival_threshold, stop_at_rest, ke_fraction,
             counters, cells, reach):
     """Advance the live nodes ``nodes[:n]`` from ``t`` until ``t_stop``, a stopping criterion, or
@@ -245,7 +251,7 @@ def advance(nodes, n, t, t_stop, step, max_steps,
     # Forces at the current state (a chunk starts where the last one ended, so this repeats that evaluation).
     dt, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach = evaluate(
         nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
-        dim, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node)
+        dim, normalise, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node)
     if count == 0:
         return t, step, n, ALL_LEFT, cells, reach
     if step == 0 and do_maps:
@@ -278,7 +284,7 @@ def advance(nodes, n, t, t_stop, step, max_steps,
             break
         dt_next, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach = evaluate(
             nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
-            dim, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node)
+            dim, normalise, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node)
         kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density)
         t = t_stop if last else t + dt
         dt = dt_next
