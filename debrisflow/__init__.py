@@ -6,7 +6,9 @@ The public API:
 - :class:`NodeSet` — the initial SPH nodes (seed them with ``NodeSet.from_thickness``);
 - :class:`Rheology`, :class:`Material` — the basal law and the material;
 - :class:`Numerics`, :class:`Output`, :class:`Stopping` — how to run and what to keep;
-- :func:`simulate` — run, returning a :class:`SimulationResult` with xarray maps and snapshots.
+- :func:`simulate` — run, returning a :class:`SimulationResult` with xarray maps and snapshots;
+- :class:`PorePressure` — the pore-pressure columns' configuration (the column kernels are in
+  ``porepressure``; the coupling to the flow, model levels 1P+pwp and 2P, comes next).
 
 See ``MODEL.md`` (shipped in the docs of the repository) for the equations each module implements.
 """
@@ -14,6 +16,7 @@ See ``MODEL.md`` (shipped in the docs of the repository) for the equations each 
 from .config import Material, Numerics, Output, Stopping
 from .errors import DebrisflowError, InputError, SolverError
 from .nodes import NodeSet
+from .porepressure import PorePressure
 from .rheology import Rheology
 from .simulation import SimulationResult, fit_volumes, simulate
 from .terrain import Terrain
@@ -22,5 +25,5 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Terrain", "NodeSet", "Rheology", "Material", "Numerics", "Output", "Stopping", "simulate",
-    "SimulationResult", "fit_volumes", "DebrisflowError", "InputError", "SolverError", "__version__",
+    "SimulationResult", "fit_volumes", "PorePressure", "DebrisflowError", "InputError", "SolverError", "__version__",
 ]

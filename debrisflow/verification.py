@@ -371,6 +371,66 @@ def case_seed_chapter3(level: int):
     return last, f"dx={dx} m", measures, nodes
 
 
+def _column_run(points, mult, targets, *, drained=False, h=2.0, cv=1e-3, scheme=None):
+    """A static pore-pressure column (MODEL.md §5): errors of the basal excess against Terzaghi at ``targets``
+    (Tv), with steps of ``mult`` times the explicit limit. Returns (errors, steps, column state)."""
+    from . import porepressure as pp
+
+    g, rho_w, rho_sub = G, 1000.0, 0.6 * 1650.0
+    scheme = pp.EXPONENTIAL if scheme is None else scheme
+    dp = np.zeros((1, points))
+    hh = np.full(1, h)
+    pp.initial_columns(dp, hh, rho_sub, g, 1.0)
+    arrays = dict(dhdt=np.zeros(1), cv=np.full(1, cv), rho_sub=np.full(1, rho_sub),
+                  drained=np.full(1, drained), hsat=hh.copy(), k=np.full(1, 1e-6), dndt=np.zeros(1))
+    base, mean, flux = np.zeros(1), np.zeros(1), np.zeros(1)
+    work = pp.column_work(1, points)
+    basis, eig = pp.column_operators(points)
+    dt = mult * float(pp.explicit_limit(h, cv, points))
+    t, steps, errors = 0.0, 0, []
+    dpb0 = rho_sub * g * h
+    for tv in targets:
+        t_end = tv * h * h / cv
+        while t < t_end * (1 - 1e-12):
+            step = min(dt, t_end - t)
+            pp.step_columns(dp, 1, hh, arrays["dhdt"], arrays["cv"], step, arrays["rho_sub"], g,
+                            arrays["drained"], rho_w, arrays["hsat"], arrays["k"], arrays["dndt"], base, mean,
+                            flux, work, basis, eig, scheme)
+            t += step
+            steps += 1
+        if drained:
+            zeta = np.linspace(0.0, 1.0, points)
+            errors.append(float(np.max(np.abs(dp[0] + rho_w * g * h * (1 - zeta))) / (rho_w * g * h)))
+        else:
+            errors.append(abs(base[0] / dpb0 - ref.terzaghi_basal_ratio(tv)))
+    return np.array(errors), steps, dp
+
+
+class _Cost:
+    def __init__(self, steps, nodes=1):
+        self.steps, self.node_count = steps, nodes
+
+
+def case_consolidation(level: int):
+    """Pore-pressure columns (MODEL.md §5): Terzaghi's static column at the explicit step and at 100x and 1000x
+    it (Tv >= 0.2), and a column over a screen (drained base) whose total pressure must vanish."""
+    points = (11, 20, 40)[level]
+    e1, s1, _ = _column_run(points, 1.0, [0.05, 0.1, 0.2, 0.5, 1.0])
+    e100, s100, dp100 = _column_run(points, 100.0, [0.2, 0.5, 1.0])
+    e1000, s1000, dp1000 = _column_run(points, 1000.0, [0.2, 0.5, 1.0])
+    ed, sd, _ = _column_run(points, 10.0, [1.0], drained=True)
+    wiggle = float(max(np.max(np.diff(dp100[0]), initial=-np.inf), np.max(np.diff(dp1000[0]), initial=-np.inf)))
+    return _Cost(s1 + s100 + s1000 + sd), f"points={points}", [
+        Measure("static column, dt = explicit limit: max |Δpb/Δpb0 - Terzaghi| over Tv 0.05-1", float(e1.max()),
+                "<=", 0.01, 0.01),
+        Measure("dt = 100x explicit: max error at Tv 0.2, 0.5, 1", float(e100.max()), "<=", 0.01, 0.01),
+        Measure("dt = 1000x explicit: max error at Tv 0.2, 0.5, 1", float(e1000.max()), "<=", 0.01, 0.01),
+        Measure("oscillation: largest rise of Δp along ζ at 100x/1000x (Pa; profile must fall)", max(wiggle, 0.0),
+                "==", 0.0, 0.0),
+        Measure("drained base: max |Δp + ρw g h (1-ζ)| / (ρw g h) at Tv = 1", float(ed.max()), "<=", 0.01, 0.01),
+    ]
+
+
 CASES = {
     "ritter": ("1P", case_ritter, 4),
     "lake_at_rest": ("1P", case_lake_at_rest, 3),
@@ -379,6 +439,7 @@ CASES = {
     "frictional_stop": ("1P", case_frictional_stop, 3),
     "savage_hutter": ("1P", case_savage_hutter, 3),
     "seed_chapter3": ("1P", case_seed_chapter3, 3),
+    "consolidation": ("pwp", case_consolidation, 3),
 }
 
 
@@ -442,6 +503,8 @@ def observed_orders(rows: list[Row]) -> dict[tuple[str, str], float]:
         try:
             h1 = float(rs[-2].resolution.split("=")[1].split()[0])
             h2 = float(rs[-1].resolution.split("=")[1].split()[0])
+            if rs[-1].resolution.startswith("points"):  # resolution given as a count, not a spacing
+                h1, h2 = 1.0 / h1, 1.0 / h2
         except (IndexError, ValueError):
             continue
         if h1 == h2:
