@@ -24,12 +24,17 @@ class Material:
     density : mixture density ρ (kg/m³), > 0.
     rheology : the basal law (:class:`Rheology`).
     basal_density : density that loads the base in the friction law, ρ_b (kg/m³): ρ for a dry flow (default),
-        the submerged density ``ρ'`` for a saturated, drained one (MODEL.md §4).
+        the submerged density ``ρ'`` for a saturated, drained one (MODEL.md §4). With pore pressure the base is
+        loaded by ``ρ' = ρ - ρw`` and this is not used.
+    porosity : fluid volume fraction n of a saturated mixture (0 < n < 1); needed with pore pressure.
+    fluid_density : pore-fluid density ρw (kg/m³).
     """
 
     density: float = 2000.0
     rheology: Rheology = field(default_factory=lambda: Rheology(law="frictional", friction_angle=20.0))
     basal_density: float | None = None
+    porosity: float | None = None
+    fluid_density: float = 1000.0
 
     def __post_init__(self):
         object.__setattr__(self, "density", check_finite_positive("density (kg/m3)", self.density))
@@ -38,6 +43,12 @@ class Material:
         if self.basal_density is not None:
             object.__setattr__(self, "basal_density",
                                check_finite_positive("basal_density (kg/m3)", self.basal_density))
+        object.__setattr__(self, "fluid_density", check_finite_positive("fluid_density (kg/m3)", self.fluid_density))
+        if self.porosity is not None:
+            n = check_finite_positive("porosity", self.porosity)
+            if n >= 1.0:
+                raise InputError(f"porosity must lie in (0, 1), got {n}")
+            object.__setattr__(self, "porosity", n)
 
     @property
     def loading_density(self) -> float:

@@ -17,7 +17,7 @@ from .config import Material, Numerics, Output, Stopping, config_hash, to_dict
 from .errors import InputError, SolverError, check_finite_positive
 from .maps import new_accumulator, to_dataset
 from .nodes import NodeSet
-from .sph import (ALIVE, ELL, H, HV, ID, NCOL, SPEED, VOL, VX, VY, X, X0, Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY)
+from .sph import (ALIVE, DPB, ELL, H, HV, ID, NCOL, SPEED, VOL, VX, VY, X, X0, Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY)
 from .terrain import Terrain
 
 CHUNK_STEPS = 200
@@ -175,11 +175,19 @@ def _summed(rows, terrain, numerics, px, py):
 
 def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: float,
              numerics: Numerics | None = None, output: Output | None = None,
-             stopping: Stopping | None = None, max_steps: int = 50_000_000) -> SimulationResult:
+             stopping: Stopping | None = None, max_steps: int = 50_000_000,
+             pore_pressure=None, screens: np.ndarray | None = None) -> SimulationResult:
     """Run the one-phase model (MODEL.md §3) from ``nodes`` on ``terrain`` until ``end_time`` (s) or a stopping
     criterion.
 
     ``max_steps`` bounds the steps taken (the run then ends with status "step limit").
+
+    With ``pore_pressure`` (a :class:`~debrisflow.porepressure.PorePressure`) the run is the ``1P+pwp`` model
+    (MODEL.md §2): every node carries a column of excess pore pressure (MODEL.md §5) whose basal value enters the
+    friction, ``σ'b = ρ' g h - Δpb`` with ``ρ' = ρ - ρw`` (MODEL.md §1, for a saturated mixture); the material
+    must give ``porosity``. ``screens`` is a boolean mask on the terrain grid: over it a column's base is
+    drained (MODEL.md §6), and the fluid that leaves is reported as ``volume["drained"]`` (the one-phase mixture
+    keeps its volume; dewatering is the two-phase model's).
     Raises :class:`InputError` for invalid inputs before anything runs, :class:`SolverError` if the state turns
     non-finite (with the simulated time and the node position).
     """
@@ -197,6 +205,45 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
 
     rows, ell_min, ell_max = prepare_rows(terrain, nodes, numerics)
     released = float(rows[:, VOL].sum())
+    pwp = pore_pressure is not None
+    loading_density = material.loading_density
+    rho_w = material.fluid_density
+    screen_grid = np.zeros((1, 1))
+    if pwp:
+        from .porepressure import PorePressure, column_operators, initial_columns
+
+        if not isinstance(pore_pressure, PorePressure):
+            raise InputError(f"pore_pressure must be a debrisflow.PorePressure, got {type(pore_pressure).__name__}")
+        if material.porosity is None:
+            raise InputError("the pore-pressure model needs Material(porosity=...) (fluid volume fraction, 0..1)")
+        n_por = material.porosity
+        rho_sub = material.density - rho_w  # (1-n)(ρs - ρw) for a saturated mixture of density ρ
+        if rho_sub <= 0:
+            raise InputError(f"density {material.density} kg/m3 must exceed fluid_density {rho_w} kg/m3 for a "
+                             "saturated mixture carrying pore pressure")
+        rho_s = (material.density - n_por * rho_w) / (1.0 - n_por)
+        loading_density = rho_sub
+        nz = pore_pressure.points
+        dp = np.zeros((rows.shape[0], nz))
+        initial_columns(dp, rows[:, H].copy(), rho_sub, numerics.gravity, pore_pressure.initial_ratio)
+        rows[:, DPB] = dp[:, 0]
+        col = np.empty((3, rows.shape[0]))
+        col[0] = float(pore_pressure.cv(n_por, rho_s, rho_w, numerics.gravity))
+        col[1] = float(pore_pressure.permeability_k(n_por, rho_s, rho_w, numerics.gravity))
+        col[2] = rho_sub
+        basis, eig = column_operators(nz)
+        scheme = pore_pressure.scheme_code
+        if screens is not None:
+            screen_grid = np.asarray(screens, dtype=np.float64)
+            if screen_grid.shape != terrain.shape:
+                raise InputError(f"screens mask shape {screen_grid.shape} differs from the terrain's {terrain.shape}")
+    else:
+        if screens is not None:
+            raise InputError("screens act through the pore pressure: give pore_pressure=PorePressure(...) too")
+        dp = np.zeros((1, 3))
+        col = np.zeros((3, 1))
+        basis, eig = column_operators_dummy()
+        scheme = 0
     grids, gx0, gy0, gdx, gdy, pxf, pyf = terrain.kernel_args()
     px, py = _periods(terrain)
     ext = terrain.extent
@@ -222,11 +269,12 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         t, step, n, code, cells, reach = stepper.advance(
             rows, n, t, t_stop, step, min(CHUNK_STEPS, max_steps - step),
             grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2], px, py,
-            law, tan_phi, inv_xi, mu, tau_y, material.density, material.loading_density, numerics.gravity,
+            law, tan_phi, inv_xi, mu, tau_y, material.density, loading_density, numerics.gravity,
             numerics.cfl, numerics.smoothing, ell_min, ell_max, numerics.dimension, numerics.normalise_heights,
             numerics.resort_interval, numerics.max_dt, numerics.artificial_viscosity,
             output.maps, acc, output.arrival_threshold, stopping.at_rest, stopping.kinetic_energy_fraction,
-            counters, cells, reach)
+            counters, cells, reach,
+            pwp, dp, col, screen_grid, rho_w, scheme, basis, eig)
         stepping += time.perf_counter() - t_chunk
         if code == stepper.NOT_FINITE:
             live = rows[:n]
@@ -270,8 +318,10 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         "left_terrain": float(counters[stepper.C_VOLUME_LEFT]),
         "nodes_left_terrain": int(counters[stepper.C_NODES_LEFT]),
     }
+    if pwp:
+        volume["drained"] = float(counters[stepper.C_DRAINED])
     attrs = {
-        "model": "1P",
+        "model": "1P+pwp" if pwp else "1P",
         "status": stepper.STATUS_NAMES[status],
         "config_hash": config_hash(material, numerics, output, stopping),
         "material": to_dict(material),
@@ -294,6 +344,13 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
                             dimension=numerics.dimension)
 
 
+def column_operators_dummy():
+    """Placeholder column operators for runs without pore pressure (never used by the kernels)."""
+    from .porepressure import column_operators
+
+    return column_operators(3)
+
+
 def _snapshot_dataset(snaps, n_total):
     import xarray as xr
 
@@ -301,7 +358,8 @@ def _snapshot_dataset(snaps, n_total):
     fields = {"x": (X, "m", "plan x position"), "y": (Y, "m", "plan y position"),
               "velocity_x": (VX, "m s-1", "plan x velocity"), "velocity_y": (VY, "m s-1", "plan y velocity"),
               "speed": (SPEED, "m s-1", "speed along the bed"), "flow_height": (H, "m", "bed-normal height"),
-              "volume": (VOL, "m3", "node volume"), "smoothing_length": (ELL, "m", "SPH smoothing length")}
+              "volume": (VOL, "m3", "node volume"), "smoothing_length": (ELL, "m", "SPH smoothing length"),
+              "basal_excess_pore_pressure": (DPB, "Pa", "basal excess pore pressure")}
     data = {k: np.full((times.size, n_total), np.nan) for k in fields}
     for k, (_, r) in enumerate(snaps):
         live = r[r[:, ALIVE] != 0.0]

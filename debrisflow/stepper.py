@@ -41,7 +41,8 @@ from .neighbours import build_cells, cell_grid, cell_reach, permute_rows
 from .rheology import implicit_speed
 from .sph import (ALIVE, AX, AY, DPB, ELL, H, HV, NCOL, PRES, SPEED, VOL, VX, VY, X, Y, Z, ZX, ZXX, ZXY, ZY,
                   ZYY, pressure_acceleration, sum_heights, w_cubic)
-from .terrain import sample_point
+from .porepressure import step_columns
+from .terrain import locate, sample_point
 
 # Status codes returned by ``advance``.
 REACHED_TIME, AT_REST, ENERGY_DECAYED, ALL_LEFT, STEP_LIMIT, NOT_FINITE = range(6)
@@ -49,8 +50,8 @@ STATUS_NAMES = ("reached end time", "all nodes at rest", "kinetic energy below t
                 "all nodes left the terrain", "step limit", "non-finite state")
 
 # Layout of the ``counters`` array shared between Python and the loop.
-C_VOLUME_LEFT, C_PEAK_KE, C_KE, C_MOVING, C_NODES_LEFT, C_PREV_KE = range(6)
-NCOUNTER = 6
+C_VOLUME_LEFT, C_PEAK_KE, C_KE, C_MOVING, C_NODES_LEFT, C_PREV_KE, C_DRAINED = range(7)
+NCOUNTER = 7
 
 HV_FLOOR = 1e-9  # m: a node alone on the plan still has a finite height
 ELL_GROWTH = 1.05  # largest growth of a smoothing length in one evaluation
@@ -229,12 +230,68 @@ def evaluate(nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, 
 
 
 @kernel
+def screen_state(x, y, screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y):
+    """True if the plan point lies in a screen cell of the terrain grid (the cell whose centre is nearest)."""
+    ny = screens.shape[0]
+    nx = screens.shape[1]
+    i, j, fx, fy, inside = locate(x, y, gx0, gy0, gdx, gdy, nx, ny, periodic_x, periodic_y)
+    if not inside:
+        return False
+    if fx >= 0.5:
+        i += 1
+    if fy >= 0.5:
+        j += 1
+    if i >= nx:
+        i -= nx
+    if j >= ny:
+        j -= ny
+    return screens[j, i] > 0.5
+
+
+@parallel_kernel
+def prepare_columns(nodes, n, dt, h_old, screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y, h_now, dhdt,
+                    drained):
+    """Per node: height now, its rate of change over the step, and the screen-boundary state (MODEL.md §6)."""
+    for i in prange(n):
+        h = nodes[i, H] if nodes[i, ALIVE] != 0.0 else 0.0
+        h_now[i] = h
+        dhdt[i] = (h - h_old[i]) / dt if dt > 0.0 else 0.0
+        drained[i] = screen_state(nodes[i, X], nodes[i, Y], screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y)
+
+
+@kernel
+def pore_pressure_step(nodes, n, dt, h_old, dp, col, screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y, g,
+                       rho_w, scheme, basis, eig, work, scratch, drained):
+    """Advance every node's column over the step just taken and set its basal excess ``DPB``.
+
+    ``col`` rows: cv, k, ρ' per node. ``scratch`` rows: h, dh/dt, hsat, dn/dt term, Δpb, Δp̄, flux;
+    ``drained`` receives each node's screen-boundary state.
+    Returns the fluid volume that left through screens over the step (m³; not removed from the one-phase
+    mixture — dewatering belongs to the two-phase model)."""
+    prepare_columns(nodes, n, dt, h_old, screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y, scratch[0],
+                    scratch[1], drained)
+    for i in range(n):
+        scratch[2, i] = scratch[0, i]
+        scratch[3, i] = 0.0
+    step_columns(dp, n, scratch[0], scratch[1], col[0], dt, col[2], g, drained, rho_w, scratch[2], col[1],
+                 scratch[3], scratch[4], scratch[5], scratch[6], work, basis, eig, scheme)
+    out = 0.0
+    for i in range(n):
+        if nodes[i, ALIVE] != 0.0:
+            nodes[i, DPB] = scratch[4, i]
+            if drained[i]:
+                out += scratch[6, i] * dt * nodes[i, VOL] / nodes[i, HV]
+    return out
+
+
+@kernel
 def advance(nodes, n, t, t_stop, step, max_steps,
             grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
             law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density, g,
             cfl, kappa, ell_min, ell_max, dim, normalise, resort_interval, max_dt, alpha,
             do_maps, acc, arrival_threshold, stop_at_rest, ke_fraction,
-            counters, cells, reach):
+            counters, cells, reach,
+            pwp, dp, col, screens, rho_w, scheme, basis, eig):
     """Advance the live nodes ``nodes[:n]`` from ``t`` until ``t_stop``, a stopping criterion, or
     ``max_steps`` steps, by kick-drift-kick (velocity Verlet: second order, one force evaluation per step).
     Returns ``(t, step, n, status, cells, reach)``; ``cells``, ``reach`` are the cell list's work buffers."""
@@ -246,6 +303,13 @@ def advance(nodes, n, t, t_stop, step, max_steps,
     lost = np.empty(n)
     bad = np.empty(n, dtype=np.int64)
     scratch = np.empty((n, NCOL))
+    h_old = np.empty(n)
+    nz = dp.shape[1]
+    col_scratch = np.zeros((8, n)) if pwp else np.zeros((8, 1))
+    col_work = np.empty((n, 2, nz)) if pwp else np.empty((1, 2, nz))
+    dp_scratch = np.empty((n, nz)) if pwp else np.empty((1, nz))
+    col_scratch_rows = np.empty((n, 3)) if pwp else np.empty((1, 3))
+    drained = np.zeros(n if pwp else 1, dtype=np.bool_)
     status = STEP_LIMIT
     taken = 0
     # Forces at the current state (a chunk starts where the last one ended, so this repeats that evaluation).
@@ -282,9 +346,16 @@ def advance(nodes, n, t, t_stop, step, max_steps,
         if n_bad > 0:
             status = NOT_FINITE
             break
+        if pwp:
+            for i in range(n):
+                h_old[i] = nodes[i, H]
         dt_next, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach = evaluate(
             nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
             dim, normalise, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node)
+        if pwp:
+            counters[C_DRAINED] += pore_pressure_step(nodes, n, dt, h_old, dp, col, screens, gx0, gy0, gdx, gdy,
+                                                      periodic_x, periodic_y, g, rho_w, scheme, basis, eig,
+                                                      col_work, col_scratch, drained)
         kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density)
         t = t_stop if last else t + dt
         dt = dt_next
@@ -321,6 +392,9 @@ def advance(nodes, n, t, t_stop, step, max_steps,
         if step % resort_interval == 0:
             # Live nodes into cell order (the last cell list is current), removed ones dropped. The rows carry
             # the evaluated heights and accelerations with them, so nothing needs recomputing.
+            if pwp:
+                permute_rows(dp, order, count, dp_scratch)
+                permute_rows(col.T, order, count, col_scratch_rows)
             permute_rows(nodes, order, count, scratch)
             n = count
         if n_moving == 0 and stop_at_rest:
