@@ -26,7 +26,11 @@ positions at that velocity (5), forces at the new positions (1–3), the second 
 second order and costs one force evaluation per step; the basal law acts implicitly in each half kick, so a node
 whose resistance exceeds what a half step can give it stays at rest, exactly.
 
-Every few steps the rows are permuted into cell order and the removed nodes dropped.
+With pore pressure (``1P+pwp``) each node's column (``porepressure``) is advanced after the forces of the step,
+with the height change the node saw over it and its screen-boundary state, and the basal excess it returns
+loads the next half kick's friction (``σ'b = ρ' g_n h - Δpb``).
+
+Every few steps the rows (and columns) are permuted into cell order and the removed nodes dropped.
 """
 
 from __future__ import annotations
