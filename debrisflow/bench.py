@@ -1,7 +1,8 @@
 """Throughput benchmark: ``debrisflow bench``.
 
 A square release, 2 m thick, spreading down a 30° plane (frictional, φ = 20°) with the hazard maps accumulated
-every step, at about 10⁴, 10⁵ and 10⁶ nodes. Prints a table and writes ``bench.csv`` with the columns
+every step, at about 10⁴, 10⁵ and 10⁶ nodes, for the one-phase model and for ``1P+pwp`` (an 11-point
+pore-pressure column per node). Prints a table and writes ``bench.csv`` with the columns
 ``model, nodes, steps, wall_s, node_steps_per_s, bytes_per_node, compile_s``.
 
 - ``wall_s`` times the stepping only (setup and compilation excluded: the kernels are warmed up first).
@@ -53,28 +54,55 @@ def bytes_per_node() -> int:
     return rows + work
 
 
+def bytes_per_column(points: int) -> int:
+    """Pore-pressure memory per node: the column, its modal work rows (2 x points), its copy for permutation,
+    the per-node coefficients and the step's per-node scratch (8 rows, plus the old height and flag)."""
+    return 8 * (points + 2 * points + points + 3 + 3 + 8 + 1) + 1
+
+
 def run_bench(sizes=(10_000, 100_000, 1_000_000), steps=(200, 60, 20), csv_path: str | None = "bench.csv",
-              progress=print) -> list[dict]:
-    material = Material(density=2000.0, rheology=Rheology(law="frictional", friction_angle=20.0))
+              progress=print, models=("1P", "1P+pwp")) -> list[dict]:
+    """Rows per model and size. ``1P+pwp`` carries an 11-point pore-pressure column per node (Ru = 0.5)."""
+    from .porepressure import PorePressure
+
     numerics = Numerics()
     out = Output(maps=True)
     stop = Stopping(at_rest=False)
-    t0 = time.perf_counter()
-    terrain, nodes = spreading_scene(400)
-    simulate(terrain, nodes, material, end_time=1e6, numerics=numerics, output=out, stopping=stop, max_steps=2)
-    compile_s = time.perf_counter() - t0
+    rows = []
+    for model in models:
+        pwp = model == "1P+pwp"
+        material = Material(density=2000.0, porosity=0.4 if pwp else None,
+                            rheology=Rheology(law="frictional", friction_angle=20.0))
+        pp = PorePressure(initial_ratio=0.5, consolidation_coefficient=1e-2, hydraulic_conductivity=1e-4) \
+            if pwp else None
+        t0 = time.perf_counter()
+        terrain, nodes = spreading_scene(400)
+        simulate(terrain, nodes, material, end_time=1e6, numerics=numerics, output=out, stopping=stop,
+                 max_steps=2, pore_pressure=pp)
+        compile_s = time.perf_counter() - t0
+        rows += _bench_model(model, material, pp, numerics, out, stop, sizes, steps, compile_s, progress)
+    if csv_path:
+        with open(csv_path, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
+            w.writeheader()
+            for r in rows:
+                w.writerow(r)
+    return rows
+
+
+def _bench_model(model, material, pp, numerics, out, stop, sizes, steps, compile_s, progress):
     rows = []
     for n, k in zip(sizes, steps):
         terrain, nodes = spreading_scene(n)
         rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        # a few steps first so the flow is moving and the wall time below is pure stepping
         res = simulate(terrain, nodes, material, end_time=1e6, numerics=numerics, output=out, stopping=stop,
-                       max_steps=k)
+                       max_steps=k, pore_pressure=pp)
         rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        per_node = bytes_per_node() + (0 if pp is None else bytes_per_column(pp.points))
         row = {
-            "model": "1P", "nodes": nodes.count, "steps": res.steps, "wall_s": round(res.stepping_time, 3),
+            "model": model, "nodes": nodes.count, "steps": res.steps, "wall_s": round(res.stepping_time, 3),
             "node_steps_per_s": round(nodes.count * res.steps / res.stepping_time),
-            "bytes_per_node": bytes_per_node(), "compile_s": round(compile_s, 2),
+            "bytes_per_node": per_node, "compile_s": round(compile_s, 2),
         }
         row["_rss_growth_per_node"] = (rss1 - rss0) * 1024 / nodes.count
         rows.append(row)
@@ -82,12 +110,6 @@ def run_bench(sizes=(10_000, 100_000, 1_000_000), steps=(200, 60, 20), csv_path:
             progress(f"{row['model']:6s} {row['nodes']:9d} {row['steps']:6d} {row['wall_s']:9.2f} "
                      f"{row['node_steps_per_s']:12.3e} {row['bytes_per_node']:7d}   (peak RSS growth "
                      f"{row['_rss_growth_per_node']:.0f} B/node)")
-    if csv_path:
-        with open(csv_path, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
-            w.writeheader()
-            for r in rows:
-                w.writerow(r)
     return rows
 
 

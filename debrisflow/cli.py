@@ -41,9 +41,15 @@ def _bench(args) -> int:
     rows = bench.run_bench(sizes=sizes, steps=steps, csv_path=args.csv, progress=print)
     print()
     print(bench.format_rows(rows))
-    if len(rows) >= 2:
-        per = [r["wall_s"] / (r["nodes"] * r["steps"]) for r in rows]
-        print(f"\ncost per node-step, largest / second largest: {per[-1] / per[-2]:.2f}")
+    cost = {(r["model"], r["nodes"]): r["wall_s"] / (r["nodes"] * r["steps"]) for r in rows}
+    for model in dict.fromkeys(r["model"] for r in rows):
+        sizes = sorted(n for m, n in cost if m == model)
+        if len(sizes) >= 2:
+            print(f"\n{model}: cost per node-step at {sizes[-1]} / at {sizes[-2]} nodes: "
+                  f"{cost[(model, sizes[-1])] / cost[(model, sizes[-2])]:.2f}")
+    for n in sorted({n for m, n in cost if m == "1P"}):
+        if ("1P+pwp", n) in cost:
+            print(f"1P+pwp / 1P cost per node-step at {n} nodes: {cost[('1P+pwp', n)] / cost[('1P', n)]:.2f}")
     print(f"import + first step (fresh interpreter, warm cache): {bench.first_step_time():.2f} s")
     print(f"table written to {args.csv}")
     return 0
