@@ -2,7 +2,8 @@
 
 At a grid point ``c`` the flow's vertical thickness is ``hv_c = Σ_J mJ W(|x_c - x_J|, ℓ_J)`` (the node's own
 smoothing length, so ``∫ hv dA = Σ mJ``: the maps hold the flow's volume), the bed-normal height is
-``h_c = hv_c cos θ_c`` and the speed the volume-weighted mean ``s_c = Σ mJ sJ WJ / Σ mJ WJ``. The impact
+``h_c = hv_c cos θ_c`` and the speed (and the basal excess pore pressure) the volume-weighted mean
+``s_c = Σ mJ sJ WJ / Σ mJ WJ``. The impact
 pressure is ``ρ s_c²``.
 
 Only grid points in or next to a cell that holds nodes are visited (no work on empty terrain). Each grid point
@@ -20,11 +21,11 @@ import numpy as np
 
 from ._jit import kernel, parallel_kernel, prange
 from .neighbours import cell_at, far_from_cell
-from .sph import ELL, SPEED, VOL, X, Y, w_cubic, wrap
+from .sph import DPB, ELL, SPEED, VOL, X, Y, w_cubic, wrap
 
 # Layers of the running-maxima array, in order.
-MAX_HEIGHT, MAX_SPEED, MAX_PRESSURE, ARRIVAL, FINAL_HEIGHT = range(5)
-NLAYER = 5
+MAX_HEIGHT, MAX_SPEED, MAX_PRESSURE, ARRIVAL, FINAL_HEIGHT, MAX_DPB = range(6)
+NLAYER = 6
 
 #: name -> (layer, units, long_name, scale from the solver's SI value to the stored unit)
 OUTPUTS = {
@@ -34,12 +35,16 @@ OUTPUTS = {
                             1e-3),
     "arrival_time": (ARRIVAL, "s", "first time the flow height exceeds the arrival threshold", 1.0),
     "deposit_height": (FINAL_HEIGHT, "m", "bed-normal flow height at the end of the run", 1.0),
+    "max_basal_excess_pore_pressure": (MAX_DPB, "kPa", "maximum over time of the basal excess pore pressure "
+                                       "(0 without pore pressure; negative values over drained screens are "
+                                       "not kept)", 1e-3),
 }
 
 
 def new_accumulator(shape: tuple[int, int]) -> np.ndarray:
     """Zeroed running maxima (ny, nx, NLAYER), arrival time initialised to +inf (not reached)."""
     acc = np.zeros(shape + (NLAYER,))
+    acc[..., MAX_DPB] = 0.0
     acc[..., ARRIVAL] = np.inf
     return acc
 
@@ -88,6 +93,7 @@ def accumulate(nodes, order, start, active, ncx, ncy, kc, ox, oy, wx, wy, reach,
                 xc = gx0 + gi * gdx
                 hv = 0.0
                 ms = 0.0
+                mp = 0.0
                 for oyy in range(-kc, kc + 1):
                     for oxx in range(-kc, kc + 1):
                         cc = cell_at(cx, cy, oxx, oyy, ncx, ncy, periodic_x, periodic_y)
@@ -108,6 +114,7 @@ def accumulate(nodes, order, start, active, ncx, ncy, kc, ox, oy, wx, wy, reach,
                             mw = nodes[j, VOL] * w_cubic(math.sqrt(r2), lj, dim)
                             hv += mw
                             ms += mw * nodes[j, SPEED]
+                            mp += mw * nodes[j, DPB]
                 if hv <= 0.0:
                     continue
                 zx = grids[gj, gi, 1]
@@ -117,6 +124,9 @@ def accumulate(nodes, order, start, active, ncx, ncy, kc, ox, oy, wx, wy, reach,
                     acc[gj, gi, FINAL_HEIGHT] = h
                     continue
                 s = ms / hv
+                dpb = mp / hv
+                if dpb > acc[gj, gi, MAX_DPB]:
+                    acc[gj, gi, MAX_DPB] = dpb
                 if h > acc[gj, gi, MAX_HEIGHT]:
                     acc[gj, gi, MAX_HEIGHT] = h
                 if s > acc[gj, gi, MAX_SPEED]:

@@ -15,7 +15,7 @@ import numpy as np
 from . import stepper
 from .config import Material, Numerics, Output, Stopping, config_hash, to_dict
 from .errors import InputError, SolverError, check_finite_positive
-from .maps import new_accumulator, to_dataset
+from .maps import NLAYER, new_accumulator, to_dataset
 from .nodes import NodeSet
 from .sph import (ALIVE, DPB, ELL, H, HV, ID, NCOL, SPEED, VOL, VX, VY, X, X0, Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY)
 from .terrain import Terrain
@@ -247,7 +247,7 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     grids, gx0, gy0, gdx, gdy, pxf, pyf = terrain.kernel_args()
     px, py = _periods(terrain)
     ext = terrain.extent
-    acc = new_accumulator(terrain.shape) if output.maps else np.zeros((1, 1, 5))
+    acc = new_accumulator(terrain.shape) if output.maps else np.zeros((1, 1, NLAYER))
     law, tan_phi, inv_xi, mu, tau_y = material.rheology.kernel_args()
     counters = np.zeros(stepper.NCOUNTER)
     cells = np.zeros((3, 1024), dtype=np.int64)

@@ -37,6 +37,10 @@ def test_pore_pressure_lengthens_runout_and_consolidation_shortens_it(scene):
     assert front["liq"] > front["fast"] > front["dry"]
     assert front["liq"] > 1.5 * front["dry"]
     assert all(r.status == "all nodes at rest" for r in (dry, liquefied, fast))
+    # the release starts at Ru = 1: Δpb = ρ' g h = (2000 - 1000) 9.81 * 2 m cos 30° ≈ 17 kPa
+    peak = float(liquefied.maps.max_basal_excess_pore_pressure.max())
+    assert 15.0 < peak < 20.0
+    assert liquefied.maps.max_basal_excess_pore_pressure.attrs["units"] == "kPa"
 
 
 def test_screen_drains_the_base_and_shortens_runout(scene):
