@@ -20,12 +20,6 @@ class SolverError(DebrisflowError, RuntimeError):
     """The time integration failed (non-finite values, runaway step count)."""
 
 
-def require(condition: bool, message: str) -> None:
-    """Raise :class:`InputError` with ``message`` unless ``condition`` holds."""
-    if not condition:
-        raise InputError(message)
-
-
 def check_finite_positive(name: str, value: float, *, allow_zero: bool = False, allow_inf: bool = False) -> float:
     """Return ``float(value)`` after checking it is a number, not NaN, and positive (or zero if allowed)."""
     try:

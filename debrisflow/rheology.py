@@ -111,8 +111,7 @@ def bingham_stress(speed, h, viscosity, yield_stress):
     if yield_stress <= 0.0:
         return 3.0 * viscosity * speed / h
     b = 3.0 * yield_stress + 6.0 * viscosity * speed / h
-    tau = b / 2.0 if b / 2.0 > yield_stress else yield_stress
-    tau = max(tau, yield_stress)
+    tau = max(b / 2.0, yield_stress)  # above the larger root: Newton then decreases onto it
     for _ in range(60):
         f = 2.0 * tau ** 3 - b * tau ** 2 + yield_stress ** 3
         df = 6.0 * tau ** 2 - 2.0 * b * tau

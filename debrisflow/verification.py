@@ -21,7 +21,7 @@ from . import references as ref
 from .config import Material, Numerics, Output, Stopping
 from .nodes import NodeSet
 from .rheology import Rheology
-from .simulation import fit_volumes, simulate
+from .simulation import fit_volumes, interpolate, simulate
 from .sph import SPEED, VX, VY, X, X0, Y, Y0
 from .terrain import Terrain
 
@@ -288,8 +288,6 @@ def case_savage_hutter(level: int):
         xs = np.linspace(xc - 1.1 * SH["Lx"] * gx, xc + 1.1 * SH["Lx"] * gx, 221)
         ys = np.linspace(-1.1 * SH["Ly"] * fy, 1.1 * SH["Ly"] * fy, 221)
         XS, YS = np.meshgrid(xs, ys)
-        from .simulation import interpolate
-
         num = interpolate(rows, XS.ravel() * cz, YS.ravel(), terrain)["height"]
         exact = ref.savage_hutter_height(XS.ravel(), YS.ravel(), t, **SH)
         err = float(np.sqrt(np.sum((num - exact) ** 2) / np.sum(exact**2)))
