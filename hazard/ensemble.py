@@ -1,0 +1,808 @@
+"""Screen-placement ensembles on Dask: run a base scene under every combination of candidate screens (and a
+no-screen baseline), optionally each under sampled uncertain parameters, and rank the placements.
+
+The pieces:
+
+- :func:`scenarios` lists what to run: every combination of up to ``max_screens`` candidates (plus the baseline,
+  no screen), times ``members`` samples of the uncertain parameters (:mod:`hazard.sampling`).
+- :func:`run_ensemble` runs them on a Dask cluster (a ``LocalCluster`` by default, or a scheduler address, or a
+  ``distributed.Client`` — one code path), writing each scenario to the store as it finishes:
+  ``OUT/scenarios/<file>.nc`` (its hazard maps, metrics in the attributes) and ``OUT/index.json`` (one record per
+  scenario: status, error, metrics, hashes). An interrupted run resumes: a scenario whose key and scenario hash are
+  in the index with status ``ok`` and whose file exists is not run again. A scenario that fails (a solver error,
+  a bad polygon) is recorded with its error; the others finish.
+- The result (:class:`EnsembleResult`): an ``xarray.Dataset`` with a ``scenario`` dimension holding the metrics,
+  the ranking of placements (:func:`rank`, printed as the thesis's Table 5.2 by :func:`format_table`), full
+  hazard maps of the baseline and the best few, and for uncertain ensembles the probability-of-exceedance maps
+  per placement (:mod:`hazard.probability`).
+
+Metrics per scenario (all lower is better, so every objective is minimised):
+
+========================  =====  ===============================================================
+``volume_passed``         m³     volume passed through the checkpoint line (its discharge integral)
+``passed_ratio``          1      that volume over the released volume
+``checkpoint_peak_speed`` m/s    peak speed at the checkpoint line
+``runout``                m      runout along the scene's path line
+``pressure_area``         m²     map area where ``max_impact_pressure`` exceeds ``pressure_threshold`` (kPa)
+``max_flow_height``       m      the map's maximum
+``max_impact_pressure``   kPa    the map's maximum
+``released_volume``       m³     volume released
+``wall_time``             s      the scenario's run time on its worker
+========================  =====  ===============================================================
+
+The scene is duck-typed on :class:`hazard.Scene`: ``scene.replace(screens=..., **parameters)`` gives the scenario's
+scene, ``scene.hash()`` its hash; the runner (default :func:`hazard.run_scene`) returns an object with ``.maps``
+(an ``xarray.Dataset`` on the DTM grid) and ``.summary`` (a dict with ``checkpoints``, ``runout_m``, ``volume``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import itertools
+import json
+import math
+import os
+import re
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Callable, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+
+from . import placements as _placements
+from . import probability as _probability
+from .errors import HazardInputError
+from .sampling import check_distributions, parse_distribution, sample_member
+
+BASELINE = "none"
+
+#: The metrics of a scenario: name → (units, long_name). One table; the Dataset and the store follow it.
+METRICS = {
+    "volume_passed": ("m3", "volume passed through the checkpoint line"),
+    "passed_ratio": ("1", "volume passed through the checkpoint over the released volume"),
+    "checkpoint_peak_speed": ("m s-1", "peak speed at the checkpoint line"),
+    "runout": ("m", "runout along the path line"),
+    "pressure_area": ("m2", "area where max_impact_pressure exceeds the pressure threshold"),
+    "max_flow_height": ("m", "maximum of the max_flow_height map"),
+    "max_impact_pressure": ("kPa", "maximum of the max_impact_pressure map"),
+    "released_volume": ("m3", "volume released"),
+    "wall_time": ("s", "run time of the scenario on its worker"),
+}
+OBJECTIVES = ("volume_passed", "passed_ratio", "checkpoint_peak_speed", "runout", "pressure_area")
+INDEX_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One run of an ensemble: a combination of candidate screens under one member's parameters.
+
+    ``screens`` are candidate names (empty for the baseline); ``member`` the member index; ``parameters`` the
+    sampled values (their own units) that override the base scene's.
+    """
+
+    screens: tuple[str, ...]
+    member: int = 0
+    parameters: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def combination(self) -> str:
+        """The screens as one string, ``"none"`` for the baseline, else names joined by ``+``."""
+        return "+".join(self.screens) if self.screens else BASELINE
+
+    @property
+    def key(self) -> str:
+        """Unique key in an ensemble: ``"<combination>#m<member>"``."""
+        return f"{self.combination}#m{self.member:03d}"
+
+
+def scenarios(candidate_names: Sequence[str], *, max_screens: int = 1, members: int = 1,
+              parameters: Mapping[str, tuple] | None = None, seed: int = 0,
+              baseline: bool = True) -> list[Scenario]:
+    """The scenarios of an ensemble, baseline first, then combinations by size in candidate order, each × members.
+
+    Without uncertain ``parameters`` there is one member per combination (``members`` must then be 1).
+    """
+    parameters = check_distributions(parameters or {})
+    if members < 1:
+        raise HazardInputError("ensemble", "members", f"must be >= 1, got {members}", "give a positive count")
+    if members > 1 and not parameters:
+        raise HazardInputError("ensemble", "members", f"{members} members but no uncertain parameters",
+                               "give parameters with distributions, or members = 1")
+    if max_screens < 0:
+        raise HazardInputError("ensemble", "max_screens", f"must be >= 0, got {max_screens}", "give 0, 1, 2 ...")
+    names = list(candidate_names)
+    combos: list[tuple[str, ...]] = [()] if baseline else []
+    for k in range(1, min(max_screens, len(names)) + 1):
+        combos.extend(itertools.combinations(names, k))
+    samples = [sample_member(parameters, m, seed) if parameters else {} for m in range(members)]
+    return [Scenario(c, m, samples[m]) for c in combos for m in range(members)]
+
+
+# ----------------------------------------------------------------------------------------------- running one
+
+_WRITE_LOCK = threading.Lock()  # HDF5 is not thread-safe: one NetCDF write at a time per worker process
+
+
+def _default_runner(scene):
+    from . import run_scene
+
+    return run_scene(scene)
+
+
+def scenario_hash(base_hash: str, screens_gdf, parameters: Mapping[str, float]) -> str:
+    """sha256 of the scenario's definition: the base scene's hash, its screens (name, WKB, attributes) and its
+    parameter overrides. Cheap on the client (no scene is built), and it changes whenever the scene would."""
+    h = hashlib.sha256(base_hash.encode())
+    if screens_gdf is not None:
+        for _, row in screens_gdf.iterrows():
+            geom = row.geometry
+            attrs = {k: (None if _isnan(v) else v) for k, v in row.items() if k != "geometry"}
+            h.update(json.dumps(attrs, sort_keys=True, default=str).encode())
+            h.update(b"" if geom is None else geom.wkb)
+    h.update(json.dumps({k: float(v).hex() for k, v in sorted(parameters.items())}).encode())
+    return h.hexdigest()
+
+
+def _isnan(v) -> bool:
+    try:
+        return bool(v != v)
+    except Exception:
+        return False
+
+
+def scenario_metrics(result, *, checkpoint: str | None = None, pressure_threshold: float = 30.0) -> dict:
+    """The metrics (:data:`METRICS`) of one run: from ``result.summary`` and ``result.maps``.
+
+    ``checkpoint`` names the checkpoint line (default: the first in the summary); metrics that the run does not
+    have (no checkpoint, no path line) are NaN.
+    """
+    summary = result.summary or {}
+    cps = summary.get("checkpoints") or {}
+    cp = cps.get(checkpoint) if checkpoint is not None else (next(iter(cps.values())) if cps else None)
+    if checkpoint is not None and cp is None:
+        raise HazardInputError("scene", "checkpoint", f"no checkpoint named {checkpoint!r} (has {sorted(cps)})",
+                               "name one of the scene's checkpoint lines")
+    cp = cp or {}
+    maps = result.maps
+    volume = summary.get("volume") or {}
+    out = {
+        "volume_passed": _num(cp.get("volume_passed_m3")),
+        "passed_ratio": _num(cp.get("ratio_to_released")),
+        "checkpoint_peak_speed": _num(cp.get("peak_speed_m_s")),
+        "runout": _num(summary.get("runout_m")),
+        "pressure_area": math.nan,
+        "max_flow_height": math.nan,
+        "max_impact_pressure": math.nan,
+        "released_volume": _num(volume.get("released")),
+    }
+    if maps is not None and "max_impact_pressure" in maps:
+        p = maps["max_impact_pressure"].values
+        out["pressure_area"] = float(np.count_nonzero(np.nan_to_num(p, nan=-np.inf) > pressure_threshold)
+                                     * _cell_area(maps))
+        out["max_impact_pressure"] = float(np.nanmax(p)) if np.isfinite(p).any() else math.nan
+    if maps is not None and "max_flow_height" in maps:
+        h = maps["max_flow_height"].values
+        out["max_flow_height"] = float(np.nanmax(h)) if np.isfinite(h).any() else math.nan
+    return out
+
+
+def _num(v) -> float:
+    try:
+        return float(v) if v is not None else math.nan
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _cell_area(maps: xr.Dataset) -> float:
+    """Cell area (m²) from the grid's coordinate spacing (the coordinates are the one source of the cell size)."""
+    x, y = maps["x"].values, maps["y"].values
+    dx = abs(float(x[1] - x[0])) if x.size > 1 else 1.0
+    dy = abs(float(y[1] - y[0])) if y.size > 1 else 1.0
+    return dx * dy
+
+
+def _file_name(key: str) -> str:
+    """A safe, unique file name for a scenario key (readable part plus a short hash of the key)."""
+    safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", key)[:80]
+    return f"{safe}-{hashlib.sha256(key.encode()).hexdigest()[:8]}.nc"
+
+
+def run_scenario(base, task: dict, runner: Callable | None = None, store: str | None = None) -> dict:
+    """Run one scenario on a worker and return its record (never raises for a failing scenario).
+
+    ``task`` holds ``key``, ``combination``, ``member``, ``parameters``, ``screens`` (a GeoDataFrame or None),
+    ``scenario_hash``, ``checkpoint`` and ``pressure_threshold``. With ``store`` (a folder) the maps are written
+    to ``store/<file>.nc`` (atomically: a temporary name, then renamed) before the record is returned.
+    """
+    runner = runner or _default_runner
+    t0 = time.perf_counter()
+    record = {"key": task["key"], "combination": task["combination"], "member": task["member"],
+              "parameters": dict(task["parameters"]), "scenario_hash": task["scenario_hash"],
+              "scene_hash": "", "status": "ok", "error": "", "file": ""}
+    try:
+        screens = task["screens"]
+        if screens is not None:
+            _placements.check_polygons(screens, source=f"candidate screens of {task['combination']}")
+        scene = base.replace(screens=screens, **task["parameters"])
+        record["scene_hash"] = scene.hash()
+        result = runner(scene)
+        record.update(scenario_metrics(result, checkpoint=task.get("checkpoint"),
+                                       pressure_threshold=task.get("pressure_threshold", 30.0)))
+        record["summary"] = _jsonable(result.summary)
+        if store is not None and result.maps is not None:
+            record["file"] = _file_name(task["key"])
+            _write_maps(result.maps, os.path.join(store, record["file"]), record)
+    except Exception as exc:  # a failing scenario is a result, not a crash of the ensemble
+        record["status"] = "failed"
+        record["error"] = f"{type(exc).__name__}: {exc}"
+        record["traceback"] = traceback.format_exc(limit=6)
+    record["wall_time"] = time.perf_counter() - t0
+    return record
+
+
+def _write_maps(maps: xr.Dataset, path: str, record: dict) -> None:
+    ds = maps.copy()
+    ds.attrs = dict(maps.attrs)
+    ds.attrs.update({"scenario": record["key"], "screens": record["combination"], "member": record["member"],
+                     "scenario_hash": record["scenario_hash"], "scene_hash": record["scene_hash"],
+                     "scenario_parameters": json.dumps(record["parameters"])})
+    ds.attrs = {k: (json.dumps(v) if isinstance(v, (dict, list, tuple, bool)) or v is None else v)
+                for k, v in ds.attrs.items()}
+    tmp = path + ".part"
+    with _WRITE_LOCK:
+        ds.to_netcdf(tmp)
+    os.replace(tmp, path)
+
+
+def _jsonable(obj):
+    """A JSON-safe copy of a summary: numpy scalars and arrays to Python, non-finite floats to None."""
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if obj is None or isinstance(obj, (str, int, bool)):
+        return obj
+    return str(obj)
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)
+
+
+# ---------------------------------------------------------------------------------------------- the cluster
+
+@contextmanager
+def connect(client=None, scheduler: str | None = None, *, n_workers: int | None = None,
+            threads_per_worker: int = 1, processes: bool = True):
+    """A ``distributed.Client``: the one given, one connected to ``scheduler`` (an address), or a new
+    ``LocalCluster`` with ``n_workers`` (default: the machine's cores) single-threaded workers, processes by
+    default (``processes=False`` runs workers as threads in this process, which the nogil kernels allow).
+    Clusters and clients made here are closed on exit; a given client is left open."""
+    import distributed
+
+    if client is not None:
+        yield client
+        return
+    if scheduler:
+        c = distributed.Client(scheduler)
+        try:
+            yield c
+        finally:
+            c.close()
+        return
+    import logging
+
+    n = n_workers or max(os.cpu_count() or 1, 1)
+    cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=threads_per_worker, processes=processes,
+                                       dashboard_address=None, silence_logs=logging.ERROR)
+    c = distributed.Client(cluster)
+    try:
+        yield c
+    finally:
+        c.close()
+        cluster.close()
+
+
+# --------------------------------------------------------------------------------------------- the ensemble
+
+@dataclass
+class EnsembleResult:
+    """What :func:`run_ensemble` returns.
+
+    scenarios : ``xarray.Dataset`` with dim ``scenario`` (metrics of :data:`METRICS`; coords ``screens``,
+        ``n_screens``, ``member``, ``param_<name>``, ``scenario_hash``, ``scene_hash``, ``status``, ``error``).
+    ranking : ``xarray.Dataset`` with dim ``placement`` (:func:`rank`).
+    maps : ``{combination: Dataset}`` full hazard maps (member 0) of the baseline and the best few.
+    probability : ``xarray.Dataset`` of exceedance maps per placement (dim ``screens``), or None if the ensemble
+        has one member.
+    out_dir : the store; failed : the number of failed scenarios; wall_time : s, the whole run.
+    """
+
+    scenarios: xr.Dataset
+    ranking: xr.Dataset
+    maps: dict
+    probability: xr.Dataset | None
+    out_dir: str
+    failed: int
+    wall_time: float
+    objective: str = "volume_passed"
+    ran: int = 0
+    skipped: int = 0
+
+    def table(self) -> str:
+        """The ranking as a printed table (the thesis's Table 5.2)."""
+        return format_table(self.ranking, self.objective)
+
+    def load_maps(self, key: str) -> xr.Dataset:
+        """The hazard maps of scenario ``key`` from the store."""
+        return load_maps(self.out_dir, key)
+
+
+def run_ensemble(scene, candidates=None, *, max_screens: int = 1, members: int = 1,
+                 parameters: Mapping[str, tuple] | None = None, seed: int = 0,
+                 objective: str = "volume_passed", checkpoint: str | None = None,
+                 pressure_threshold: float = 30.0, thresholds: Mapping[str, Sequence[float]] | None = None,
+                 out_dir: str | os.PathLike | None = None, client=None, scheduler: str | None = None,
+                 n_workers: int | None = None, processes: bool = True, runner: Callable | None = None,
+                 resume: bool = True, keep_maps: int = 3, baseline: bool = True,
+                 progress: bool = True) -> EnsembleResult:
+    """Run a screen-placement ensemble of ``scene`` and rank the placements.
+
+    candidates : GeoDataFrame of candidate screens (``name`` column, polygons; see :mod:`hazard.placements`).
+    max_screens : combinations of up to this many candidates (1: singles); with ``baseline`` the no-screen run.
+    members, parameters, seed : ``members`` samples per combination of ``{name: distribution}``
+        (:mod:`hazard.sampling`), passed to ``scene.replace`` as overrides.
+    objective : the metric ranked by (minimised), one of :data:`OBJECTIVES`.
+    checkpoint : the checkpoint line's name (default: the scene's first); pressure_threshold : kPa, for
+        ``pressure_area``; thresholds : ``{layer: thresholds}`` for the probability maps.
+    out_dir : the store (default ``ensemble-out``); resume : skip scenarios already done there.
+    client / scheduler / n_workers / processes : where it runs (:func:`connect`).
+    runner : ``runner(scene) -> result`` (default :func:`hazard.run_scene`); must be picklable for processes.
+    keep_maps : full maps are loaded for the baseline and this many best placements.
+    """
+    t_start = time.perf_counter()
+    if objective not in OBJECTIVES:
+        raise HazardInputError("ensemble", "objective", f"unknown objective {objective!r}",
+                               f"choose one of {', '.join(OBJECTIVES)}")
+    out_dir = os.fspath(out_dir or "ensemble-out")
+    store = os.path.join(out_dir, "scenarios")
+    os.makedirs(store, exist_ok=True)
+    if candidates is not None:
+        candidates = _placements.named(candidates)
+        names = list(candidates["name"])
+    else:
+        names = []
+    todo = scenarios(names, max_screens=max_screens, members=members, parameters=parameters, seed=seed,
+                     baseline=baseline)
+    base_hash = scene.hash()
+    tasks = []
+    for sc in todo:
+        gdf = candidates[candidates["name"].isin(sc.screens)].reset_index(drop=True) if sc.screens else None
+        if gdf is not None:  # keep the combination's order (candidate order)
+            gdf = gdf.set_index("name").loc[list(sc.screens)].reset_index()
+        tasks.append({"key": sc.key, "combination": sc.combination, "member": sc.member,
+                      "parameters": dict(sc.parameters), "screens": gdf,
+                      "scenario_hash": scenario_hash(base_hash, gdf, sc.parameters),
+                      "checkpoint": checkpoint, "pressure_threshold": float(pressure_threshold)})
+    index_path = os.path.join(out_dir, "index.json")
+    index = _read_index(index_path) if resume else {"version": INDEX_VERSION, "scenarios": {}}
+    index["base_scene_hash"] = base_hash
+    records: dict[str, dict] = {}
+    pending = []
+    for t in tasks:
+        old = index["scenarios"].get(t["key"])
+        if (resume and old and old.get("status") == "ok" and old.get("scenario_hash") == t["scenario_hash"]
+                and old.get("file") and os.path.exists(os.path.join(store, old["file"]))):
+            records[t["key"]] = old
+        else:
+            pending.append(t)
+    skipped = len(tasks) - len(pending)
+    if progress and skipped:
+        print(f"resuming: {skipped} of {len(tasks)} scenarios already done in {out_dir}", file=sys.stderr)
+    if pending:
+        with connect(client, scheduler, n_workers=n_workers or min(os.cpu_count() or 1, len(pending)),
+                     processes=processes) as c:
+            _run_pending(c, scene, pending, runner, store, index, index_path, records, progress)
+    index["scenarios"].update(records)
+    _write_index(index_path, index)
+    ds = scenario_dataset([records[t["key"]] for t in tasks], parameters or {})
+    ranking = rank(ds, objective)
+    maps = {}
+    for combo in _best(ranking, keep_maps, baseline):
+        key = f"{combo}#m000"
+        if key in records and records[key].get("status") == "ok" and records[key].get("file"):
+            maps[combo] = load_maps(out_dir, key)
+    prob = None
+    if members > 1:
+        prob = probability_maps(out_dir, ds, thresholds)
+    result = EnsembleResult(scenarios=ds, ranking=ranking, maps=maps, probability=prob, out_dir=out_dir,
+                            failed=int((ds["status"] != "ok").sum()), wall_time=time.perf_counter() - t_start,
+                            objective=objective, ran=len(pending), skipped=skipped)
+    write(result)
+    return result
+
+
+def _run_pending(client, scene, pending, runner, store, index, index_path, records, progress):
+    """Submit the pending scenarios; record each as it completes (the index is rewritten every time)."""
+    import distributed
+
+    # The base scene (terrain, masks, seeded nodes) goes to every worker once; tasks carry only their changes.
+    prepare = getattr(scene, "prepare", None)
+    if callable(prepare):
+        prepare()
+    base = client.scatter(scene, broadcast=True, hash=False)
+    futures = {}
+    for t in pending:
+        f = client.submit(run_scenario, base, t, runner, store, pure=False,
+                          key=f"scenario-{hashlib.sha256((t['key'] + t['scenario_hash']).encode()).hexdigest()[:16]}")
+        futures[f] = t
+    bar = _Progress(len(pending), progress)
+    try:
+        for f in distributed.as_completed(list(futures)):
+            t = futures[f]
+            try:
+                rec = f.result()
+            except Exception as exc:  # the worker died or the task could not be unpickled
+                rec = {"key": t["key"], "combination": t["combination"], "member": t["member"],
+                       "parameters": t["parameters"], "scenario_hash": t["scenario_hash"], "scene_hash": "",
+                       "status": "failed", "error": f"{type(exc).__name__}: {exc}", "file": "", "wall_time": 0.0}
+            records[t["key"]] = rec
+            index["scenarios"][t["key"]] = rec
+            _write_index(index_path, index)
+            bar.update(rec)
+    except BaseException:
+        client.cancel(list(futures))
+        raise
+    finally:
+        bar.close()
+
+
+class _Progress:
+    """One stderr line: scenarios done of total, failures, elapsed and estimated remaining time."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.enabled, self.done, self.failed = total, enabled, 0, 0
+        self.t0 = time.perf_counter()
+
+    def update(self, rec: dict) -> None:
+        self.done += 1
+        self.failed += rec.get("status") != "ok"
+        if not self.enabled:
+            return
+        el = time.perf_counter() - self.t0
+        eta = el / self.done * (self.total - self.done)
+        width = 24
+        fill = int(width * self.done / self.total)
+        print(f"\r  [{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} scenarios, "
+              f"{self.failed} failed, {el:6.1f} s elapsed, ~{eta:5.0f} s left  ", end="", file=sys.stderr,
+              flush=True)
+
+    def close(self) -> None:
+        if self.enabled and self.done:
+            print(file=sys.stderr)
+
+
+def _read_index(path: str) -> dict:
+    if not os.path.exists(path):
+        return {"version": INDEX_VERSION, "scenarios": {}}
+    try:
+        with open(path) as f:
+            index = json.load(f)
+    except (OSError, json.JSONDecodeError):
+        return {"version": INDEX_VERSION, "scenarios": {}}  # a torn index: run everything again
+    if index.get("version") != INDEX_VERSION or not isinstance(index.get("scenarios"), dict):
+        return {"version": INDEX_VERSION, "scenarios": {}}
+    return index
+
+
+def _write_index(path: str, index: dict) -> None:
+    tmp = path + ".part"
+    with open(tmp, "w") as f:
+        json.dump(index, f, indent=1, default=_json_default)
+    os.replace(tmp, path)
+
+
+def load_maps(out_dir: str, key: str) -> xr.Dataset:
+    """The hazard maps of scenario ``key`` from the store in ``out_dir`` (loaded into memory)."""
+    index = _read_index(os.path.join(out_dir, "index.json"))
+    rec = index["scenarios"].get(key)
+    if not rec or not rec.get("file"):
+        raise KeyError(f"scenario {key!r} has no maps in {out_dir}")
+    return xr.load_dataset(os.path.join(out_dir, "scenarios", rec["file"]))
+
+
+# ------------------------------------------------------------------------------------------ results as data
+
+def scenario_dataset(records: Sequence[dict], parameters: Mapping[str, tuple] | None = None) -> xr.Dataset:
+    """The scenario records as a Dataset with dim ``scenario`` (see :class:`EnsembleResult`)."""
+    keys = [r["key"] for r in records]
+    coords = {
+        "scenario": ("scenario", keys, {"long_name": "scenario key: screens combination and member"}),
+        "screens": ("scenario", [r["combination"] for r in records],
+                    {"long_name": "candidate screens in place, joined by '+' ('none': baseline)"}),
+        "n_screens": ("scenario", [0 if r["combination"] == BASELINE else r["combination"].count("+") + 1
+                                   for r in records], {"long_name": "number of screens", "units": "1"}),
+        "member": ("scenario", [int(r["member"]) for r in records], {"long_name": "ensemble member index"}),
+        "scenario_hash": ("scenario", [r.get("scenario_hash", "") for r in records],
+                          {"long_name": "sha256 of the scenario definition (base scene hash, screens, parameters)"}),
+        "scene_hash": ("scenario", [r.get("scene_hash", "") for r in records],
+                       {"long_name": "hash of the scenario's scene (scene.hash())"}),
+        "status": ("scenario", [r.get("status", "failed") for r in records], {"long_name": "ok or failed"}),
+        "error": ("scenario", [r.get("error", "") for r in records], {"long_name": "error of a failed scenario"}),
+    }
+    for name in sorted(parameters or {}):
+        dist = (parameters or {})[name]
+        coords[f"param_{name}"] = ("scenario", [float(r["parameters"].get(name, math.nan)) for r in records],
+                                   {"long_name": f"sampled {name}", "distribution": json.dumps(list(dist))})
+    data = {m: ("scenario", np.array([_num(r.get(m)) for r in records], dtype=np.float64),
+                {"units": u, "long_name": ln}) for m, (u, ln) in METRICS.items()}
+    return xr.Dataset(data, coords=coords, attrs={"title": "screen-placement ensemble: metrics per scenario"})
+
+
+def rank(ds: xr.Dataset, objective: str = "volume_passed") -> xr.Dataset:
+    """Rank the placements (screens combinations) by the mean of ``objective`` over their ok members.
+
+    Returns a Dataset with dim ``placement`` (sorted: baseline first, then by number of screens, best first),
+    the mean of every metric, ``members_ok``/``members_failed``, ``margin`` (baseline minus placement, in the
+    objective's units: positive is better than the baseline), ``relative_margin`` (margin over the baseline)
+    and ``rank`` (1 = best among placements with the same number of screens; 0 for the baseline). Placements
+    with no ok member get NaN metrics and rank -1.
+    """
+    combos = list(dict.fromkeys(ds["screens"].values.tolist()))
+    ok = ds["status"].values == "ok"
+    screens = ds["screens"].values
+    rows = []
+    for c in combos:
+        sel = (screens == c) & ok
+        row = {"placement": c, "n_screens": 0 if c == BASELINE else c.count("+") + 1,
+               "members_ok": int(sel.sum()), "members_failed": int(((screens == c) & ~ok).sum())}
+        for m in METRICS:
+            v = ds[m].values[sel]
+            v = v[np.isfinite(v)]
+            row[m] = float(v.mean()) if v.size else math.nan
+        rows.append(row)
+    base = next((r for r in rows if r["placement"] == BASELINE), None)
+    b = base[objective] if base else math.nan
+    for r in rows:
+        r["margin"] = b - r[objective]
+        r["relative_margin"] = r["margin"] / b if b and np.isfinite(b) and b != 0 else math.nan
+    def order(r):
+        v = r[objective]
+        return (r["n_screens"], 0 if np.isfinite(v) else 1, v if np.isfinite(v) else 0.0, r["placement"])
+    rows.sort(key=order)
+    for n in {r["n_screens"] for r in rows}:
+        k = 1
+        for r in rows:
+            if r["n_screens"] != n:
+                continue
+            if r["placement"] == BASELINE:
+                r["rank"] = 0
+            elif np.isfinite(r[objective]):
+                r["rank"] = k
+                k += 1
+            else:
+                r["rank"] = -1
+    data = {m: ("placement", [r[m] for r in rows], {"units": u, "long_name": f"mean over members: {ln}"})
+            for m, (u, ln) in METRICS.items()}
+    units = METRICS[objective][0]
+    data["margin"] = ("placement", [r["margin"] for r in rows],
+                      {"units": units, "long_name": f"baseline {objective} minus the placement's (positive: better)"})
+    data["relative_margin"] = ("placement", [r["relative_margin"] for r in rows],
+                               {"units": "1", "long_name": "margin over the baseline's value"})
+    data["rank"] = ("placement", [r["rank"] for r in rows],
+                    {"long_name": "rank among placements with as many screens (1 best, 0 baseline, -1 failed)"})
+    return xr.Dataset(data, coords={
+        "placement": ("placement", [r["placement"] for r in rows], {"long_name": "screens combination"}),
+        "n_screens": ("placement", [r["n_screens"] for r in rows], {"units": "1"}),
+        "members_ok": ("placement", [r["members_ok"] for r in rows]),
+        "members_failed": ("placement", [r["members_failed"] for r in rows]),
+    }, attrs={"objective": objective, "objective_units": units})
+
+
+def best(ranking: xr.Dataset, n_screens: int) -> str | None:
+    """The best placement with ``n_screens`` screens (None if none ran)."""
+    sel = (ranking["n_screens"].values == n_screens) & (ranking["rank"].values == 1)
+    return str(ranking["placement"].values[sel][0]) if sel.any() else None
+
+
+def _best(ranking: xr.Dataset, k: int, baseline: bool) -> list[str]:
+    """The baseline and the ``k`` best placements overall (by the objective)."""
+    obj = ranking.attrs["objective"]
+    p = ranking["placement"].values
+    v = ranking[obj].values
+    cand = [(v[i], str(p[i])) for i in range(p.size) if p[i] != BASELINE and np.isfinite(v[i])]
+    out = [BASELINE] if baseline else []
+    return out + [c for _, c in sorted(cand)[:k]]
+
+
+def format_table(ranking: xr.Dataset, objective: str | None = None) -> str:
+    """The ranking as text: the thesis's Table 5.2 (volume passed, ratio and speed at the checkpoint), plus the
+    objective's margin over the baseline and the best placement of each size."""
+    objective = objective or ranking.attrs.get("objective", "volume_passed")
+    units = METRICS[objective][0]
+    head = (f"{'rank':>4}  {'screens':<24} {'volume passed m3':>16} {'ratio':>7} {'speed m/s':>9} "
+            f"{objective + ' margin':>24}")
+    lines = [head, "-" * len(head)]
+    for i in range(ranking.sizes["placement"]):
+        r = {k: ranking[k].values[i] for k in ("volume_passed", "passed_ratio", "checkpoint_peak_speed", "margin",
+                                               "relative_margin", "rank", "members_ok", "members_failed")}
+        name = str(ranking["placement"].values[i])
+        rk = "base" if name == BASELINE else ("fail" if r["rank"] < 0 else str(int(r["rank"])))
+        if name == BASELINE:
+            margin = "-"
+        elif np.isfinite(r["margin"]):
+            rel = f" ({100 * r['relative_margin']:+.1f} %)" if np.isfinite(r["relative_margin"]) else ""
+            margin = f"{r['margin']:+.4g} {units}{rel}"
+        else:
+            margin = "n/a"
+        failed = f"  [{int(r['members_failed'])} failed]" if r["members_failed"] else ""
+        lines.append(f"{rk:>4}  {name:<24} {_f(r['volume_passed'], '16.1f')} {_f(r['passed_ratio'], '7.3f')} "
+                     f"{_f(r['checkpoint_peak_speed'], '9.2f')} {margin:>24}{failed}")
+    sizes = sorted({int(n) for n in ranking["n_screens"].values if n > 0})
+    label = {1: "single screen", 2: "pair", 3: "triple"}
+    for n in sizes:
+        b = best(ranking, n)
+        if b is not None:
+            i = list(ranking["placement"].values).index(b)
+            m, rel = ranking["margin"].values[i], ranking["relative_margin"].values[i]
+            tail = f"{m:+.4g} {units}" + (f" ({100 * rel:+.1f} %)" if np.isfinite(rel) else "")
+            lines.append(f"best {label.get(n, f'{n} screens')}: {b}, {objective} {tail} against the baseline")
+    return "\n".join(lines)
+
+
+def _f(v, fmt: str) -> str:
+    width = int(fmt.split(".")[0])
+    return format(float(v), fmt) if np.isfinite(v) else "n/a".rjust(width)
+
+
+def probability_maps(out_dir: str, ds: xr.Dataset, thresholds: Mapping[str, Sequence[float]] | None = None
+                     ) -> xr.Dataset | None:
+    """Exceedance maps per placement over its ok members, read from the store (dim ``screens`` first)."""
+    per = []
+    combos = []
+    for c in dict.fromkeys(ds["screens"].values.tolist()):
+        keys = ds["scenario"].values[(ds["screens"].values == c) & (ds["status"].values == "ok")]
+        if keys.size == 0:
+            continue
+        members = [load_maps(out_dir, str(k)) for k in keys]
+        per.append(_probability.exceedance_maps(members, thresholds))
+        combos.append(c)
+    if not per:
+        return None
+    out = xr.concat(per, dim="screens", coords="minimal", compat="override", join="override")
+    out = out.assign_coords(screens=("screens", combos, {"long_name": "screens combination"}))
+    out.attrs["title"] = "probability of exceedance over the ensemble members, per placement"
+    return out
+
+
+def write(result: EnsembleResult) -> None:
+    """Write ``ensemble.nc`` (metrics per scenario), ``ranking.nc``, ``ranking.txt`` (the table) and, for
+    uncertain ensembles, ``probability.nc`` into the store's folder."""
+    d = result.out_dir
+    _atomic_netcdf(result.scenarios, os.path.join(d, "ensemble.nc"))
+    _atomic_netcdf(result.ranking, os.path.join(d, "ranking.nc"))
+    with open(os.path.join(d, "ranking.txt"), "w") as f:
+        f.write(result.table() + "\n")
+    if result.probability is not None:
+        _atomic_netcdf(result.probability, os.path.join(d, "probability.nc"))
+
+
+def _atomic_netcdf(ds: xr.Dataset, path: str) -> None:
+    tmp = path + ".part"
+    ds.to_netcdf(tmp)
+    os.replace(tmp, path)
+
+
+# ----------------------------------------------------------------------------------------- command line
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``debrisflow ensemble`` on the CLI's subparsers."""
+    p = subparsers.add_parser("ensemble", help="rank screen placements (and pairs ...) over many runs on Dask",
+                              description="Run SCENE under every combination of candidate screens up to "
+                              "--max-screens plus a no-screen baseline, optionally each under --members samples "
+                              "of uncertain parameters, and rank the placements.")
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--screens", default=None, help="candidate screens: a polygon layer (GPKG, SHP, GeoJSON); "
+                   "default: the scene's own screens, unless --stations is given")
+    p.add_argument("--stations", default=None,
+                   help="comma-separated stations (m along the scene's path line) for generated candidates")
+    p.add_argument("--screen-length", type=float, default=20.0, help="generated screen length along the path (m)")
+    p.add_argument("--screen-width", type=float, default=30.0, help="generated screen width across the path (m)")
+    p.add_argument("--max-screens", type=int, default=1, help="combinations up to this size (default 1)")
+    p.add_argument("--members", type=int, default=1, help="samples of the uncertain parameters per placement")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=KIND:A:B",
+                   help="uncertain parameter, e.g. friction_angle=normal:30:2 or pore_pressure_ratio=uniform:0.6:1 "
+                   "(repeatable)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the parameter samples")
+    p.add_argument("--objective", default="volume_passed", choices=OBJECTIVES, help="metric to rank by")
+    p.add_argument("--checkpoint", default=None, help="checkpoint line's name (default: the scene's first)")
+    p.add_argument("--pressure-threshold", type=float, default=30.0, help="kPa, for the pressure_area objective")
+    p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (default: LocalCluster)")
+    p.add_argument("--workers", type=int, default=None, help="LocalCluster workers (default: the cores)")
+    p.add_argument("--threads", action="store_true", help="LocalCluster workers as threads, not processes")
+    p.add_argument("--out", default="ensemble-out", help="output folder and store (default ensemble-out)")
+    p.add_argument("--no-resume", action="store_true", help="run every scenario again")
+    return p
+
+
+def candidates_for(scene, screens: str | None = None, stations: str | None = None, *, length: float = 20.0,
+                   width: float = 30.0):
+    """The candidate screens of the command line: a layer, generated stations, both, or the scene's own."""
+    import pandas as pd
+
+    crs = getattr(scene, "crs", None)
+    parts = []
+    if screens:
+        parts.append(_placements.from_layer(screens, crs=crs))
+    if stations:
+        try:
+            st = [float(s) for s in stations.split(",") if s.strip()]
+        except ValueError:
+            raise HazardInputError("--stations", "stations", f"{stations!r} is not a comma-separated list of "
+                                   "numbers", "e.g. --stations 400,450,500") from None
+        parts.append(_placements.along_path(getattr(scene, "path_line", None), st, length=length, width=width,
+                                            crs=crs, source="--stations"))
+    if not parts:
+        own = getattr(scene, "screens", None)
+        if own is None or len(own) == 0:
+            raise HazardInputError("ensemble", "candidates", "no candidate screens: the scene has none and "
+                                   "neither --screens nor --stations was given", "give --screens or --stations")
+        return _placements.named(own)
+    if len(parts) == 1:
+        return parts[0]
+    import geopandas as gpd
+
+    joined = gpd.GeoDataFrame(pd.concat([p.to_crs(parts[0].crs) for p in parts], ignore_index=True),
+                              crs=parts[0].crs)
+    return _placements.named(joined)
+
+
+def main(args) -> int:
+    """``debrisflow ensemble``: 0 all scenarios ok, 1 if any failed, 2 bad input."""
+    from . import Scene
+
+    try:
+        scene = Scene.from_toml(args.scene)
+        cands = candidates_for(scene, args.screens, args.stations, length=args.screen_length,
+                               width=args.screen_width)
+        params = dict(parse_distribution(t) for t in args.param)
+        print(f"ensemble: {len(cands)} candidate screens ({', '.join(cands['name'])}), up to {args.max_screens} "
+              f"at once, {args.members} member(s); store {args.out}", flush=True)
+        res = run_ensemble(scene, cands, max_screens=args.max_screens, members=args.members, parameters=params,
+                           seed=args.seed, objective=args.objective, checkpoint=args.checkpoint,
+                           pressure_threshold=args.pressure_threshold, out_dir=args.out,
+                           scheduler=args.scheduler, n_workers=args.workers, processes=not args.threads,
+                           resume=not args.no_resume)
+    except HazardInputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print()
+    print(res.table())
+    n = res.scenarios.sizes["scenario"]
+    print(f"\n{n} scenarios ({res.ran} run, {res.skipped} already done), {res.failed} failed, "
+          f"{res.wall_time:.1f} s; written to {res.out_dir}")
+    for i in np.flatnonzero(res.scenarios["status"].values != "ok"):
+        print(f"  failed {res.scenarios['scenario'].values[i]}: {res.scenarios['error'].values[i]}",
+              file=sys.stderr)
+    return 1 if res.failed else 0
+
+
+__all__ = ["Scenario", "scenarios", "run_ensemble", "run_scenario", "EnsembleResult", "scenario_metrics",
+           "scenario_dataset", "rank", "best", "format_table", "probability_maps", "load_maps", "connect",
+           "add_parser", "main", "candidates_for", "METRICS", "OBJECTIVES"]

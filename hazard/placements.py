@@ -1,0 +1,137 @@
+"""Candidate screen placements: a polygon layer, or rectangles generated along a scene's path line.
+
+A candidate is one drainage screen (a permeable bed patch, MODEL.md §6) an ensemble may put in place. Candidates
+are a ``GeoDataFrame`` with a unique ``name`` column (str) and polygon geometries; any other columns (e.g. a
+screen's own ``hydraulic_conductivity``) travel with the polygon into the scene.
+
+Generated placements sit at *stations*: distances (m) along the path line from its first vertex. Each is a
+rectangle centred on the path at its station, ``length`` (m) along the local path direction and ``width`` (m)
+across it. The rectangle is straight (the path's direction over the screen's length, end to end), which is what
+a built screen is; on a bend tighter than the screen length it no longer follows the path.
+
+Geometries are not validated here: an ensemble checks each scenario's polygons when it runs it, so one bad
+candidate fails only the scenarios that use it (:func:`check_polygons`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+import numpy as np
+
+from .errors import HazardInputError
+
+
+def along_path(path_line, stations: Sequence[float], *, length: float = 20.0, width: float = 30.0, crs=None,
+               prefix: str = "s", source: str = "path line"):
+    """Rectangular screens at ``stations`` (m along ``path_line`` from its first vertex).
+
+    ``length`` (m, along the path) and ``width`` (m, across it) set the rectangle; its long axis follows the
+    chord of the path between ``station ± length/2`` (clipped to the line's ends). Names are ``f"{prefix}{station:g}"``
+    (e.g. ``s120``), with columns ``station`` (m), ``length`` (m), ``width`` (m). ``crs`` is the layer's CRS (the
+    scene's). Raises :class:`HazardInputError` (``source`` names the origin) for a missing or degenerate path, a
+    station outside ``[0, path length]``, or a length or width that is not positive.
+    """
+    import geopandas as gpd
+    from shapely.geometry import LineString, Polygon
+
+    if path_line is None:
+        raise HazardInputError(source, "path_line", "the scene has no path line to place screens along",
+                               "add a path line to the scene or give the candidates as a polygon layer (--screens)")
+    if not isinstance(path_line, LineString) or path_line.is_empty or path_line.length <= 0.0:
+        raise HazardInputError(source, "path_line", "is not a non-empty LineString",
+                               "give the path as one polyline (LineString) in the DTM's CRS")
+    for name, value in (("length", length), ("width", width)):
+        if not np.isfinite(value) or value <= 0.0:
+            raise HazardInputError(source, f"screen {name}", f"must be a positive number of metres, got {value!r}",
+                                   f"give a screen {name} > 0 m")
+    stations = [float(s) for s in stations]
+    if not stations:
+        raise HazardInputError(source, "stations", "no stations given", "give at least one station (m along path)")
+    total = float(path_line.length)
+    rows = []
+    for s in stations:
+        if not np.isfinite(s) or s < 0.0 or s > total:
+            raise HazardInputError(source, "stations", f"station {s:g} m is outside the path line (0 to {total:.1f} m)",
+                                   "give stations between 0 and the path length (m from its first vertex)")
+        centre = path_line.interpolate(s)
+        a = path_line.interpolate(max(s - length / 2.0, 0.0))
+        b = path_line.interpolate(min(s + length / 2.0, total))
+        t = np.array([b.x - a.x, b.y - a.y])
+        t /= np.hypot(*t)
+        n = np.array([-t[1], t[0]])
+        c = np.array([centre.x, centre.y])
+        hl, hw = length / 2.0, width / 2.0
+        corners = [c - hl * t - hw * n, c + hl * t - hw * n, c + hl * t + hw * n, c - hl * t + hw * n]
+        rows.append({"name": f"{prefix}{s:g}", "station": s, "length": float(length), "width": float(width),
+                     "geometry": Polygon([tuple(p) for p in corners])})
+    names = [r["name"] for r in rows]
+    if len(set(names)) != len(names):
+        raise HazardInputError(source, "stations", "two stations give the same name", "give each station once")
+    return gpd.GeoDataFrame(rows, geometry="geometry", crs=crs)
+
+
+def from_layer(path: str | os.PathLike, *, crs=None, layer: str | None = None):
+    """Read candidate polygons from a vector file (GPKG, SHP, GeoJSON).
+
+    Names come from a ``name`` column if there is one (made unique), else ``id``, else ``C1, C2, ...``. With
+    ``crs`` (the scene's) the layer is reprojected to it. Raises :class:`HazardInputError` for an unreadable
+    file, an empty layer or a layer without a CRS.
+    """
+    import geopandas as gpd
+
+    path = os.fspath(path)
+    try:
+        gdf = gpd.read_file(path, layer=layer) if layer else gpd.read_file(path)
+    except Exception as exc:  # fiona/pyogrio errors, OSError
+        raise HazardInputError(path, "file", f"cannot read as a vector layer ({exc})",
+                               "give an existing GPKG, SHP or GeoJSON file") from None
+    if len(gdf) == 0:
+        raise HazardInputError(path, "features", "the layer holds no features", "give at least one screen polygon")
+    if gdf.crs is None:
+        raise HazardInputError(path, "CRS", "the layer has no CRS", "assign the DTM's CRS to the layer (e.g. in QGIS)")
+    return named(gdf, crs=crs, source=path)
+
+
+def named(gdf, *, crs=None, source: str = "candidates"):
+    """A copy of ``gdf`` with a unique string ``name`` column, reprojected to ``crs`` if given."""
+    gdf = gdf.copy()
+    if "name" in gdf.columns:
+        names = [str(v) if v is not None and str(v) != "nan" else f"C{i + 1}" for i, v in enumerate(gdf["name"])]
+    elif "id" in gdf.columns:
+        names = [f"C{v}" for v in gdf["id"]]
+    else:
+        names = [f"C{i + 1}" for i in range(len(gdf))]
+    seen: dict[str, int] = {}
+    unique = []
+    for n in names:
+        seen[n] = seen.get(n, 0) + 1
+        unique.append(n if seen[n] == 1 else f"{n}_{seen[n]}")
+    if any(("+" in n) for n in unique):
+        raise HazardInputError(source, "name", "a candidate name contains '+' (it joins names in a combination)",
+                               "rename the candidate")
+    gdf["name"] = unique
+    if crs is not None and gdf.crs is not None and not gdf.crs.equals(crs):
+        gdf = gdf.to_crs(crs)
+    return gdf.reset_index(drop=True)
+
+
+def check_polygons(gdf, source: str = "candidates") -> None:
+    """Raise :class:`HazardInputError` unless every geometry of ``gdf`` is a valid, non-empty polygon with area."""
+    for name, geom in zip(gdf["name"], gdf.geometry):
+        if geom is None or geom.is_empty:
+            raise HazardInputError(source, f"screen {name}", "geometry is empty", "draw the screen polygon")
+        if geom.geom_type not in ("Polygon", "MultiPolygon"):
+            raise HazardInputError(source, f"screen {name}", f"is a {geom.geom_type}, not a polygon",
+                                   "give screens as polygons (the permeable bed patch)")
+        if not geom.is_valid:
+            from shapely.validation import explain_validity
+
+            raise HazardInputError(source, f"screen {name}", f"invalid polygon ({explain_validity(geom)})",
+                                   "fix the geometry (e.g. QGIS 'Fix geometries' or shapely.make_valid)")
+        if geom.area <= 0.0:
+            raise HazardInputError(source, f"screen {name}", "polygon has no area", "draw a polygon with an area")
+
+
+__all__ = ["along_path", "from_layer", "named", "check_polygons"]

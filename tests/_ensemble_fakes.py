@@ -1,0 +1,64 @@
+"""A fast stand-in for a scene and its runner, for the ensemble engine's tests.
+
+``FakeScene`` has the interface the engine uses (``replace``, ``hash``, ``path_line``, ``screens``); ``fake_run``
+returns maps and a summary that depend only on the scene, in a known way: each screen in place cuts the volume
+passed by its ``strength`` (m³) and the flow height map by 10 % per screen; ``friction_angle`` lowers the flow
+height. A screen named ``boom`` raises a solver error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import xarray as xr
+
+import debrisflow
+
+
+@dataclasses.dataclass(frozen=True)
+class FakeScene:
+    screens: object = None
+    friction_angle: float = 30.0
+    pore_pressure_ratio: float = 0.5
+    path_line: object = None
+    released: float = 1000.0
+
+    def replace(self, **changes):
+        return dataclasses.replace(self, **changes)
+
+    def hash(self) -> str:
+        h = hashlib.sha256(json.dumps({"phi": self.friction_angle, "ru": self.pore_pressure_ratio,
+                                       "v": self.released}).encode())
+        if self.screens is not None:
+            for name, geom in zip(self.screens["name"], self.screens.geometry):
+                h.update(name.encode() + geom.wkb)
+        return h.hexdigest()
+
+
+def fake_run(scene, out_dir=None, progress=False):
+    names = [] if scene.screens is None else list(scene.screens["name"])
+    if "boom" in names:
+        raise debrisflow.SolverError("non-finite state at t = 3 s (a fake failure)")
+    strength = 0.0 if scene.screens is None else float(scene.screens["strength"].sum())
+    passed = scene.released - strength
+    y = np.arange(0.0, 40.0, 2.0)
+    x = np.arange(0.0, 60.0, 2.0)
+    X, Y = np.meshgrid(x, y)
+    height = (3.0 - 0.05 * (scene.friction_angle - 30.0)) * np.exp(-((X - 30) ** 2 + (Y - 20) ** 2) / 200.0)
+    height = height * 0.9 ** len(names)
+    speed = 2.0 * height
+    pressure = 2.0 * speed**2
+    attrs = {"units": "m"}
+    maps = xr.Dataset({
+        "max_flow_height": (("y", "x"), height, {"units": "m", "long_name": "max flow height"}),
+        "max_flow_speed": (("y", "x"), speed, {"units": "m s-1", "long_name": "max flow speed"}),
+        "max_impact_pressure": (("y", "x"), pressure, {"units": "kPa", "long_name": "max impact pressure"}),
+    }, coords={"x": ("x", x, attrs), "y": ("y", y, attrs)})
+    summary = {"checkpoints": {"cp": {"volume_passed_m3": passed, "ratio_to_released": passed / scene.released,
+                                      "peak_speed_m_s": 10.0 - len(names)}},
+               "runout_m": 500.0 - 10.0 * len(names), "volume": {"released": scene.released}}
+    return SimpleNamespace(maps=maps, summary=summary, checkpoints=None)
