@@ -310,7 +310,7 @@ def connect(client=None, scheduler: str | None = None, *, n_workers: int | None 
 
     n = n_workers or max(os.cpu_count() or 1, 1)
     cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=threads_per_worker, processes=processes,
-                                       dashboard_address=None, silence_logs=logging.ERROR)
+                                       dashboard_address=":0", silence_logs=logging.ERROR)
     c = distributed.Client(cluster)
     try:
         yield c
