@@ -62,3 +62,34 @@ def fake_run(scene, out_dir=None, progress=False):
                                       "peak_speed_m_s": 10.0 - len(names)}},
                "runout_m": 500.0 - 10.0 * len(names), "volume": {"released": scene.released}}
     return SimpleNamespace(maps=maps, summary=summary, checkpoints=None)
+
+
+@dataclasses.dataclass(frozen=True)
+class CoreScene:
+    """A real but small run on the core: the demo's synthetic chute (coarse nodes, a short simulated time),
+    without the GIS layer. Screens are ignored (the 1P core has none); ``friction_angle`` is the Voellmy angle."""
+
+    screens: object = None
+    friction_angle: float = 11.0
+    end_time: float = 20.0
+    spacing: float = 6.0
+    path_line: object = None
+
+    def replace(self, **changes):
+        return dataclasses.replace(self, **changes)
+
+    def hash(self) -> str:
+        return hashlib.sha256(json.dumps([self.friction_angle, self.end_time, self.spacing]).encode()).hexdigest()
+
+
+def core_run(scene, out_dir=None, progress=False):
+    from debrisflow.demo import load_scene
+
+    terrain, release = load_scene()
+    nodes = debrisflow.NodeSet.from_thickness(terrain, release, spacing=scene.spacing)
+    material = debrisflow.Material(density=2000.0, rheology=debrisflow.Rheology(
+        law="voellmy", friction_angle=scene.friction_angle, turbulence=500.0))
+    r = debrisflow.simulate(terrain, nodes, material, end_time=scene.end_time,
+                            output=debrisflow.Output(maps=True, progress=False))
+    summary = {"checkpoints": {}, "runout_m": None, "volume": r.volume}
+    return SimpleNamespace(maps=r.maps, summary=summary, checkpoints=None)

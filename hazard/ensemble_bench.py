@@ -1,0 +1,120 @@
+"""Speed figures of the ensemble engine: scaling over workers and the scheduler's overhead per scenario.
+
+:func:`run_bench` runs ``n`` equally costly scenarios (members of the base scene under a friction angle that
+varies by a hundredth of a degree) through :func:`hazard.ensemble.run_ensemble` on LocalClusters of 1 and 2
+workers, as processes and as threads (the kernels release the GIL), after a warm-up run on the same cluster (so
+numba's cache load and the first compile are not counted). The overhead per scenario is measured twice: with a
+null runner (the engine's own cost: scheduling, the store, the index, the NetCDF of a tiny map) and on the real
+runs as ``(wall × workers − Σ scenario time) / n``.
+
+Printed, never asserted: timings depend on the machine.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import xarray as xr
+
+from . import ensemble
+
+
+def null_run(scene, out_dir=None, progress=False):
+    """A runner that does no work: a 2 × 2 map and an empty summary (for the engine's overhead)."""
+    z = np.zeros((2, 2))
+    maps = xr.Dataset({"max_flow_height": (("y", "x"), z, {"units": "m"}),
+                       "max_impact_pressure": (("y", "x"), z, {"units": "kPa"})},
+                      coords={"x": [0.0, 1.0], "y": [0.0, 1.0]})
+    return SimpleNamespace(maps=maps, summary={"checkpoints": {}, "volume": {}}, checkpoints=None)
+
+
+def _friction(scene) -> float:
+    mat = getattr(scene, "material", None)
+    phi = getattr(mat, "friction_angle", None) if mat is not None else getattr(scene, "friction_angle", None)
+    return float(phi) if phi is not None else 20.0
+
+
+def _timed_run(scene, n, client, runner, workers, out):
+    """Warm every worker with one scenario each, then time ``n`` scenarios; (wall s, Σ scenario s)."""
+    phi = _friction(scene)
+    params = {"friction_angle": ("uniform", phi - 0.01, phi + 0.01)}
+    ensemble.run_ensemble(scene, None, members=max(workers, 2), parameters=params, seed=99, client=client,
+                          runner=runner, out_dir=os.path.join(out, "warm"), resume=False, progress=False,
+                          keep_maps=0)
+    t0 = time.perf_counter()
+    res = ensemble.run_ensemble(scene, None, members=n, parameters=params, seed=1, client=client, runner=runner,
+                                out_dir=os.path.join(out, "run"), resume=False, progress=False, keep_maps=0)
+    wall = time.perf_counter() - t0
+    return wall, float(res.scenarios["wall_time"].sum()), res.failed
+
+
+def run_bench(scene, *, n: int = 8, runner=None, configs=((1, True), (2, True), (2, False)),
+              null_scenarios: int = 40, progress=print) -> list[dict]:
+    """Time ``n`` scenarios of ``scene`` per ``(workers, processes)`` config; returns one row per config plus a
+    ``null`` row. Each row: ``config``, ``workers``, ``wall_s``, ``per_scenario_s``, ``speedup`` (against the
+    first config), ``overhead_s`` (per scenario)."""
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="ensemble-bench-") as tmp:
+        for k, (w, proc) in enumerate(configs):
+            name = f"{w} worker{'s' if w > 1 else ''} ({'processes' if proc else 'threads'})"
+            with ensemble.connect(n_workers=w, processes=proc) as c:
+                wall, busy, failed = _timed_run(scene, n, c, runner, w, os.path.join(tmp, f"c{k}"))
+            row = {"config": name, "workers": w, "wall_s": wall, "per_scenario_s": wall / n,
+                   "overhead_s": max(wall * w - busy, 0.0) / n, "failed": failed}
+            row["speedup"] = rows[0]["wall_s"] / wall if rows else 1.0
+            rows.append(row)
+            if progress:
+                progress(_row_text(row))
+        with ensemble.connect(n_workers=2, processes=True) as c:
+            ensemble.run_ensemble(scene, None, members=2, parameters={"friction_angle": ("uniform", 20, 21)},
+                                  client=c, runner=null_run, out_dir=os.path.join(tmp, "nw"), progress=False,
+                                  keep_maps=0)
+            t0 = time.perf_counter()
+            ensemble.run_ensemble(scene, None, members=null_scenarios,
+                                  parameters={"friction_angle": ("uniform", 20, 21)}, client=c, runner=null_run,
+                                  out_dir=os.path.join(tmp, "null"), progress=False, keep_maps=0)
+            wall = time.perf_counter() - t0
+        row = {"config": f"null runner, {null_scenarios} scenarios, 2 workers (processes)", "workers": 2,
+               "wall_s": wall, "per_scenario_s": wall / null_scenarios, "overhead_s": wall / null_scenarios,
+               "speedup": float("nan"), "failed": 0}
+        rows.append(row)
+        if progress:
+            progress(_row_text(row))
+    return rows
+
+
+def _row_text(r: dict) -> str:
+    sp = f"{r['speedup']:.2f}x" if np.isfinite(r["speedup"]) else "-"
+    return (f"{r['config']:<50} {r['wall_s']:8.2f} s  {r['per_scenario_s']:7.3f} s/scenario  speed-up {sp:>6}  "
+            f"overhead {r['overhead_s']:.3f} s/scenario")
+
+
+def main(argv=None) -> int:
+    """``python -m hazard.ensemble_bench [SCENE.toml] [--n 8]``: print the figures (default: the demo scene)."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m hazard.ensemble_bench", description=__doc__.split("\n\n")[0])
+    p.add_argument("scene", nargs="?", default=None, help="scene file (default: the demo scene, data/kot)")
+    p.add_argument("--n", type=int, default=8, help="scenarios per configuration")
+    a = p.parse_args(argv)
+    from . import Scene
+
+    path = a.scene or os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "kot",
+                                   "scene.toml")
+    scene = Scene.from_toml(path)
+    print(f"ensemble bench: {a.n} scenarios of {path} per configuration, on {os.cpu_count()} cores", flush=True)
+    rows = run_bench(scene, n=a.n, progress=lambda s: print(s, flush=True))
+    two = next((r for r in rows if r["workers"] == 2), None)
+    if two:
+        print(f"speed-up 2 vs 1 worker: {two['speedup']:.2f}x (target >= 1.7x); "
+              f"overhead per scenario: {rows[-1]['overhead_s']:.3f} s (target < 1 s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
