@@ -1,10 +1,19 @@
 """hazard — the GIS layer around the ``debrisflow`` core: DTM rasters and polygons in, georeferenced hazard maps
 out. It imports ``debrisflow``; the core never imports it.
 
-Here now: ``dtm`` (a GDAL raster in, checked — CRS present, projected, in metres, unrotated — and turned into
-the core's ``Terrain`` with its nodata mask), ``errors`` (``HazardInputError``: file, field, fix).
-
-Planned layout: ``scene`` (scene files and the Python scene API), ``io`` (rasters and vector layers through
-rioxarray/geopandas), ``screens`` (screen masks and per-screen budgets), ``checkpoints`` (passed volume across
-lines), ``outputs`` (NetCDF/GeoTIFF/summary writers), ``ensemble`` (Dask screen-placement ensembles).
+- :class:`Scene` (``scene``): a scene file (TOML) or a scene built in Python, checked key by key;
+- :func:`run_scene` (``run``): checks the scene against its DTM (``prepare``), seeds the release (``release``),
+  runs the core and returns a :class:`HazardResult` (``outputs``) with maps on the DTM grid, a summary and the
+  checkpoint time series; ``HazardResult.write`` writes ``hazard.nc``, GeoTIFFs, ``summary.json``,
+  ``quicklook.png``;
+- ``dtm`` and ``grid`` (rasters and the DTM/terrain orientation), ``vectors`` (vector layers and their checks),
+  ``checkpoints`` (discharge through lines, screen crossings), ``quicklook``, ``demo`` (the Kot scene), ``cli``;
+- ``errors``: :class:`HazardInputError` (file, field, fix).
 """
+
+from .errors import HazardInputError
+from .outputs import MAPS, HazardResult
+from .run import run_scene
+from .scene import Scene
+
+__all__ = ["Scene", "run_scene", "HazardResult", "HazardInputError", "MAPS"]

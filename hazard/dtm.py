@@ -49,6 +49,28 @@ def read_dtm(path: str | os.PathLike) -> xr.DataArray:
     return da
 
 
+def check_dtm(da: xr.DataArray, name: str = "<dtm DataArray>") -> xr.DataArray:
+    """The checks of :func:`read_dtm` for a DTM built in memory (an ``xarray.DataArray`` with dims ``y``, ``x``
+    and a CRS written through rioxarray); ``name`` is how messages call it. Returns the 2-D DataArray."""
+    import rioxarray  # noqa: F401
+
+    if "band" in da.dims:
+        da = da.isel(band=0, drop=True)
+    if da.ndim != 2:
+        raise HazardInputError(name, "dims", f"a DTM has two dims (y, x), got {da.dims}",
+                               "select one band or time, e.g. da.isel(band=0)")
+    try:
+        transform = da.rio.transform(recalc=False)
+    except Exception as exc:  # rioxarray cannot find the spatial dims
+        raise HazardInputError(name, "dims", f"no spatial dims ({exc})",
+                               "name the dims y and x, or call da.rio.set_spatial_dims") from None
+    _check_crs(name, da.rio.crs)
+    _check_transform(name, transform)
+    if not np.isfinite(np.asarray(da.values, dtype=np.float64)).any():
+        raise HazardInputError(name, "values", "every cell is NaN", "give a DTM that covers the area")
+    return da
+
+
 def _check_crs(path: str, crs) -> None:
     """Require a projected CRS whose linear unit is the metre."""
     if crs is None:

@@ -1,0 +1,156 @@
+"""The DTM's grid and the core's: one object that maps arrays, rasters and shapes between them.
+
+The core's :class:`debrisflow.Terrain` wants x and y ascending; a GeoTIFF is usually north-up (row 0 the
+northern edge, y descending). :class:`DtmGrid` keeps both: arrays in *terrain order* (what the core takes and
+gives) and in *DTM order* (what is written, with the DTM's coordinates, transform and CRS, so outputs lie on the
+DTM's cells exactly).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+
+import debrisflow
+
+from .dtm import check_dtm, read_dtm, terrain_from_dtm
+from .errors import HazardInputError
+
+
+@dataclass(frozen=True, eq=False)
+class DtmGrid:
+    """A checked DTM (``dtm``, dims ``y``, ``x``, NaN over nodata) with its core terrain and orientation."""
+
+    dtm: xr.DataArray
+    terrain: debrisflow.Terrain
+    info: dict
+    name: str
+    flip_x: bool
+    flip_y: bool
+
+    @classmethod
+    def open(cls, source, name: str | None = None) -> "DtmGrid":
+        """Read (a path) or check (a DataArray) a DTM; ``name`` is how messages call it."""
+        if isinstance(source, xr.DataArray):
+            name = name or "<dtm DataArray>"
+            da = check_dtm(source, name)
+            nodata = da.rio.nodata
+            da = da.astype(np.float64)
+            if nodata is not None and np.isfinite(nodata):
+                da = da.where(da != nodata)
+        else:
+            name = name or str(source)
+            da = read_dtm(source)
+        da = da.squeeze(drop=True).transpose(da.rio.y_dim, da.rio.x_dim)
+        terrain, info = terrain_from_dtm(da)
+        x = da[da.rio.x_dim].values
+        y = da[da.rio.y_dim].values
+        return cls(dtm=da, terrain=terrain, info=info, name=name,
+                   flip_x=bool(x.size > 1 and x[1] < x[0]), flip_y=bool(y.size > 1 and y[1] < y[0]))
+
+    # ------------------------------------------------------------------ orientation
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.terrain.shape
+
+    @property
+    def crs(self):
+        return self.dtm.rio.crs
+
+    @property
+    def transform(self):
+        return self.dtm.rio.transform(recalc=False)
+
+    @property
+    def cell_size(self) -> float:
+        """The larger of the two cell sizes (m)."""
+        return max(self.terrain.dx, self.terrain.dy)
+
+    def _flip(self, a: np.ndarray) -> np.ndarray:
+        a = np.asarray(a)
+        if self.flip_y:
+            a = a[::-1, ...]
+        if self.flip_x:
+            a = a[:, ::-1, ...]
+        return np.ascontiguousarray(a)
+
+    def to_terrain(self, a: np.ndarray) -> np.ndarray:
+        """A (ny, nx, ...) array in DTM order, in terrain order."""
+        return self._flip(a)
+
+    def to_dtm(self, a: np.ndarray) -> np.ndarray:
+        """A (ny, nx, ...) array in terrain order, in DTM order."""
+        return self._flip(a)
+
+    def dataarray(self, values_terrain_order: np.ndarray, name: str, attrs: dict) -> xr.DataArray:
+        """A map on the DTM's grid (its coordinates, transform and CRS)."""
+        da = xr.DataArray(self.to_dtm(values_terrain_order), dims=("y", "x"),
+                          coords={"y": self.dtm[self.dtm.rio.y_dim].values, "x": self.dtm[self.dtm.rio.x_dim].values},
+                          name=name, attrs=dict(attrs))
+        return self.georeference(da)
+
+    def georeference(self, obj):
+        """Write the DTM's CRS and transform onto an object with dims ``y``, ``x`` (DataArray or Dataset)."""
+        obj = obj.rio.write_crs(self.crs)
+        obj = obj.rio.write_transform(self.transform)
+        for dim, long_name, axis in (("x", "x coordinate of projection", "X"),
+                                     ("y", "y coordinate of projection", "Y")):
+            obj[dim].attrs.update({"units": "m", "long_name": long_name, "axis": axis,
+                                   "standard_name": f"projection_{dim}_coordinate"})
+        return obj
+
+    # ------------------------------------------------------------------ shapes and rasters
+    def rasterize(self, shapes_and_values, *, fill=0, all_touched: bool = False, dtype="float64") -> np.ndarray:
+        """Burn ``(geometry, value)`` pairs onto the grid (later shapes win); terrain order."""
+        from rasterio.features import rasterize
+
+        pairs = [(g, v) for g, v in shapes_and_values]
+        if not pairs:
+            return np.full(self.shape, fill, dtype=dtype)
+        burnt = rasterize(pairs, out_shape=self.dtm.shape, transform=self.transform, fill=fill,
+                          all_touched=all_touched, dtype=dtype)
+        return self.to_terrain(burnt)
+
+    def match_raster(self, source, what: str, name: str) -> np.ndarray:
+        """A raster (path or DataArray) resampled onto the DTM grid if needed (bilinear); terrain order, NaN for
+        nodata. ``what`` names the key in messages."""
+        import rioxarray
+
+        try:
+            if isinstance(source, xr.DataArray):
+                da = source
+            else:
+                da = rioxarray.open_rasterio(source, masked=True)
+            if "band" in da.dims:
+                da = da.isel(band=0, drop=True)
+            da = da.astype(np.float64)
+        except Exception as exc:
+            raise HazardInputError(name, "file", f"cannot read as a raster ({exc})",
+                                   f"give an existing GDAL-readable raster for {what}") from None
+        if da.rio.crs is None:
+            raise HazardInputError(name, "CRS", f"the {what} raster has no CRS",
+                                   "assign one, e.g. gdal_edit.py -a_srs EPSG:XXXX")
+        same = (da.rio.crs == self.crs and da.shape == self.dtm.shape
+                and np.allclose(tuple(da.rio.transform())[:6], tuple(self.transform)[:6]))
+        if not same:
+            from rasterio.enums import Resampling
+
+            da = da.rio.reproject_match(self.dtm, resampling=Resampling.bilinear)
+            da = da.where(np.isfinite(da))
+        return self.to_terrain(np.asarray(da.values, dtype=np.float64))
+
+    def data_mask(self) -> np.ndarray:
+        """True over cells with data; terrain order."""
+        return np.isfinite(self.terrain.elevation) & (
+            ~self.terrain.nodata_mask if self.terrain.nodata_mask is not None else True)
+
+    def extent_box(self):
+        import shapely
+
+        xmin, xmax, ymin, ymax = self.terrain.extent
+        return shapely.box(xmin, ymin, xmax, ymax)
+
+
+__all__ = ["DtmGrid"]

@@ -1,0 +1,152 @@
+"""What a hazard run leaves behind: :class:`HazardResult` and its files.
+
+``write(out_dir)`` puts into ``out_dir``:
+
+- ``hazard.nc`` — the maps of MODEL.md §9 on the DTM grid (CF-1.8, CRS and transform through rioxarray);
+- ``<map>.tif`` — one GeoTIFF per map, with the DTM's CRS and transform (float32, NaN as nodata);
+- ``checkpoints.nc`` — discharge and passed volume per checkpoint line over time (when there are checkpoints);
+- ``summary.json`` — volumes, runout, peaks, model level, checkpoints, screens, timing, versions, scene hash;
+- ``quicklook.png`` — hillshade, maximum flow height, release, screens, checkpoints;
+- ``snapshots.nc`` — flow height and speed rasters at the scene's snapshot times (when asked for).
+
+The files are written into a temporary folder next to ``out_dir`` and moved into place at the end, so a failure
+never leaves a half-written output folder (an existing ``out_dir`` is replaced only once the new one is complete).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+import debrisflow.maps
+
+#: The hazard maps: name -> (units, long_name). The core's table (``debrisflow.maps.OUTPUTS``) plus what the
+#: scene adds (MODEL.md §9); every variable of ``hazard.nc`` is declared here, and a test checks it.
+MAPS: dict[str, tuple[str, str]] = {name: (units, long_name)
+                                    for name, (_, units, long_name, _) in debrisflow.maps.OUTPUTS.items()}
+MAPS.setdefault("erosion_depth", ("m", "depth of bed lowered by entrainment (MODEL.md §7)"))
+
+
+@dataclass
+class HazardResult:
+    """The result of :func:`hazard.run_scene`.
+
+    maps : ``xarray.Dataset`` on the DTM grid (dims ``y``, ``x``; the variables of :data:`MAPS`).
+    summary : JSON-ready dict (see ``summary.json`` in README.md).
+    checkpoints : ``xarray.Dataset`` dims ``(checkpoint, time)`` (``None`` without checkpoint lines).
+    snapshots : ``xarray.Dataset`` dims ``(time, y, x)`` of flow height and speed (``None`` unless asked for).
+    prepared : the checked inputs (:class:`hazard.prepare.PreparedScene`), for plots.
+    simulation : the core's :class:`debrisflow.SimulationResult`.
+    """
+
+    maps: object
+    summary: dict
+    checkpoints: object = None
+    snapshots: object = None
+    prepared: object = None
+    simulation: object = None
+
+    def write(self, out_dir: str | os.PathLike, *, geotiff: bool | None = None, quicklook: bool | None = None) -> Path:
+        """Write every output into ``out_dir`` (replacing it), atomically; returns the folder."""
+        out = Path(out_dir).resolve()
+        out.parent.mkdir(parents=True, exist_ok=True)
+        scene = self.prepared.scene if self.prepared is not None else None
+        if geotiff is None:
+            geotiff = scene.output.geotiff if scene is not None else True
+        if quicklook is None:
+            quicklook = scene.output.quicklook if scene is not None else True
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+        try:
+            self.maps.to_netcdf(tmp / "hazard.nc")
+            files = ["hazard.nc"]
+            if geotiff:
+                for name in self.maps.data_vars:
+                    da = self.maps[name].astype(np.float32)
+                    da = da.rio.write_nodata(np.float32(np.nan), encoded=False)
+                    da.rio.to_raster(tmp / f"{name}.tif", compress="deflate")
+                    files.append(f"{name}.tif")
+            if self.checkpoints is not None:
+                self.checkpoints.to_netcdf(tmp / "checkpoints.nc")
+                files.append("checkpoints.nc")
+            if self.snapshots is not None:
+                self.snapshots.to_netcdf(tmp / "snapshots.nc")
+                files.append("snapshots.nc")
+            if quicklook and self.prepared is not None:
+                from .quicklook import quicklook as draw
+
+                draw(self, tmp / "quicklook.png")
+                files.append("quicklook.png")
+            files.append("summary.json")
+            summary = dict(self.summary, files=files)
+            (tmp / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+            _swap_into_place(tmp, out)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        self.summary["files"] = files
+        return out
+
+
+def _swap_into_place(tmp: Path, out: Path) -> None:
+    os.chmod(tmp, 0o755)  # mkdtemp makes it private
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+        old.rmdir()
+        out.rename(old)
+        tmp.rename(out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        tmp.rename(out)
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON-serialisable: {type(value).__name__}")
+
+
+def format_table(summary: dict) -> str:
+    """The short result table the command line prints."""
+    v = summary["volumes_m3"]
+    p = summary["peaks"]
+    r = summary["run"]
+    rows = [
+        ("model", f"{summary['model']['level']} ({summary['model']['reason']})"),
+        ("nodes", f"{summary['nodes']['count']} at {summary['nodes']['spacing_m']:g} m"),
+        ("steps / simulated", f"{r['steps']} / {r['simulated_time_s']:.1f} s ({r['status']})"),
+        ("wall time", f"{r['wall_time_s']:.1f} s"),
+        ("released", f"{v['released']:.0f} m³"),
+        ("entrained", f"{v['entrained']:.0f} m³"),
+        ("drained", f"{v['drained']:.0f} m³"),
+        ("left the DTM", f"{v['left_terrain']:.0f} m³"),
+        ("final", f"{v['final']:.0f} m³"),
+        ("max flow height", f"{p['max_flow_height_m']:.2f} m"),
+        ("max speed", f"{p['max_flow_speed_m_s']:.1f} m/s"),
+        ("max impact pressure", f"{p['max_impact_pressure_kPa']:.0f} kPa"),
+        ("affected area", f"{p['affected_area_m2']:.0f} m²"),
+    ]
+    run = summary.get("runout")
+    if run:
+        rows.append(("runout along path", f"{run['runout_m']:.0f} m of {run['path_length_m']:.0f} m"))
+    for c in summary.get("checkpoints", []):
+        rows.append((f"checkpoint {c['name']}", f"{c['volume_passed_m3']:.0f} m³ passed "
+                     f"({100 * c['ratio_to_released']:.0f} % of released), peak {c['peak_speed_m_s']:.1f} m/s"))
+    for s in summary.get("screens", []):
+        drained = s["drained_volume_m3"]
+        rows.append((f"screen {s['name']}", f"{s['crossed_volume_m3']:.0f} m³ crossed, drained "
+                     + (f"{drained:.0f} m³" if drained is not None else "n/a")))
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"  {k:<{width}}  {val}" for k, val in rows)
+
+
+__all__ = ["HazardResult", "MAPS", "format_table"]

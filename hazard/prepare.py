@@ -1,0 +1,170 @@
+"""From a :class:`~hazard.scene.Scene` to the core's inputs, with every check against the DTM.
+
+Nothing is simulated or written here: a bad input fails before the run starts, with a
+:class:`~hazard.errors.HazardInputError` naming the file, the field and the fix.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+import debrisflow
+
+from .checkpoints import Checkpoint, orient_checkpoint
+from .errors import HazardInputError
+from .grid import DtmGrid
+from .release import Release, seed_polygons, seed_raster
+from .scene import Scene, material_of, pore_pressure_of
+from .vectors import LINES, POLYGONS, attribute_values, check_inside, lines_of, read_layer
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedScene:
+    """The checked inputs of a run, on the DTM grid (arrays in terrain order)."""
+
+    scene: Scene
+    grid: DtmGrid
+    release: Release
+    release_polygons: list
+    material: debrisflow.Material
+    pore_pressure: debrisflow.PorePressure | None
+    screen_labels: np.ndarray | None  # int, 0 = none, k = screen k
+    screen_polygons: list
+    screen_names: list
+    screen_permeability: list
+    erodible_depth: np.ndarray | None  # m
+    checkpoints: list[Checkpoint]
+    path_line: object  # shapely LineString or None
+    node_spacing: float
+
+
+def prepare(scene: Scene) -> PreparedScene:
+    """Read and check every input of ``scene`` against its DTM; seed the release nodes."""
+    grid = DtmGrid.open(scene.dtm.path, _name(scene.dtm.path, "dtm"))
+    crs = grid.crs
+    run = scene.run
+    spacing = run.node_spacing if run.node_spacing is not None else grid.cell_size
+
+    rel = scene.release
+    polygons: list = []
+    if rel.thickness_raster is not None:
+        name = _name(rel.thickness_raster, "release thickness_raster")
+        release = seed_raster(grid.terrain, grid.match_raster(rel.thickness_raster, "release thickness", name),
+                              spacing=spacing, name=name)
+    else:
+        name = _name(rel.path, "release")
+        gdf = read_layer(rel.path, layer=rel.layer, name=name, dtm_crs=crs, kinds=POLYGONS,
+                         what="release polygons")
+        check_inside(gdf, grid, name=name, what="release polygon", data_required=True)
+        if rel.thickness_attribute is not None:
+            thickness = attribute_values(gdf, rel.thickness_attribute, name=name, what="release thickness",
+                                         unit="m")
+        else:
+            thickness = np.full(len(gdf), float(rel.thickness))
+        polygons = list(gdf.geometry.values)
+        release = seed_polygons(grid.terrain, polygons, thickness, spacing=spacing, name=name)
+
+    labels = None
+    screen_polygons: list = []
+    screen_names: list = []
+    permeability: list = []
+    if scene.screens is not None:
+        sc = scene.screens
+        name = _name(sc.path, "screens")
+        gdf = read_layer(sc.path, layer=sc.layer, name=name, dtm_crs=crs, kinds=POLYGONS, what="screen polygons")
+        check_inside(gdf, grid, name=name, what="screen polygon", data_required=True)
+        screen_polygons = list(gdf.geometry.values)
+        screen_names = _names(gdf, "name", "screen")
+        if sc.permeability_attribute is not None:
+            permeability = [float(v) for v in attribute_values(gdf, sc.permeability_attribute, name=name,
+                                                                 what="screen hydraulic conductivity", unit="m/s")]
+        # all_touched: a screen a cell or two wide must not vanish between cell centres
+        labels = grid.rasterize([(g, k + 1) for k, g in enumerate(screen_polygons)], all_touched=True,
+                                dtype="int32")
+        for k in range(len(screen_polygons)):
+            if not np.any(labels == k + 1):
+                raise HazardInputError(name, f"feature {k} geometry", "screen covers no DTM cell",
+                                       "draw it at least one cell wide")
+
+    erodible = None
+    if scene.erosion is not None:
+        er = scene.erosion
+        if er.raster is not None:
+            name = _name(er.raster, "erosion raster")
+            depth = grid.match_raster(er.raster, "erodible depth", name)
+            depth = np.where(np.isfinite(depth), depth, 0.0)
+            if np.any(depth < 0):
+                raise HazardInputError(name, "values", f"erodible depth {depth.min():g} m is negative",
+                                       "give depths >= 0 (m)")
+        else:
+            name = _name(er.path, "erosion")
+            gdf = read_layer(er.path, layer=er.layer, name=name, dtm_crs=crs, kinds=POLYGONS,
+                             what="erosion polygons")
+            check_inside(gdf, grid, name=name, what="erosion polygon", data_required=False)
+            if er.depth_attribute is not None:
+                values = attribute_values(gdf, er.depth_attribute, name=name, what="erodible depth", unit="m")
+            else:
+                values = np.full(len(gdf), float(er.depth))
+            depth = grid.rasterize(list(zip(gdf.geometry.values, values)))
+        if grid.terrain.nodata_mask is not None:
+            depth = np.where(grid.terrain.nodata_mask, 0.0, depth)
+        erodible = depth
+
+    path_line = None
+    if scene.path is not None:
+        name = _name(scene.path.path, "path")
+        gdf = read_layer(scene.path.path, layer=scene.path.layer, name=name, dtm_crs=crs, kinds=LINES,
+                         what="path line")
+        import shapely
+
+        path_line = shapely.line_merge(gdf.geometry.values[0])
+        if path_line.geom_type != "LineString":
+            raise HazardInputError(name, "feature 0 geometry", "the path is not one connected line",
+                                   "join its parts into one line from the release to the runout zone")
+        if not shapely.intersects(path_line, grid.extent_box()):
+            raise HazardInputError(name, "feature 0 geometry", "path line lies outside the DTM",
+                                   "check its CRS and position")
+
+    checkpoints: list[Checkpoint] = []
+    if scene.checkpoints is not None:
+        cp = scene.checkpoints
+        name = _name(cp.path, "checkpoints")
+        gdf = read_layer(cp.path, layer=cp.layer, name=name, dtm_crs=crs, kinds=LINES, what="checkpoint lines")
+        check_inside(gdf, grid, name=name, what="checkpoint line", data_required=True)
+        names = _names(gdf, cp.name_attribute, "checkpoint", required=cp.name_attribute is not None, source=name)
+        for label, geom in zip(names, gdf.geometry.values):
+            parts = lines_of(geom)
+            for j, part in enumerate(parts):
+                checkpoints.append(orient_checkpoint(label if len(parts) == 1 else f"{label}_{j + 1}", part,
+                                                     path_line, grid.terrain))
+
+    return PreparedScene(scene=scene, grid=grid, release=release, release_polygons=polygons,
+                         material=material_of(scene), pore_pressure=pore_pressure_of(scene),
+                         screen_labels=labels, screen_polygons=screen_polygons, screen_names=screen_names,
+                         screen_permeability=permeability, erodible_depth=erodible, checkpoints=checkpoints,
+                         path_line=path_line, node_spacing=float(spacing))
+
+
+def _name(source, section: str) -> str:
+    import os
+
+    return os.fspath(source) if isinstance(source, (str, os.PathLike)) else f"<{section} {type(source).__name__}>"
+
+
+def _names(gdf, attribute, prefix: str, *, required: bool = False, source: str = "") -> list[str]:
+    if attribute is not None and attribute in gdf.columns:
+        values = [str(v) for v in gdf[attribute].tolist()]
+        if len(set(values)) == len(values) and all(v and v != "None" for v in values):
+            return values
+        if required:
+            raise HazardInputError(source, f"attribute {attribute!r}", "names are missing or repeated",
+                                   "give every line a distinct name")
+    elif required:
+        raise HazardInputError(source, f"attribute {attribute!r}", "missing from the layer",
+                               f"add it, or name one of {[c for c in gdf.columns if c != gdf.geometry.name]}")
+    return [f"{prefix}_{k + 1}" for k in range(len(gdf))]
+
+
+__all__ = ["PreparedScene", "prepare"]

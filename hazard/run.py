@@ -1,0 +1,354 @@
+"""Run a scene: :func:`run_scene` checks the inputs, runs the core and assembles the :class:`HazardResult`.
+
+The core (``debrisflow.simulate``) grows features over time; this module uses what the installed core offers
+(node observer, integer screen labels, erosion, model levels) and records in ``summary["notes"]`` what it had to
+leave out, so a run never fails for a feature the scene asks for but the core does not have yet.
+"""
+
+from __future__ import annotations
+
+import inspect
+import platform
+import sys
+import time
+
+import numpy as np
+
+import debrisflow
+
+from .checkpoints import CrossingRecorder
+from .outputs import MAPS, HazardResult
+from .prepare import PreparedScene, prepare
+from .scene import Scene
+
+__version__ = "0.1.0"
+
+
+def core_features() -> dict[str, bool]:
+    """Which of the optional ``simulate`` features the installed core has."""
+    params = inspect.signature(debrisflow.simulate).parameters
+    return {"observer": "observer" in params, "model": "model" in params,
+            "erosion": "erosion" in params and hasattr(debrisflow, "Erosion")}
+
+
+class ProgressBar:
+    """Simulated time against wall time on one stderr line."""
+
+    def __init__(self, end_time: float, width: int = 30):
+        self.end_time = end_time
+        self.width = width
+        self.start = time.perf_counter()
+        self.last = -1.0
+
+    def update(self, t: float, nodes: int, force: bool = False) -> None:
+        now = time.perf_counter()
+        if not force and now - self.last < 0.5:
+            return
+        self.last = now
+        frac = min(max(t / self.end_time, 0.0), 1.0)
+        bar = "#" * int(round(frac * self.width))
+        print(f"\r  [{bar:<{self.width}}] t = {t:7.1f} / {self.end_time:.0f} s   wall {now - self.start:6.1f} s"
+              f"   nodes {nodes:6d}", end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        print(file=sys.stderr, flush=True)
+
+
+def run_scene(scene: Scene, out_dir=None, progress: bool = False) -> HazardResult:
+    """Run ``scene`` and return its :class:`HazardResult`; with ``out_dir`` also write the outputs there.
+
+    Raises :class:`~hazard.errors.HazardInputError` (a ``debrisflow.InputError``) for bad input before anything
+    runs or is written, :class:`debrisflow.SolverError` if the run fails.
+    """
+    t_wall = time.perf_counter()
+    prepared = prepare(scene)
+    result = _simulate(prepared, progress)
+    result.summary["run"]["wall_time_s"] = time.perf_counter() - t_wall
+    if out_dir is not None:
+        result.write(out_dir)
+    return result
+
+
+def _simulate(p: PreparedScene, progress: bool) -> HazardResult:
+    scene = p.scene
+    run = scene.run
+    features = core_features()
+    notes: list[str] = []
+    terrain = p.grid.terrain
+    recorder = CrossingRecorder(checkpoints=p.checkpoints, screens=p.screen_polygons)
+    bar = ProgressBar(run.end_time) if progress else None
+
+    def observer(t, state):
+        recorder.observe(t, state)
+        if bar is not None:
+            bar.update(t, int(np.size(state["x"])))
+
+    snapshot_times = tuple(float(t) for t in scene.output.snapshot_times)
+    obs_times: tuple = ()
+    kwargs: dict = {}
+    if features["observer"]:
+        kwargs.update(observer=observer, observe_interval=run.observe_interval)
+    else:
+        # Without the core's observer the node states come from its snapshots at the observation times.
+        obs_times = tuple(np.arange(0.0, run.end_time, run.observe_interval)) + (run.end_time,)
+        notes.append("core without observer: checkpoints from node snapshots")
+    level, reason = _model_level(p, features)
+    if features["model"]:
+        kwargs["model"] = run.model
+    if p.erodible_depth is not None and scene.erosion.rate > 0:
+        if features["erosion"]:
+            kwargs["erosion"] = debrisflow.Erosion(depth=p.erodible_depth, rate=scene.erosion.rate)
+        else:
+            notes.append("erosion not available in this core: entrained volume 0")
+    if p.screen_labels is not None:
+        kwargs["screens"] = p.screen_labels.astype(np.float64)
+    output = debrisflow.Output(snapshot_times=tuple(sorted(set(obs_times) | set(snapshot_times))), maps=True,
+                               arrival_threshold=run.arrival_threshold,
+                               progress=progress and not features["observer"])
+    sim = debrisflow.simulate(
+        terrain, p.release.nodes, p.material, end_time=run.end_time,
+        numerics=debrisflow.Numerics(cfl=run.cfl), output=output,
+        stopping=debrisflow.Stopping(at_rest=run.stop_at_rest, kinetic_energy_fraction=run.kinetic_energy_fraction),
+        pore_pressure=p.pore_pressure, **kwargs)
+    if bar is not None:
+        bar.update(sim.time, sim.node_count, force=True)
+        bar.close()
+    if not features["observer"] and sim.snapshots is not None:
+        _replay_snapshots(recorder, sim.snapshots, set(obs_times), sim.time)
+    if features["model"]:
+        level = sim.attrs.get("model", level)
+        choice = sim.attrs.get("model_choice")
+        if isinstance(choice, dict):
+            reason = str(choice.get("reason", reason))
+    maps = _maps(p, sim)
+    checkpoints = recorder.checkpoint_dataset(sim.volume["released"]) if p.checkpoints else None
+    snapshots = _snapshot_rasters(p, sim, snapshot_times) if snapshot_times else None
+    summary = _summary(p, sim, maps, checkpoints, recorder, level, reason, notes)
+    return HazardResult(maps=maps, summary=summary, checkpoints=checkpoints, snapshots=snapshots, prepared=p,
+                        simulation=sim)
+
+
+def _model_level(p: PreparedScene, features: dict) -> tuple[str, str]:
+    """The level this run uses and why (the core decides when it knows how; MODEL.md §2)."""
+    from .errors import HazardInputError
+
+    requested = p.scene.run.model
+    have = "1P+pwp" if p.pore_pressure is not None else "1P"
+    if requested == "auto":
+        why = ("pore-pressure columns requested ([pore_pressure] given)" if p.pore_pressure is not None
+               else "no [pore_pressure] section: one-phase mixture")
+        return have, why
+    if not features["model"] and requested != have:
+        raise HazardInputError(p.scene.source, "[run] model", f"{requested!r} is not available with this core "
+                               f"and scene (it runs {have!r})", 'use model = "auto", or add/remove [pore_pressure]')
+    return requested, "forced by [run] model"
+
+
+def _replay_snapshots(recorder: CrossingRecorder, snaps, obs_times: set, end: float) -> None:
+    times = snaps["time"].values
+    ids = snaps["node"].values
+    for k, t in enumerate(times):
+        if float(t) not in obs_times and k != times.size - 1:
+            continue
+        if t > end + 1e-9:
+            break
+        recorder.observe(float(t), {"id": ids, "x": snaps["x"].values[k], "y": snaps["y"].values[k],
+                                    "speed": snaps["speed"].values[k], "volume": snaps["volume"].values[k]})
+
+
+def _maps(p: PreparedScene, sim):
+    """The core's maps on the DTM grid, NaN over DTM nodata, with units and long names from :data:`MAPS`."""
+    import xarray as xr
+
+    nodata = p.grid.terrain.nodata_mask
+    data = {}
+    for name, (units, long_name) in MAPS.items():
+        if name in sim.maps:
+            values = np.asarray(sim.maps[name].values, dtype=np.float64)
+        elif name == "erosion_depth":
+            values = np.zeros(p.grid.shape)
+        else:  # pragma: no cover - the core's table and MAPS are the same names
+            continue
+        if nodata is not None:
+            values = np.where(nodata, np.nan, values)
+        attrs = {"units": units, "long_name": long_name, "grid_mapping": "spatial_ref"}
+        if name == "arrival_time":
+            attrs["comment"] = f"first time the flow height exceeds {p.scene.run.arrival_threshold} m; NaN: never"
+        data[name] = p.grid.dataarray(values, name, attrs)
+    ds = xr.Dataset(data, attrs={
+        "Conventions": "CF-1.8",
+        "title": p.scene.title or "debrisflow hazard maps",
+        "source": f"debrisflow {debrisflow.__version__} ({sim.attrs.get('model', '1P')})",
+        "history": f"hazard.run_scene, simulated {sim.time:.3f} s",
+        "scene_hash": p.scene.hash(),
+        "height_convention": "bed-normal flow height (thickness measured normal to the bed)",
+        "arrival_threshold_m": p.scene.run.arrival_threshold,
+    })
+    return p.grid.georeference(ds)
+
+
+def _snapshot_rasters(p: PreparedScene, sim, times):
+    """Flow height (m) and speed (m/s) on the DTM grid at ``times``, from the core's node snapshots by the
+    core's SPH interpolation (MODEL.md §8)."""
+    import xarray as xr
+
+    from debrisflow.simulation import interpolate
+    from debrisflow.sph import ALIVE, ELL, H, HV, ID, NCOL, SPEED, VOL, X, Y
+
+    snaps = sim.snapshots
+    if snaps is None:
+        return None
+    terrain = p.grid.terrain
+    gx, gy = np.meshgrid(terrain.x, terrain.y)
+    heights, speeds, kept = [], [], []
+    for t in times:
+        k = int(np.argmin(np.abs(snaps["time"].values - t)))
+        live = np.isfinite(snaps["x"].values[k])
+        rows = np.zeros((int(live.sum()), NCOL))
+        rows[:, X] = snaps["x"].values[k][live]
+        rows[:, Y] = snaps["y"].values[k][live]
+        rows[:, VOL] = snaps["volume"].values[k][live]
+        rows[:, H] = snaps["flow_height"].values[k][live]
+        rows[:, ELL] = snaps["smoothing_length"].values[k][live]
+        rows[:, SPEED] = snaps["speed"].values[k][live]
+        s = terrain.sample(rows[:, X], rows[:, Y])
+        rows[:, HV] = rows[:, H] * np.sqrt(1.0 + s["dzdx"] ** 2 + s["dzdy"] ** 2)
+        rows[:, ALIVE] = 1.0
+        rows[:, ID] = np.flatnonzero(live)
+        f = interpolate(rows, gx, gy, terrain)
+        heights.append(f["height"].reshape(terrain.shape))
+        speeds.append(np.where(f["height"] > 0, f["speed"], 0.0).reshape(terrain.shape))
+        kept.append(float(t))
+    ds = xr.Dataset(
+        {"flow_height": (("time", "y", "x"), np.stack([p.grid.to_dtm(h) for h in heights]),
+                         {"units": "m", "long_name": "bed-normal flow height"}),
+         "flow_speed": (("time", "y", "x"), np.stack([p.grid.to_dtm(s) for s in speeds]),
+                        {"units": "m s-1", "long_name": "depth-averaged flow speed"})},
+        coords={"time": ("time", np.asarray(kept), {"units": "s", "long_name": "simulated time"}),
+                "y": p.grid.dtm[p.grid.dtm.rio.y_dim].values, "x": p.grid.dtm[p.grid.dtm.rio.x_dim].values},
+        attrs={"Conventions": "CF-1.8", "scene_hash": p.scene.hash()})
+    return p.grid.georeference(ds)
+
+
+def _summary(p: PreparedScene, sim, maps, checkpoints, recorder, level, reason, notes) -> dict:
+    import shapely
+
+    vol = sim.volume
+    released = float(vol["released"])
+    cell_area = p.grid.terrain.dx * p.grid.terrain.dy
+    mfh = maps["max_flow_height"].values
+    affected = np.nan_to_num(mfh) >= p.scene.run.arrival_threshold
+    peaks = {
+        "max_flow_height_m": _nanmax(mfh),
+        "max_flow_speed_m_s": _nanmax(maps["max_flow_speed"].values),
+        "max_impact_pressure_kPa": _nanmax(maps["max_impact_pressure"].values),
+        "max_deposit_height_m": _nanmax(maps["deposit_height"].values),
+        "max_erosion_depth_m": _nanmax(maps["erosion_depth"].values),
+        "max_basal_excess_pore_pressure_kPa": _nanmax(maps["max_basal_excess_pore_pressure"].values),
+        "last_arrival_time_s": _nanmax(maps["arrival_time"].values),
+        "affected_area_m2": float(affected.sum() * cell_area),
+    }
+    summary: dict = {
+        "title": p.scene.title,
+        "scene": p.scene.source,
+        "scene_hash": p.scene.hash(),
+        "model": {"level": level, "reason": reason, "choice": _plain(sim.attrs.get("model_choice"))},
+        "nodes": {"count": int(p.release.nodes.count), "spacing_m": p.node_spacing,
+                  "final": int(sim.node_count)},
+        "release": p.release.summary(),
+        "volumes_m3": {
+            "released": released,
+            "entrained": float(vol.get("entrained", 0.0)),
+            "drained": float(vol.get("drained", 0.0)),
+            "left_terrain": float(vol["left_terrain"]),
+            "final": float(vol["final"]),
+        },
+        "peaks": peaks,
+        "run": {"status": sim.status, "simulated_time_s": float(sim.time), "end_time_s": p.scene.run.end_time,
+                "steps": int(sim.steps), "wall_time_s": None, "solver_wall_time_s": float(sim.wall_time),
+                "stepping_time_s": float(sim.stepping_time)},
+        "grid": {"crs": p.grid.info["crs"], "shape": list(p.grid.shape),
+                 "resolution_m": list(p.grid.info["resolution"]), "nodata_cells": p.grid.info["nodata_cells"]},
+        "versions": _versions(),
+        "notes": notes,
+    }
+    v = summary["volumes_m3"]
+    v["balance_error"] = (v["released"] + v["entrained"] - v["final"] - v["left_terrain"]
+                          - (v["drained"] if str(level).startswith("2P") else 0.0))  # 1P keeps its drained fluid
+    if p.path_line is not None:
+        line = p.path_line
+        ys, xs = np.nonzero(affected)
+        xc = maps["x"].values[xs]
+        yc = maps["y"].values[ys]
+        along = shapely.line_locate_point(line, shapely.points(xc, yc)) if xs.size else np.zeros(0)
+        start = shapely.line_locate_point(line, shapely.points(p.release.nodes.x, p.release.nodes.y))
+        final = sim.final
+        from debrisflow.sph import X, Y
+
+        front = shapely.line_locate_point(line, shapely.points(final[:, X], final[:, Y])) if final.size else []
+        runout = float(along.max()) if along.size else 0.0
+        point = line.interpolate(runout)
+        summary["runout"] = {
+            "path_length_m": float(line.length),
+            "release_top_m": float(start.min()),
+            "runout_m": runout,
+            "runout_point": [float(point.x), float(point.y)],
+            "deposit_front_m": float(np.max(front)) if len(front) else None,
+            "definition": "farthest distance along the path line of a cell whose max flow height reaches the "
+                          "arrival threshold (deposit_front_m: of a node at the end)",
+        }
+    if checkpoints is not None:
+        summary["checkpoints"] = [
+            {"name": str(n), "volume_passed_m3": float(checkpoints["volume_passed"].values[k]),
+             "ratio_to_released": float(checkpoints["ratio_to_released"].values[k]),
+             "peak_speed_m_s": float(checkpoints["peak_speed"].values[k])}
+            for k, n in enumerate(checkpoints["checkpoint"].values)]
+    if p.screen_polygons:
+        by_screen = vol.get("drained_by_screen")
+        screens = []
+        for k, name in enumerate(p.screen_names):
+            if isinstance(by_screen, dict):
+                drained = float(by_screen.get(k + 1, 0.0))
+            elif len(p.screen_names) == 1:
+                drained = float(vol.get("drained", 0.0))
+            else:
+                drained = None
+            screens.append({
+                "name": name, "area_m2": float(p.screen_polygons[k].area),
+                "cells": int(np.sum(p.screen_labels == k + 1)),
+                "crossed_volume_m3": float(recorder.screen_crossed[k]),
+                "drained_volume_m3": drained,
+                "hydraulic_conductivity_m_s": p.screen_permeability[k] if p.screen_permeability else None,
+            })
+        if not isinstance(by_screen, dict) and len(screens) > 1:
+            notes.append("core without per-screen drainage: drained volume reported in total only")
+        summary["screens"] = screens
+    return summary
+
+
+def _nanmax(a) -> float:
+    a = np.asarray(a, dtype=np.float64)
+    return float(np.nanmax(a)) if np.isfinite(a).any() else 0.0
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (np.generic,)):
+        return value.item()
+    return value
+
+
+def _versions() -> dict:
+    import geopandas
+    import numba
+    import rioxarray
+    import shapely
+    import xarray
+
+    return {"debrisflow": debrisflow.__version__, "hazard": __version__, "python": platform.python_version(),
+            "numpy": np.__version__, "numba": numba.__version__, "xarray": xarray.__version__,
+            "rioxarray": rioxarray.__version__, "geopandas": geopandas.__version__, "shapely": shapely.__version__}
+
+
+__all__ = ["run_scene", "core_features", "ProgressBar"]

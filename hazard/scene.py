@@ -1,0 +1,675 @@
+"""Scenes: everything one hazard run needs, as a TOML file or built in Python.
+
+A scene file groups its keys by concern::
+
+    [dtm]          path
+    [release]      path, layer, thickness | thickness_attribute | thickness_raster, pore_pressure_ratio
+    [material]     law, density, porosity, fluid_density, friction_angle, turbulence, viscosity, yield_stress
+    [pore_pressure] points, hydraulic_conductivity | terminal_velocity + exponent,
+                   stiffness + poisson_ratio | oedometer_modulus, consolidation_coefficient
+    [screens]      path, layer, permeability_attribute
+    [erosion]      path | raster, layer, depth | depth_attribute, rate
+    [checkpoints]  path, layer, name_attribute
+    [path]         path, layer
+    [run]          end_time, node_spacing, model, cfl, arrival_threshold, observe_interval, stop_at_rest,
+                   kinetic_energy_fraction
+    [output]       dir, snapshot_times, geotiff, quicklook
+
+The one table of every key, with its unit, default and meaning, is the set of section dataclasses below (their
+fields' metadata); :func:`reference_table` prints it as the README's Markdown table. Unknown sections and keys are
+rejected with their name. Relative paths in a scene file are relative to the file's folder.
+
+In Python, a ``path`` may also be the data itself: an ``xarray.DataArray`` with a CRS for rasters, a
+``geopandas.GeoDataFrame`` for vector layers (so notebooks and tests build scenes without files).
+
+This module checks what can be checked without reading the data (types, ranges, required keys, that files
+exist); the checks against the DTM are in :mod:`hazard.prepare`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import debrisflow
+
+from .errors import HazardInputError
+
+MODELS = ("auto", "1P", "1P+pwp", "2P", "2P+pwp")
+LAWS = ("voellmy", "frictional", "coulomb", "bingham", "newtonian", "frictionless")
+
+
+def _key(default, unit: str, doc: str, kind: str, *, required: bool = False):
+    """A scene key: its default, unit, meaning and kind (how it is checked)."""
+    return field(default=default, metadata={"unit": unit, "doc": doc, "kind": kind, "required": required})
+
+
+@dataclass(frozen=True, kw_only=True)
+class DtmSection:
+    """``[dtm]``: the terrain."""
+
+    path: object = _key(None, "-", "DTM raster (GeoTIFF, ESRI ASCII grid with .prj, any GDAL raster), projected CRS "
+                        "in metres; nodata cells are holes. In Python also an `xarray.DataArray` with a CRS",
+                        "raster", required=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReleaseSection:
+    """``[release]``: where the flow starts, and how thick (bed-normal, m)."""
+
+    path: object = _key(None, "-", "release polygons (GPKG, SHP, GeoJSON); in Python also a `GeoDataFrame`. "
+                        "Not needed with `thickness_raster`", "vector")
+    layer: str | None = _key(None, "-", "layer name in a multi-layer file (GPKG)", "str")
+    thickness: float | None = _key(None, "m", "one bed-normal release thickness for every polygon, > 0", "pos")
+    thickness_attribute: str | None = _key(None, "-", "polygon attribute holding each polygon's thickness (m); "
+                                           "instead of `thickness`", "str")
+    thickness_raster: object = _key(None, "-", "raster of bed-normal release thickness (m, >= 0; nodata = 0) "
+                                    "instead of polygons; reprojected onto the DTM grid if needed", "raster")
+    pore_pressure_ratio: float = _key(0.0, "-", "initial basal pore-pressure ratio Ru = Δpb/(ρ' g h) (MODEL.md §1, "
+                                      "§5), 0..1.5; > 0 needs a `[pore_pressure]` section", "nonneg")
+
+
+@dataclass(frozen=True, kw_only=True)
+class MaterialSection:
+    """``[material]``: the flowing mixture and its basal law (MODEL.md §1, §4)."""
+
+    law: str = _key("voellmy", "-", "basal law: " + ", ".join(LAWS), "law")
+    density: float = _key(2000.0, "kg/m³", "mixture density ρ", "pos")
+    porosity: float | None = _key(None, "-", "porosity n (fluid volume fraction) of the saturated mixture, 0..1; "
+                                  "needed with `[pore_pressure]`", "fraction")
+    fluid_density: float = _key(1000.0, "kg/m³", "pore-fluid density ρw", "pos")
+    friction_angle: float | None = _key(20.0, "°", "basal friction angle φb (voellmy, frictional), 0..90", "angle")
+    turbulence: float | None = _key(None, "m/s²", "Voellmy turbulence coefficient ξ; unset leaves the term out",
+                                    "pos")
+    viscosity: float | None = _key(None, "Pa s", "dynamic viscosity μ (newtonian, bingham)", "nonneg")
+    yield_stress: float | None = _key(None, "Pa", "Bingham yield stress τy", "nonneg")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PorePressureSection:
+    """``[pore_pressure]``: the pore-pressure columns (MODEL.md §4, §5); the section's presence turns them on."""
+
+    points: int = _key(11, "-", "finite-difference points along depth, 3..1001", "int")
+    hydraulic_conductivity: float | None = _key(None, "m/s", "Darcy hydraulic conductivity k", "pos")
+    terminal_velocity: float | None = _key(None, "m/s", "Anderson–Jackson terminal velocity VT (with `exponent`)",
+                                           "pos")
+    exponent: float | None = _key(None, "-", "Anderson–Jackson exponent m", "nonneg")
+    stiffness: float | None = _key(None, "Pa", "Young's modulus E (with `poisson_ratio`)", "pos")
+    poisson_ratio: float | None = _key(None, "-", "Poisson's ratio ν, 0..0.5", "nonneg")
+    oedometer_modulus: float | None = _key(None, "Pa", "oedometer modulus Kv, instead of E and ν", "pos")
+    consolidation_coefficient: float | None = _key(None, "m²/s", "consolidation coefficient cv; overrides the value "
+                                                   "from the modulus and the drag law", "pos")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScreensSection:
+    """``[screens]``: drainage screens, permeable patches of the bed (MODEL.md §6)."""
+
+    path: object = _key(None, "-", "screen polygons; in Python also a `GeoDataFrame`", "vector", required=True)
+    layer: str | None = _key(None, "-", "layer name in a multi-layer file", "str")
+    permeability_attribute: str | None = _key(None, "-", "polygon attribute with each screen's hydraulic "
+                                              "conductivity (m/s); recorded in the summary (the core drains with "
+                                              "the material's k for now)", "str")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ErosionSection:
+    """``[erosion]``: the erodible bed, Hungr's law (MODEL.md §7)."""
+
+    path: object = _key(None, "-", "polygons of erodible bed; in Python also a `GeoDataFrame`", "vector")
+    layer: str | None = _key(None, "-", "layer name in a multi-layer file", "str")
+    raster: object = _key(None, "-", "raster of erodible depth (m) instead of polygons", "raster")
+    depth: float | None = _key(None, "m", "erodible depth inside every polygon, > 0", "pos")
+    depth_attribute: str | None = _key(None, "-", "polygon attribute with each polygon's erodible depth (m)", "str")
+    rate: float = _key(0.0, "1/m", "growth rate Es = ln(Vf/V0)/l", "nonneg")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CheckpointsSection:
+    """``[checkpoints]``: lines across the path where discharge and passed volume are recorded (MODEL.md §9)."""
+
+    path: object = _key(None, "-", "polylines across the path; in Python also a `GeoDataFrame`", "vector",
+                        required=True)
+    layer: str | None = _key(None, "-", "layer name in a multi-layer file", "str")
+    name_attribute: str | None = _key(None, "-", "attribute with each line's name (default: checkpoint_1, ...)",
+                                      "str")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PathSection:
+    """``[path]``: the flow path line, from the release down to the runout zone."""
+
+    path: object = _key(None, "-", "one polyline (the first feature is used); in Python also a `GeoDataFrame`",
+                        "vector", required=True)
+    layer: str | None = _key(None, "-", "layer name in a multi-layer file", "str")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunSection:
+    """``[run]``: how long and how fine."""
+
+    end_time: float = _key(300.0, "s", "simulated time at which the run ends (earlier if the flow comes to rest)",
+                           "pos")
+    node_spacing: float | None = _key(None, "m", "spacing of the release's node lattice; default the DTM cell size",
+                                      "pos")
+    model: str = _key("auto", "-", "model level (MODEL.md §2): " + ", ".join(MODELS) + "; auto picks from the "
+                      "inputs", "model")
+    cfl: float = _key(0.3, "-", "Courant number of the time step, 0..0.5", "pos")
+    arrival_threshold: float = _key(0.05, "m", "flow height that defines the arrival time", "pos")
+    observe_interval: float = _key(0.5, "s", "simulated time between observations of the nodes (checkpoint "
+                                   "discharge, progress)", "pos")
+    stop_at_rest: bool = _key(True, "-", "end the run once every node is at rest", "bool")
+    kinetic_energy_fraction: float = _key(0.0, "-", "end the run when the kinetic energy has fallen below this "
+                                          "fraction of its peak (0: off)", "fraction0")
+
+
+@dataclass(frozen=True, kw_only=True)
+class OutputSection:
+    """``[output]``: what is written where."""
+
+    dir: object = _key("hazard-out", "-", "output folder (`debrisflow run --out` overrides it)", "dir")
+    snapshot_times: tuple = _key((), "s", "times of flow-height/speed rasters written to `snapshots.nc`", "times")
+    geotiff: bool = _key(True, "-", "also write one GeoTIFF per map", "bool")
+    quicklook: bool = _key(True, "-", "also write `quicklook.png`", "bool")
+
+
+SECTIONS = {
+    "dtm": DtmSection, "release": ReleaseSection, "material": MaterialSection, "pore_pressure": PorePressureSection,
+    "screens": ScreensSection, "erosion": ErosionSection, "checkpoints": CheckpointsSection, "path": PathSection,
+    "run": RunSection, "output": OutputSection,
+}
+OPTIONAL_SECTIONS = ("pore_pressure", "screens", "erosion", "checkpoints", "path")
+TOP_LEVEL_KEYS = {"title": "a title for the run, written into the outputs"}
+
+
+def _unique_parameter_names() -> dict[str, str]:
+    """Key names that occur in one section only (``friction_angle`` -> ``material``), for :meth:`Scene.replace`."""
+    owners: dict[str, list[str]] = {}
+    for sec, cls in SECTIONS.items():
+        for f in fields(cls):
+            owners.setdefault(f.name, []).append(sec)
+    return {k: v[0] for k, v in owners.items() if len(v) == 1 and k not in SECTIONS}
+
+
+UNIQUE_KEYS = _unique_parameter_names()
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scene:
+    """A hazard scene: a DTM, a release, a material and the optional measures and records.
+
+    Build it from a file with :meth:`from_toml`, or in Python::
+
+        Scene(dtm=DtmSection(path=dem_dataarray),
+              release=ReleaseSection(path=polygons_gdf, thickness=2.0),
+              material=MaterialSection(friction_angle=25.0, turbulence=500.0))
+
+    or, shorter, with :meth:`build` and flat keyword names. ``source`` is the scene file (for messages and for
+    relative paths), ``"<scene>"`` for a scene built in Python.
+    """
+
+    dtm: DtmSection
+    release: ReleaseSection
+    material: MaterialSection = field(default_factory=MaterialSection)
+    pore_pressure: PorePressureSection | None = None
+    screens: ScreensSection | None = None
+    erosion: ErosionSection | None = None
+    checkpoints: CheckpointsSection | None = None
+    path: PathSection | None = None
+    run: RunSection = field(default_factory=RunSection)
+    output: OutputSection = field(default_factory=OutputSection)
+    title: str = ""
+    source: str = "<scene>"
+
+    def __post_init__(self):
+        for name, cls in SECTIONS.items():
+            value = getattr(self, name)
+            if value is None and name in OPTIONAL_SECTIONS:
+                continue
+            if isinstance(value, dict):
+                value = _section_from_mapping(name, value, self.source, base=None)
+                object.__setattr__(self, name, value)
+            if not isinstance(value, cls):
+                raise HazardInputError(self.source, f"[{name}]", f"expected a {cls.__name__}, got "
+                                       f"{type(value).__name__}", f"build it as hazard.scene.{cls.__name__}(...)")
+            _check_section(name, value, self.source)
+        _check_consistency(self)
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike) -> "Scene":
+        """Read and check a scene file; relative paths in it are taken relative to its folder."""
+        path = Path(path)
+        try:
+            text = path.read_bytes().decode("utf-8")
+            data = tomllib.loads(text)
+        except OSError as exc:
+            raise HazardInputError(path, "file", f"cannot read the scene file ({exc.strerror or exc})",
+                                   "give the path of an existing .toml scene file") from None
+        except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise HazardInputError(path, "file", f"not valid TOML ({exc})",
+                                   "fix the syntax (see the scene file reference in README.md)") from None
+        return cls.from_mapping(data, source=str(path), base=path.resolve().parent)
+
+    @classmethod
+    def from_mapping(cls, data: dict, *, source: str = "<scene>", base: Path | None = None) -> "Scene":
+        """A scene from the nested mapping a TOML file gives (``{"dtm": {"path": ...}, ...}``)."""
+        kwargs = {}
+        for key, value in data.items():
+            if key in TOP_LEVEL_KEYS:
+                if not isinstance(value, str):
+                    raise HazardInputError(source, key, f"must be a string, got {value!r}", f'write {key} = "..."')
+                kwargs[key] = value
+                continue
+            if key not in SECTIONS:
+                raise HazardInputError(source, key, "unknown section or top-level key",
+                                       f"use one of {sorted(SECTIONS) + sorted(TOP_LEVEL_KEYS)}")
+            if not isinstance(value, dict):
+                raise HazardInputError(source, key, f"must be a table [{key}], got {value!r}",
+                                       f"write it as a [{key}] section")
+            kwargs[key] = _section_from_mapping(key, value, source, base)
+        for required in ("dtm", "release"):
+            if required not in kwargs:
+                raise HazardInputError(source, f"[{required}]", "section missing",
+                                       f"add a [{required}] section with its path")
+        return cls(**kwargs, source=source)
+
+    @classmethod
+    def build(cls, **keys) -> "Scene":
+        """A scene from flat keywords, as :meth:`replace` takes them: ``Scene.build(dtm=da, release=gdf,
+        release_thickness=2.0, friction_angle=25.0)``."""
+        dtm = keys.pop("dtm", None)
+        release = keys.pop("release", None)
+        base = cls.__new__(cls)
+        for name, section in SECTIONS.items():
+            object.__setattr__(base, name, None if name in OPTIONAL_SECTIONS else section())
+        object.__setattr__(base, "dtm", DtmSection(path=dtm) if not isinstance(dtm, DtmSection) else dtm)
+        object.__setattr__(base, "release", ReleaseSection())
+        object.__setattr__(base, "title", "")
+        object.__setattr__(base, "source", keys.pop("source", "<scene>"))
+        if release is not None:
+            keys["release"] = release
+        return base._replaced(**keys)
+
+    # ------------------------------------------------------------------ changes
+    def replace(self, **changes) -> "Scene":
+        """A new scene with some sections or keys changed; this one is left as it is.
+
+        A change is named by a section (``screens=gdf_or_path`` sets that section's ``path``; ``screens=None``
+        removes an optional section; a dict updates keys; a section object replaces it), by
+        ``<section>_<key>`` (``release_thickness=2.0``, ``run_end_time=100``), or by a key name that only one
+        section has (``friction_angle=30``, ``pore_pressure_ratio=0.8``, ``hydraulic_conductivity=1e-4``).
+        Changing a key of an absent optional section creates it.
+        """
+        return self._replaced(**changes)
+
+    def _replaced(self, **changes) -> "Scene":
+        sections = {name: getattr(self, name) for name in SECTIONS}
+        updates: dict[str, dict] = {}
+        top = {"title": self.title, "source": self.source}
+        for key, value in changes.items():
+            if key in top:
+                top[key] = value
+                continue
+            if key in SECTIONS:
+                cls = SECTIONS[key]
+                if value is None:
+                    if key not in OPTIONAL_SECTIONS:
+                        raise HazardInputError(self.source, f"[{key}]", "this section is required",
+                                               f"give a {cls.__name__} or a path")
+                    sections[key] = None
+                    updates.pop(key, None)
+                elif isinstance(value, cls):
+                    sections[key] = value
+                elif isinstance(value, dict):
+                    updates.setdefault(key, {}).update(value)
+                else:
+                    updates.setdefault(key, {})["path"] = value
+                continue
+            section, name = _owner(key)
+            if section is None:
+                raise HazardInputError(self.source, key, "no such scene key",
+                                       "use a section name, <section>_<key> or a key listed in README.md")
+            updates.setdefault(section, {})[name] = value
+        for section, values in updates.items():
+            current = sections[section]
+            current = sections[section] if sections[section] is not None else SECTIONS[section]()
+            names = [f.name for f in fields(current)]
+            for k in values:
+                if k not in names:
+                    raise HazardInputError(self.source, f"[{section}] {k}", "unknown key", f"use one of {names}")
+            sections[section] = dataclasses.replace(current, **values)
+        return Scene(**sections, **top)
+
+    # ------------------------------------------------------------------ identity
+    def to_dict(self) -> dict:
+        """The scene as the nested mapping of its file (data objects as short descriptions)."""
+        out: dict = {"title": self.title} if self.title else {}
+        for name in SECTIONS:
+            sec = getattr(self, name)
+            if sec is None:
+                continue
+            out[name] = {f.name: _describe(getattr(sec, f.name)) for f in fields(sec)
+                         if getattr(sec, f.name) is not None}
+        return out
+
+    def hash(self) -> str:
+        """sha256 (hex) of the scene's canonical content: every key's value, with files and in-memory data
+        replaced by the sha256 of their bytes. Paths, the output folder and the scene file's location do not
+        enter, so copying a scene with its data elsewhere keeps the hash."""
+        content: dict = {"title": self.title}
+        for name in SECTIONS:
+            sec = getattr(self, name)
+            if sec is None:
+                content[name] = None
+                continue
+            values = {}
+            for f in fields(sec):
+                if name == "output" and f.name == "dir":
+                    continue
+                v = getattr(sec, f.name)
+                values[f.name] = _content_digest(v) if f.metadata["kind"] in ("raster", "vector") else _jsonable(v)
+            content[name] = values
+        blob = json.dumps(content, sort_keys=True, separators=(",", ":")).encode()
+        return hashlib.sha256(blob).hexdigest()
+
+    def describe(self, name: str) -> str:
+        """How a data key is named in messages: the file path, or ``<section GeoDataFrame>``."""
+        section, _, key = name.partition(".")
+        value = getattr(getattr(self, section), key or "path")
+        return _describe(value) if isinstance(value, (str, os.PathLike)) else f"<{section} {type(value).__name__}>"
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Checks that need no data
+# ---------------------------------------------------------------------------------------------------------------
+
+def _owner(key: str) -> tuple[str | None, str]:
+    if key in UNIQUE_KEYS:
+        return UNIQUE_KEYS[key], key
+    for section in sorted(SECTIONS, key=len, reverse=True):
+        prefix = section + "_"
+        if key.startswith(prefix) and key[len(prefix):] in {f.name for f in fields(SECTIONS[section])}:
+            return section, key[len(prefix):]
+    return None, key
+
+
+def _section_from_mapping(section: str, values: dict, source: str, base: Path | None):
+    cls = SECTIONS[section]
+    kinds = {f.name: f.metadata["kind"] for f in fields(cls)}
+    clean = {}
+    for k, v in values.items():
+        if k not in kinds:
+            raise HazardInputError(source, f"[{section}] {k}", "unknown key",
+                                   f"use one of {sorted(kinds)} (see the scene file reference in README.md)")
+        if kinds[k] in ("raster", "vector", "dir") and isinstance(v, str) and base is not None:
+            v = str((base / v).resolve()) if not Path(v).is_absolute() else v
+        if kinds[k] == "times" and isinstance(v, list):
+            v = tuple(v)
+        clean[k] = v
+    return cls(**clean)
+
+
+def _check_section(name: str, sec, source: str) -> None:
+    for f in fields(sec):
+        where = f"[{name}] {f.name}"
+        value = getattr(sec, f.name)
+        kind = f.metadata["kind"]
+        if value is None:
+            if f.metadata["required"]:
+                raise HazardInputError(source, where, "missing", f"give {f.name} ({f.metadata['doc']})")
+            continue
+        problem = _check_value(kind, value)
+        if problem:
+            raise HazardInputError(source, where, problem, f"give {f.metadata['doc']} ({f.metadata['unit']})")
+
+
+def _number(value) -> float | None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        try:
+            import numpy as np
+
+            if isinstance(value, np.number):
+                return float(value)
+        except ImportError:  # pragma: no cover
+            pass
+        return None
+    return float(value)
+
+
+def _check_value(kind: str, value) -> str | None:
+    """A description of what is wrong with ``value`` for a key of ``kind``, or None."""
+    if kind in ("pos", "nonneg", "fraction", "fraction0", "angle"):
+        v = _number(value)
+        if v is None:
+            return f"must be a number, got {value!r}"
+        if math.isnan(v):
+            return "is NaN"
+        if math.isinf(v):
+            return "is infinite"
+        if kind == "pos" and v <= 0:
+            return f"must be > 0, got {v}"
+        if kind in ("nonneg", "fraction0") and v < 0:
+            return f"must be >= 0, got {v}"
+        if kind == "fraction" and not 0 < v < 1:
+            return f"must lie in (0, 1), got {v}"
+        if kind == "fraction0" and v >= 1:
+            return f"must lie in [0, 1), got {v}"
+        if kind == "angle" and not 0 < v < 90:
+            return f"must lie in (0, 90) degrees, got {v}"
+        return None
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            return f"must be an integer, got {value!r}"
+        return None
+    if kind == "bool":
+        return None if isinstance(value, bool) else f"must be true or false, got {value!r}"
+    if kind == "str":
+        return None if isinstance(value, str) and value else f"must be a non-empty string, got {value!r}"
+    if kind == "law":
+        return None if value in LAWS else f"unknown law {value!r}; choose one of {list(LAWS)}"
+    if kind == "model":
+        return None if value in MODELS else f"unknown model {value!r}; choose one of {list(MODELS)}"
+    if kind == "times":
+        if not isinstance(value, (list, tuple)):
+            return f"must be a list of times, got {value!r}"
+        for t in value:
+            v = _number(t)
+            if v is None or not math.isfinite(v) or v < 0:
+                return f"every time must be a finite number >= 0, got {t!r}"
+        return None
+    if kind == "dir":
+        return None if isinstance(value, (str, os.PathLike)) else f"must be a folder path, got {value!r}"
+    if kind in ("raster", "vector"):
+        if isinstance(value, (str, os.PathLike)):
+            p = Path(value)
+            if not p.exists():
+                return f"file {p} does not exist"
+            if p.is_dir() and p.suffix.lower() != ".gdb":
+                return f"{p} is a folder, not a file"
+            return None
+        if kind == "raster" and _is_dataarray(value):
+            return None
+        if kind == "vector" and _is_geodataframe(value):
+            return None
+        return f"must be a file path or {'an xarray.DataArray' if kind == 'raster' else 'a GeoDataFrame'}, " \
+               f"got {type(value).__name__}"
+    raise AssertionError(kind)
+
+
+def _is_dataarray(v) -> bool:
+    import xarray as xr
+
+    return isinstance(v, xr.DataArray)
+
+
+def _is_geodataframe(v) -> bool:
+    import geopandas as gpd
+
+    return isinstance(v, gpd.GeoDataFrame)
+
+
+def _check_consistency(scene: Scene) -> None:
+    """Rules between keys: one way to give the thickness, a drag law with pore pressure, a valid basal law."""
+    src = scene.source
+    r = scene.release
+    if r.thickness_raster is not None:
+        if r.path is not None:
+            raise HazardInputError(src, "[release] thickness_raster", "given together with release polygons (path)",
+                                   "give either polygons with a thickness or a thickness raster")
+    else:
+        if r.path is None:
+            raise HazardInputError(src, "[release] path", "missing",
+                                   "give the release polygons (path) or a thickness_raster")
+        if (r.thickness is None) == (r.thickness_attribute is None):
+            problem = "both given" if r.thickness is not None else "missing"
+            raise HazardInputError(src, "[release] thickness", f"thickness and thickness_attribute: {problem}",
+                                   "give exactly one: thickness = <m> or thickness_attribute = \"<field>\"")
+    if r.pore_pressure_ratio > 1.5:
+        raise HazardInputError(src, "[release] pore_pressure_ratio", f"must lie in [0, 1.5], got "
+                               f"{r.pore_pressure_ratio}", "give Ru between 0 (drained) and 1 (liquefied)")
+    if r.pore_pressure_ratio > 0 and scene.pore_pressure is None:
+        raise HazardInputError(src, "[release] pore_pressure_ratio", "Ru > 0 needs the pore-pressure columns",
+                               "add a [pore_pressure] section (hydraulic_conductivity and a modulus), or set Ru = 0")
+    m = scene.material
+    try:
+        rheology = rheology_of(m)
+        debrisflow.Material(density=m.density, rheology=rheology, porosity=m.porosity,
+                            fluid_density=m.fluid_density)
+    except debrisflow.InputError as exc:
+        raise HazardInputError(src, "[material]", str(exc), "set the keys the law needs and remove the others "
+                               "(see the scene file reference in README.md)") from None
+    if scene.pore_pressure is not None:
+        if m.porosity is None:
+            raise HazardInputError(src, "[material] porosity", "missing; the pore-pressure columns need it",
+                                   "give porosity (fluid volume fraction, e.g. 0.4)")
+        if m.density <= m.fluid_density:
+            raise HazardInputError(src, "[material] density", f"{m.density} kg/m³ does not exceed fluid_density "
+                                   f"{m.fluid_density} kg/m³", "give the saturated mixture's density (e.g. 2000)")
+        try:
+            pore_pressure_of(scene)
+        except debrisflow.InputError as exc:
+            raise HazardInputError(src, "[pore_pressure]", str(exc), "see the scene file reference in README.md") \
+                from None
+    if scene.screens is not None and scene.pore_pressure is None:
+        raise HazardInputError(src, "[screens]", "screens drain pore pressure, and this scene has none",
+                               "add a [pore_pressure] section, or remove [screens]")
+    e = scene.erosion
+    if e is not None:
+        if (e.path is None) == (e.raster is None):
+            raise HazardInputError(src, "[erosion] path", "give exactly one of path (polygons) and raster",
+                                   "erodible bed as polygons with depth, or a raster of erodible depth")
+        if e.path is not None and (e.depth is None) == (e.depth_attribute is None):
+            raise HazardInputError(src, "[erosion] depth", "depth and depth_attribute: give exactly one",
+                                   "write depth = <m> or depth_attribute = \"<field>\"")
+
+
+def rheology_of(m: MaterialSection) -> debrisflow.Rheology:
+    """The core's :class:`debrisflow.Rheology` for a ``[material]`` section. The default friction angle is left
+    out for laws without friction; any other key the law does not take is an error (the core says which)."""
+    kwargs = {name: getattr(m, name) for name in ("friction_angle", "turbulence", "viscosity", "yield_stress")
+              if getattr(m, name) is not None}
+    if m.law not in ("voellmy", "frictional", "coulomb") and kwargs.get("friction_angle") == \
+            MaterialSection.friction_angle:
+        del kwargs["friction_angle"]
+    return debrisflow.Rheology(law=m.law, **kwargs)
+
+
+def material_of(scene: Scene) -> debrisflow.Material:
+    m = scene.material
+    return debrisflow.Material(density=m.density, rheology=rheology_of(m), porosity=m.porosity,
+                               fluid_density=m.fluid_density)
+
+
+def pore_pressure_of(scene: Scene) -> debrisflow.PorePressure | None:
+    p = scene.pore_pressure
+    if p is None:
+        return None
+    kwargs = {f.name: getattr(p, f.name) for f in fields(p) if getattr(p, f.name) is not None}
+    return debrisflow.PorePressure(initial_ratio=scene.release.pore_pressure_ratio, **kwargs)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Hashing and description
+# ---------------------------------------------------------------------------------------------------------------
+
+def _describe(value):
+    if isinstance(value, (str, os.PathLike)):
+        return os.fspath(value)
+    if isinstance(value, tuple):
+        return list(value)
+    if _is_dataarray(value) or _is_geodataframe(value):
+        return f"<in-memory {type(value).__name__}>"
+    return value
+
+
+def _jsonable(value):
+    if isinstance(value, tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    n = _number(value)
+    if n is not None and not isinstance(value, int):
+        return n
+    return value
+
+
+def _file_digest(path: Path) -> str:
+    h = hashlib.sha256()
+    # A shapefile is several files: the .shp alone does not hold the attributes or the CRS.
+    members = sorted(path.parent.glob(path.stem + ".*")) if path.suffix.lower() == ".shp" else [path]
+    for p in members:
+        h.update(p.suffix.lower().encode())
+        with open(p, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+    return h.hexdigest()
+
+
+def _content_digest(value) -> str | None:
+    if value is None:
+        return None
+    if isinstance(value, (str, os.PathLike)):
+        return _file_digest(Path(value))
+    h = hashlib.sha256()
+    if _is_dataarray(value):
+        import numpy as np
+
+        h.update(np.ascontiguousarray(value.values, dtype=np.float64).tobytes())
+        for dim in value.dims:
+            h.update(np.ascontiguousarray(value[dim].values, dtype=np.float64).tobytes())
+        crs = value.rio.crs
+        h.update((crs.to_wkt() if crs is not None else "").encode())
+        return h.hexdigest()
+    gdf = value
+    import shapely
+
+    h.update(b"".join(shapely.to_wkb(gdf.geometry.values, hex=False, output_dimension=3)))
+    h.update(gdf.drop(columns=gdf.geometry.name).to_json(default_handler=str).encode())
+    h.update((gdf.crs.to_wkt() if gdf.crs is not None else "").encode())
+    return h.hexdigest()
+
+
+def reference_table() -> str:
+    """The scene-file reference as a Markdown table (section, key, unit, default, meaning)."""
+    rows = ["| section | key | unit | default | meaning |", "|---|---|---|---|---|"]
+    for key, doc in TOP_LEVEL_KEYS.items():
+        rows.append(f"| (top) | `{key}` | - | \"\" | {doc} |")
+    for name, cls in SECTIONS.items():
+        for f in fields(cls):
+            md = f.metadata
+            default = "required" if md["required"] else ("—" if f.default is None else
+                                                          json.dumps(_jsonable(f.default), ensure_ascii=False))
+            rows.append(f"| `[{name}]` | `{f.name}` | {md['unit']} | {default} | {md['doc']} |")
+    return "\n".join(rows)
+
+
+__all__ = ["Scene", "SECTIONS", "DtmSection", "ReleaseSection", "MaterialSection", "PorePressureSection",
+           "ScreensSection", "ErosionSection", "CheckpointsSection", "PathSection", "RunSection", "OutputSection",
+           "material_of", "pore_pressure_of", "rheology_of", "reference_table"]

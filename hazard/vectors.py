@@ -1,0 +1,133 @@
+"""Vector layers (release, screens, erosion, checkpoint and path lines): read, check, bring into the DTM's CRS.
+
+Every problem is a :class:`HazardInputError` naming the file (or ``<section GeoDataFrame>``), the field (layer,
+CRS, feature and attribute) and the fix. Layers in another CRS than the DTM are reprojected, with a log line.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+
+import numpy as np
+
+from .errors import HazardInputError
+
+log = logging.getLogger("hazard")
+
+POLYGONS = ("Polygon", "MultiPolygon")
+LINES = ("LineString", "MultiLineString")
+
+
+def read_layer(source, *, layer: str | None, name: str, dtm_crs, kinds: tuple[str, ...], what: str):
+    """A checked GeoDataFrame in the DTM's CRS, 2-D geometries, index 0..n-1.
+
+    ``source`` a path or a GeoDataFrame; ``name`` how messages call it; ``kinds`` the allowed geometry types;
+    ``what`` the layer's role ("release polygons") for messages.
+    """
+    import geopandas as gpd
+    import shapely
+
+    if isinstance(source, gpd.GeoDataFrame):
+        gdf = source.copy()
+        if layer is not None:
+            raise HazardInputError(name, "layer", "a layer name only applies to files",
+                                   "remove the layer key or give a file")
+    else:
+        path = os.fspath(source)
+        try:
+            gdf = gpd.read_file(path, layer=layer) if layer is not None else gpd.read_file(path)
+        except Exception as exc:  # pyogrio/GDAL errors
+            field = f"layer {layer!r}" if layer is not None else "file"
+            fix = ("give an existing layer (list them with `ogrinfo FILE`)" if layer is not None
+                   else f"give an existing GPKG, SHP or GeoJSON file with {what}")
+            raise HazardInputError(name, field, f"cannot read as a vector layer ({exc})", fix) from None
+    if len(gdf) == 0:
+        raise HazardInputError(name, _layer_field(layer), f"holds no features; {what} expected",
+                               f"draw the {what} in this layer")
+    if gdf.crs is None:
+        raise HazardInputError(name, "CRS", "vector data has no CRS",
+                               "assign one (QGIS: Layer ▸ Set CRS; geopandas: gdf.set_crs('EPSG:XXXX'))")
+    gdf = gdf.reset_index(drop=True)
+    geoms = gdf.geometry.values
+    for i, g in enumerate(geoms):
+        feature = f"feature {i} geometry"
+        if g is None or g.is_empty:
+            raise HazardInputError(name, feature, "empty geometry", f"delete the feature or draw its {what}")
+        if g.geom_type not in kinds:
+            raise HazardInputError(name, feature, f"is a {g.geom_type}; {what} must be {' or '.join(kinds)}",
+                                   f"give a layer of {what}")
+        if not g.is_valid:
+            raise HazardInputError(name, feature, f"invalid geometry ({shapely.is_valid_reason(g)})",
+                                   "repair it (QGIS: Fix geometries; shapely.make_valid)")
+    if gdf.crs != dtm_crs:
+        log.info("%s: reprojecting %s from %s to the DTM's %s", name, what, gdf.crs.to_string(),
+                 dtm_crs.to_string())
+        gdf = gdf.to_crs(dtm_crs)
+    gdf = gdf.set_geometry(shapely.force_2d(gdf.geometry.values))
+    return gdf
+
+
+def _layer_field(layer):
+    return f"layer {layer!r}" if layer is not None else "layer"
+
+
+def attribute_values(gdf, attribute: str, *, name: str, what: str, unit: str) -> np.ndarray:
+    """A numeric per-feature attribute, each value finite and > 0."""
+    if attribute not in gdf.columns:
+        raise HazardInputError(name, f"attribute {attribute!r}", "missing from the layer",
+                               f"add a numeric field {attribute!r} ({what}, {unit}) or name one of "
+                               f"{[c for c in gdf.columns if c != gdf.geometry.name]}")
+    try:
+        values = np.asarray(gdf[attribute].to_numpy(dtype=np.float64, na_value=np.nan))
+    except (TypeError, ValueError):
+        raise HazardInputError(name, f"attribute {attribute!r}", "is not numeric",
+                               f"store {what} as numbers ({unit})") from None
+    for i, v in enumerate(values):
+        if not np.isfinite(v) or v <= 0:
+            raise HazardInputError(name, f"feature {i} attribute {attribute!r}",
+                                   f"{what} is {v}, must be finite and > 0", f"give {what} in {unit}")
+    return values
+
+
+def check_inside(gdf, grid, *, name: str, what: str, data_required: bool) -> None:
+    """Every feature inside the DTM's extent and, with ``data_required``, over cells with data only."""
+    import shapely
+
+    box = grid.extent_box()
+    dtm_bounds = tuple(round(v, 1) for v in box.bounds)
+    for i, g in enumerate(gdf.geometry.values):
+        if not shapely.intersects(g, box):
+            raise HazardInputError(name, f"feature {i} geometry",
+                                   f"{what} lies outside the DTM (bounds {tuple(round(v, 1) for v in g.bounds)}, "
+                                   f"DTM {dtm_bounds})", "check the layer's CRS and position, or extend the DTM")
+        if not shapely.within(g, box):
+            raise HazardInputError(name, f"feature {i} geometry", f"{what} extends outside the DTM (bounds "
+                                   f"{tuple(round(v, 1) for v in g.bounds)}, DTM {dtm_bounds})",
+                                   "clip it to the DTM or extend the DTM")
+        if data_required and grid.terrain.nodata_mask is not None:
+            if g.geom_type in POLYGONS:
+                cover = grid.rasterize([(g, 1)], all_touched=True, dtype="uint8") > 0
+                holes = int(np.sum(cover & grid.terrain.nodata_mask))
+            else:
+                pts = _points_along(g, 0.5 * min(grid.terrain.dx, grid.terrain.dy))
+                holes = int(np.sum(~grid.terrain.contains(pts[:, 0], pts[:, 1])))
+            if holes:
+                raise HazardInputError(name, f"feature {i} geometry", f"{what} lies over {holes} nodata cell(s) "
+                                       "of the DTM", "move it onto cells with elevation, or fill the DTM's holes")
+
+
+def _points_along(line, step: float) -> np.ndarray:
+    import shapely
+
+    n = max(int(np.ceil(line.length / step)), 1)
+    pts = shapely.line_interpolate_point(line, np.linspace(0.0, line.length, n + 1))
+    return shapely.get_coordinates(pts)
+
+
+def lines_of(geom) -> list:
+    """The LineStrings of a (Multi)LineString."""
+    return list(geom.geoms) if geom.geom_type == "MultiLineString" else [geom]
+
+
+__all__ = ["read_layer", "attribute_values", "check_inside", "lines_of", "POLYGONS", "LINES"]
