@@ -1,0 +1,142 @@
+"""hazard.run_scene on a small synthetic scene: volumes, maps on the DTM grid, files, checkpoints."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import rasterio
+import rioxarray
+import xarray as xr
+
+import hazard_scenes as hs
+from debrisflow.sph import VOL, X
+from hazard import MAPS, Scene, run_scene
+from hazard.checkpoints import Checkpoint, CrossingRecorder, crossings
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("plane")
+    scene = Scene.from_toml(hs.write_scene(folder))
+    result = run_scene(scene, out_dir=folder / "out")
+    return folder, scene, result
+
+
+def test_release_volume_is_polygon_area_times_thickness(run):
+    _, _, result = run
+    expected = 40.0 * 30.0 * hs.THICKNESS / np.cos(np.radians(hs.SLOPE_DEG))  # bed-normal thickness
+    s = result.summary
+    assert s["volumes_m3"]["released"] == pytest.approx(expected, rel=0.01)
+    assert s["release"]["area_m2"] == pytest.approx(1200.0, rel=1e-9)
+    assert s["nodes"]["count"] == result.prepared.release.nodes.count > 100
+    v = s["volumes_m3"]
+    assert v["final"] + v["left_terrain"] == pytest.approx(v["released"], rel=1e-9)
+
+
+def test_maps_match_the_table_and_the_dtm_grid(run):
+    folder, _, result = run
+    ds = result.maps
+    assert set(ds.data_vars) == set(MAPS)
+    for name, (units, long_name) in MAPS.items():
+        assert ds[name].attrs["units"] == units and ds[name].attrs["long_name"] == long_name
+        assert ds[name].dims == ("y", "x")
+    dtm = rioxarray.open_rasterio(folder / "dtm.tif").squeeze(drop=True)
+    np.testing.assert_array_equal(ds.x.values, dtm.x.values)
+    np.testing.assert_array_equal(ds.y.values, dtm.y.values)
+    assert ds.rio.crs == dtm.rio.crs and ds.rio.transform() == dtm.rio.transform()
+    assert ds.attrs["Conventions"] == "CF-1.8"
+    h = ds.max_flow_height.values
+    assert 1.0 < np.nanmax(h) < 2.5
+    # the flow went down the slope: the heights' centroid lies below the release
+    cx = float((ds.x * ds.max_flow_height).sum() / ds.max_flow_height.sum())
+    assert cx > hs.X0 + 60.0
+    assert float(np.nanmax(ds.max_impact_pressure)) == pytest.approx(
+        2000.0 * float(np.nanmax(ds.max_flow_speed)) ** 2 / 1000.0, rel=0.05)
+
+
+def test_files_round_trip_through_rasterio_and_netcdf(run):
+    folder, _, result = run
+    out = folder / "out"
+    with rasterio.open(folder / "dtm.tif") as src:
+        transform, crs, shape = src.transform, src.crs, src.shape
+    for name in MAPS:
+        with rasterio.open(out / f"{name}.tif") as tif:
+            assert tif.transform == transform and tif.crs == crs and tif.shape == shape
+            np.testing.assert_allclose(tif.read(1), result.maps[name].values.astype(np.float32), equal_nan=True)
+    with xr.open_dataset(out / "hazard.nc", decode_coords="all") as ds:
+        assert ds.rio.crs == crs and ds.rio.transform() == transform
+        np.testing.assert_allclose(ds.max_flow_height.values, result.maps.max_flow_height.values, equal_nan=True)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scene_hash"] == result.summary["scene_hash"] and len(summary["scene_hash"]) == 64
+    assert {"released", "entrained", "drained", "left_terrain", "final"} <= set(summary["volumes_m3"])
+    assert summary["model"]["level"] == "1P" and summary["model"]["reason"]
+    assert summary["run"]["steps"] > 0 and summary["run"]["wall_time_s"] > 0
+    assert "numpy" in summary["versions"]
+    assert (out / "quicklook.png").stat().st_size > 10_000
+    assert not list(folder.glob(".out.tmp-*"))
+
+
+def test_checkpoint_volume_matches_the_nodes_below_it(run):
+    _, _, result = run
+    cp = result.checkpoints
+    assert list(cp.checkpoint.values) == ["upper", "lower"]
+    final = result.simulation.final
+    below = float(final[final[:, X] > hs.X0 + 120.0, VOL].sum())
+    passed = float(cp.volume_passed.sel(checkpoint="upper"))
+    assert passed > 0.3 * result.summary["volumes_m3"]["released"]
+    assert passed == pytest.approx(below, rel=1e-6)
+    q = cp.discharge.sel(checkpoint="upper").values
+    dt = np.diff(cp.time.values, prepend=0.0)
+    assert float(np.sum(q * dt)) == pytest.approx(passed, rel=1e-9)
+    peak = float(cp.peak_speed.sel(checkpoint="upper"))
+    assert 0.0 < peak <= float(np.nanmax(result.maps.max_flow_speed)) * 1.5
+    s = {c["name"]: c for c in result.summary["checkpoints"]}
+    assert s["upper"]["ratio_to_released"] == pytest.approx(passed / result.summary["volumes_m3"]["released"])
+    runout = result.summary["runout"]
+    assert 100.0 < runout["runout_m"] <= runout["path_length_m"]
+
+
+def test_crossings_are_signed_along_the_path():
+    cp = Checkpoint(name="c", vertices=np.array([[0.0, -1.0], [0.0, 0.0], [0.0, 1.0]]),
+                    downstream=np.array([1.0, 1.0]))  # set below
+    from hazard.checkpoints import orient_checkpoint
+    import shapely
+
+    cp = orient_checkpoint("c", shapely.LineString(cp.vertices), shapely.LineString([(-5, 0.2), (5, 0.2)]))
+    a = np.array([[-1.0, 0.5], [1.0, 0.5], [-1.0, 0.0], [-1.0, 3.0], [-1.0, -0.5]])
+    b = np.array([[1.0, 0.5], [-1.0, 0.5], [1.0, 0.0], [1.0, 3.0], [-0.5, -0.5]])
+    np.testing.assert_array_equal(crossings(a, b, cp), [1.0, -1.0, 1.0, 0.0, 0.0])  # through a vertex: once
+
+
+def test_recorder_integrates_a_steady_stream():
+    import shapely
+
+    from hazard.checkpoints import orient_checkpoint
+
+    cp = orient_checkpoint("c", shapely.LineString([(10.0, -5.0), (10.0, 5.0)]),
+                           shapely.LineString([(0.0, 0.0), (20.0, 0.0)]))
+    rec = CrossingRecorder(checkpoints=[cp])
+    x0 = np.arange(0.0, 10.0, 0.5)  # 20 nodes, 2 m³ each, moving at 1 m/s
+    for t in np.arange(0.0, 12.01, 0.25):
+        rec.observe(t, {"id": np.arange(x0.size), "x": x0 + t, "y": np.zeros(x0.size),
+                        "speed": np.ones(x0.size), "volume": np.full(x0.size, 2.0)})
+    ds = rec.checkpoint_dataset(released_volume=40.0)
+    assert float(ds.volume_passed[0]) == pytest.approx(40.0)
+    assert float(ds.ratio_to_released[0]) == pytest.approx(1.0)
+    q = ds.discharge[0].values
+    t = ds.time.values
+    steady = (t > 1.0) & (t <= 9.0)
+    assert np.mean(q[steady]) == pytest.approx(2.0 / 0.5 * 1.0, rel=0.01)  # 2 m³ per 0.5 m at 1 m/s
+    assert float(ds.peak_speed[0]) == 1.0
+
+
+def test_write_replaces_an_existing_folder(run, tmp_path):
+    _, _, result = run
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "stale.txt").write_text("old")
+    result.write(out, quicklook=False, geotiff=False)
+    assert not (out / "stale.txt").exists() and (out / "hazard.nc").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
