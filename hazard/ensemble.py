@@ -129,6 +129,45 @@ def scenarios(candidate_names: Sequence[str], *, max_screens: int = 1, members: 
 _WRITE_LOCK = threading.Lock()  # HDF5 is not thread-safe: one NetCDF write at a time per worker process
 
 
+@dataclass
+class Base:
+    """What every worker receives once: the base scene (without screens) and, for hazard scenes run by the
+    default runner, its preparation (DTM read and checked, layers checked, release seeded)."""
+
+    scene: object
+    prepared: object = None
+
+
+def _is_hazard_scene(scene) -> bool:
+    from .scene import Scene
+
+    return isinstance(scene, Scene)
+
+
+def make_base(scene, runner=None) -> Base:
+    """The base of an ensemble: ``scene`` without its screens, prepared once when the default runner will run it.
+    Bad input in the base scene raises :class:`HazardInputError` here, before anything is submitted."""
+    base = scene.replace(screens=None)
+    prepared = None
+    if runner is None and _is_hazard_scene(base):
+        from .prepare import prepare
+
+        prepared = prepare(base)
+    return Base(base, prepared)
+
+
+def screens_change(scene, gdf):
+    """The ``screens=`` change that puts the candidates ``gdf`` (or none) in place.
+
+    For a :class:`hazard.Scene` the new section is the polygons alone (no ``layer``), with the scene's own
+    ``permeability_attribute`` if the candidates carry that column (else the screens drain with the scene's
+    pore-pressure permeability)."""
+    if gdf is None or not _is_hazard_scene(scene):
+        return gdf
+    own = scene.screens.permeability_attribute if scene.screens is not None else None
+    return {"path": gdf, "layer": None, "permeability_attribute": own if own in gdf.columns else None}
+
+
 def _default_runner(scene):
     from . import run_scene
 
@@ -164,18 +203,23 @@ def scenario_metrics(result, *, checkpoint: str | None = None, pressure_threshol
     """
     summary = result.summary or {}
     cps = summary.get("checkpoints") or {}
+    if isinstance(cps, list):  # [{"name": ..., ...}, ...] as run_scene writes it
+        cps = {str(c.get("name", f"checkpoint_{k + 1}")): c for k, c in enumerate(cps)}
     cp = cps.get(checkpoint) if checkpoint is not None else (next(iter(cps.values())) if cps else None)
     if checkpoint is not None and cp is None:
         raise HazardInputError("scene", "checkpoint", f"no checkpoint named {checkpoint!r} (has {sorted(cps)})",
                                "name one of the scene's checkpoint lines")
     cp = cp or {}
     maps = result.maps
-    volume = summary.get("volume") or {}
+    # run_scene's summary: "volumes_m3" and "runout": {"runout_m"}; the flat forms are accepted too.
+    volume = summary.get("volumes_m3") or summary.get("volume") or {}
+    runout = summary.get("runout")
+    runout = runout.get("runout_m") if isinstance(runout, dict) else summary.get("runout_m")
     out = {
         "volume_passed": _num(cp.get("volume_passed_m3")),
         "passed_ratio": _num(cp.get("ratio_to_released")),
         "checkpoint_peak_speed": _num(cp.get("peak_speed_m_s")),
-        "runout": _num(summary.get("runout_m")),
+        "runout": _num(runout),
         "pressure_area": math.nan,
         "max_flow_height": math.nan,
         "max_impact_pressure": math.nan,
@@ -220,7 +264,8 @@ def run_scenario(base, task: dict, runner: Callable | None = None, store: str | 
     ``scenario_hash``, ``checkpoint`` and ``pressure_threshold``. With ``store`` (a folder) the maps are written
     to ``store/<file>.nc`` (atomically: a temporary name, then renamed) before the record is returned.
     """
-    runner = runner or _default_runner
+    if not isinstance(base, Base):
+        base = Base(base)
     t0 = time.perf_counter()
     record = {"key": task["key"], "combination": task["combination"], "member": task["member"],
               "parameters": dict(task["parameters"]), "scenario_hash": task["scenario_hash"],
@@ -229,9 +274,16 @@ def run_scenario(base, task: dict, runner: Callable | None = None, store: str | 
         screens = task["screens"]
         if screens is not None:
             _placements.check_polygons(screens, source=f"candidate screens of {task['combination']}")
-        scene = base.replace(screens=screens, **task["parameters"])
+        scene = base.scene.replace(screens=task.get("screens_change", screens), **task["parameters"])
         record["scene_hash"] = scene.hash()
-        result = runner(scene)
+        if runner is not None:
+            result = runner(scene)
+        elif base.prepared is not None:
+            from .variants import run_variant
+
+            result = run_variant(base.prepared, scene)
+        else:
+            result = _default_runner(scene)
         record.update(scenario_metrics(result, checkpoint=task.get("checkpoint"),
                                        pressure_threshold=task.get("pressure_threshold", 30.0)))
         record["summary"] = _jsonable(result.summary)
@@ -390,7 +442,8 @@ def run_ensemble(scene, candidates=None, *, max_screens: int = 1, members: int =
         names = []
     todo = scenarios(names, max_screens=max_screens, members=members, parameters=parameters, seed=seed,
                      baseline=baseline)
-    base_hash = scene.hash()
+    base = make_base(scene, runner)
+    base_hash = base.scene.hash()
     tasks = []
     for sc in todo:
         gdf = candidates[candidates["name"].isin(sc.screens)].reset_index(drop=True) if sc.screens else None
@@ -398,6 +451,7 @@ def run_ensemble(scene, candidates=None, *, max_screens: int = 1, members: int =
             gdf = gdf.set_index("name").loc[list(sc.screens)].reset_index()
         tasks.append({"key": sc.key, "combination": sc.combination, "member": sc.member,
                       "parameters": dict(sc.parameters), "screens": gdf,
+                      "screens_change": screens_change(scene, gdf),
                       "scenario_hash": scenario_hash(base_hash, gdf, sc.parameters),
                       "checkpoint": checkpoint, "pressure_threshold": float(pressure_threshold)})
     index_path = os.path.join(out_dir, "index.json")
@@ -418,7 +472,7 @@ def run_ensemble(scene, candidates=None, *, max_screens: int = 1, members: int =
     if pending:
         with connect(client, scheduler, n_workers=n_workers or min(os.cpu_count() or 1, len(pending)),
                      processes=processes) as c:
-            _run_pending(c, scene, pending, runner, store, index, index_path, records, progress)
+            _run_pending(c, base, pending, runner, store, index, index_path, records, progress)
     index["scenarios"].update(records)
     _write_index(index_path, index)
     ds = scenario_dataset([records[t["key"]] for t in tasks], parameters or {})
@@ -438,15 +492,13 @@ def run_ensemble(scene, candidates=None, *, max_screens: int = 1, members: int =
     return result
 
 
-def _run_pending(client, scene, pending, runner, store, index, index_path, records, progress):
+def _run_pending(client, base, pending, runner, store, index, index_path, records, progress):
     """Submit the pending scenarios; record each as it completes (the index is rewritten every time)."""
     import distributed
 
-    # The base scene (terrain, masks, seeded nodes) goes to every worker once; tasks carry only their changes.
-    prepare = getattr(scene, "prepare", None)
-    if callable(prepare):
-        prepare()
-    base = client.scatter(scene, broadcast=True, hash=False)
+    # The prepared base (terrain, checked layers, seeded nodes) goes to every worker once; tasks carry only
+    # their changes (screens and parameters).
+    base = client.scatter(base, broadcast=True, hash=False)
     futures = {}
     for t in pending:
         f = client.submit(run_scenario, base, t, runner, store, pure=False,
@@ -746,7 +798,7 @@ def candidates_for(scene, screens: str | None = None, stations: str | None = Non
     """The candidate screens of the command line: a layer, generated stations, both, or the scene's own."""
     import pandas as pd
 
-    crs = getattr(scene, "crs", None)
+    crs = None
     parts = []
     if screens:
         parts.append(_placements.from_layer(screens, crs=crs))
@@ -756,13 +808,14 @@ def candidates_for(scene, screens: str | None = None, stations: str | None = Non
         except ValueError:
             raise HazardInputError("--stations", "stations", f"{stations!r} is not a comma-separated list of "
                                    "numbers", "e.g. --stations 400,450,500") from None
-        parts.append(_placements.along_path(getattr(scene, "path_line", None), st, length=length, width=width,
-                                            crs=crs, source="--stations"))
+        line, crs = path_line_of(scene)
+        parts.append(_placements.along_path(line, st, length=length, width=width, crs=crs, source="--stations"))
     if not parts:
-        own = getattr(scene, "screens", None)
+        own = own_screens(scene)
         if own is None or len(own) == 0:
-            raise HazardInputError("ensemble", "candidates", "no candidate screens: the scene has none and "
-                                   "neither --screens nor --stations was given", "give --screens or --stations")
+            raise HazardInputError(getattr(scene, "source", "scene"), "[screens]", "no candidate screens: the "
+                                   "scene has none and neither --screens nor --stations was given",
+                                   "give --screens or --stations")
         return _placements.named(own)
     if len(parts) == 1:
         return parts[0]
@@ -771,6 +824,31 @@ def candidates_for(scene, screens: str | None = None, stations: str | None = Non
     joined = gpd.GeoDataFrame(pd.concat([p.to_crs(parts[0].crs) for p in parts], ignore_index=True),
                               crs=parts[0].crs)
     return _placements.named(joined)
+
+
+def path_line_of(scene):
+    """The scene's path line (shapely LineString or None) and its CRS (the DTM's)."""
+    line = getattr(scene, "path_line", None)
+    if line is not None or not _is_hazard_scene(scene):
+        return line, None
+    if scene.path is None:
+        return None, None
+    from .prepare import prepare
+
+    p = prepare(scene.replace(screens=None))
+    return p.path_line, p.grid.crs
+
+
+def own_screens(scene):
+    """The scene's own screen polygons as a GeoDataFrame (None if it has none)."""
+    sc = getattr(scene, "screens", None)
+    if sc is None or not _is_hazard_scene(scene):
+        return sc
+    import geopandas as gpd
+
+    if isinstance(sc.path, gpd.GeoDataFrame):
+        return sc.path
+    return _placements.from_layer(sc.path, layer=sc.layer)
 
 
 def main(args) -> int:
