@@ -307,7 +307,11 @@ def _write_maps(maps: xr.Dataset, path: str, record: dict) -> None:
     ds.attrs = {k: (json.dumps(v) if isinstance(v, (dict, list, tuple, bool)) or v is None else v)
                 for k, v in ds.attrs.items()}
     tmp = path + ".part"
-    with _WRITE_LOCK:
+    import dask
+
+    # Each scenario writes its own file: a process-local lock is enough (HDF5 is not thread-safe), and the
+    # synchronous scheduler keeps xarray from asking the cluster for a distributed lock from inside a task.
+    with _WRITE_LOCK, dask.config.set(scheduler="synchronous"):
         ds.to_netcdf(tmp)
     os.replace(tmp, path)
 
@@ -352,7 +356,7 @@ def connect(client=None, scheduler: str | None = None, *, n_workers: int | None 
         yield client
         return
     if scheduler:
-        c = distributed.Client(scheduler)
+        c = distributed.Client(scheduler, set_as_default=False)
         try:
             yield c
         finally:
@@ -363,7 +367,7 @@ def connect(client=None, scheduler: str | None = None, *, n_workers: int | None 
     n = n_workers or max(os.cpu_count() or 1, 1)
     cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=threads_per_worker, processes=processes,
                                        dashboard_address=":0", silence_logs=logging.ERROR)
-    c = distributed.Client(cluster)
+    c = distributed.Client(cluster, set_as_default=False)
     try:
         yield c
     finally:
@@ -506,7 +510,7 @@ def _run_pending(client, base, pending, runner, store, index, index_path, record
         futures[f] = t
     bar = _Progress(len(pending), progress)
     try:
-        for f in distributed.as_completed(list(futures)):
+        for f in distributed.as_completed(list(futures), loop=client.loop):
             t = futures[f]
             try:
                 rec = f.result()

@@ -21,7 +21,7 @@ def client():
 
     # Threads in this process: a cluster starts in well under a second and the fake runner is pure numpy.
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0") as c, \
-            distributed.Client(c) as cl:
+            distributed.Client(c, set_as_default=False) as cl:
         yield cl
 
 

@@ -16,7 +16,7 @@ def client():
     import distributed
 
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0") as c, \
-            distributed.Client(c) as cl:
+            distributed.Client(c, set_as_default=False) as cl:
         yield cl
 
 
