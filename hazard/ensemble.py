@@ -103,10 +103,12 @@ class Scenario:
 
 def scenarios(candidate_names: Sequence[str], *, max_screens: int = 1, members: int = 1,
               parameters: Mapping[str, tuple] | None = None, seed: int = 0,
-              baseline: bool = True) -> list[Scenario]:
+              baseline: bool = True, combinations: Sequence[Sequence[str]] | None = None) -> list[Scenario]:
     """The scenarios of an ensemble, baseline first, then combinations by size in candidate order, each × members.
 
-    Without uncertain ``parameters`` there is one member per combination (``members`` must then be 1).
+    ``combinations`` (lists of candidate names, ``[]`` or ``"none"`` for the baseline) replaces the generated
+    combinations when given. Without uncertain ``parameters`` there is one member per combination (``members``
+    must then be 1).
     """
     parameters = check_distributions(parameters or {})
     if members < 1:
@@ -118,8 +120,21 @@ def scenarios(candidate_names: Sequence[str], *, max_screens: int = 1, members: 
         raise HazardInputError("ensemble", "max_screens", f"must be >= 0, got {max_screens}", "give 0, 1, 2 ...")
     names = list(candidate_names)
     combos: list[tuple[str, ...]] = [()] if baseline else []
-    for k in range(1, min(max_screens, len(names)) + 1):
-        combos.extend(itertools.combinations(names, k))
+    if combinations is not None:
+        order = {n: i for i, n in enumerate(names)}
+        for c in combinations:
+            c = () if c in (BASELINE, None) else ((c,) if isinstance(c, str) else tuple(c))
+            c = tuple(n for part in c for n in part.split("+"))
+            unknown = [n for n in c if n not in order]
+            if unknown:
+                raise HazardInputError("ensemble", "combinations", f"unknown candidate(s) {unknown}",
+                                       f"use names of the candidates: {names}")
+            c = tuple(sorted(set(c), key=order.get))
+            if c not in combos:
+                combos.append(c)
+    else:
+        for k in range(1, min(max_screens, len(names)) + 1):
+            combos.extend(itertools.combinations(names, k))
     samples = [sample_member(parameters, m, seed) if parameters else {} for m in range(members)]
     return [Scenario(c, m, samples[m]) for c in combos for m in range(members)]
 
@@ -417,11 +432,12 @@ def run_ensemble(scene, candidates=None, *, max_screens: int = 1, members: int =
                  out_dir: str | os.PathLike | None = None, client=None, scheduler: str | None = None,
                  n_workers: int | None = None, processes: bool = True, runner: Callable | None = None,
                  resume: bool = True, keep_maps: int = 3, baseline: bool = True,
-                 progress: bool = True) -> EnsembleResult:
+                 combinations: Sequence[Sequence[str]] | None = None, progress: bool = True) -> EnsembleResult:
     """Run a screen-placement ensemble of ``scene`` and rank the placements.
 
     candidates : GeoDataFrame of candidate screens (``name`` column, polygons; see :mod:`hazard.placements`).
     max_screens : combinations of up to this many candidates (1: singles); with ``baseline`` the no-screen run.
+    combinations : explicit combinations instead (e.g. ``["none", "s1150", "s1150+s1300"]``).
     members, parameters, seed : ``members`` samples per combination of ``{name: distribution}``
         (:mod:`hazard.sampling`), passed to ``scene.replace`` as overrides.
     objective : the metric ranked by (minimised), one of :data:`OBJECTIVES`.
@@ -445,7 +461,7 @@ def run_ensemble(scene, candidates=None, *, max_screens: int = 1, members: int =
     else:
         names = []
     todo = scenarios(names, max_screens=max_screens, members=members, parameters=parameters, seed=seed,
-                     baseline=baseline)
+                     baseline=baseline, combinations=combinations)
     base = make_base(scene, runner)
     base_hash = base.scene.hash()
     tasks = []

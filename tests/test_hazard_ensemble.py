@@ -53,6 +53,10 @@ def test_scenarios__baseline_then_combinations_times_members():
     for s in sc:
         by_member.setdefault(s.member, set()).add(s.parameters["friction_angle"])
     assert all(len(v) == 1 for v in by_member.values())
+    picked = ensemble.scenarios(["a", "b", "c"], combinations=["none", "c+a", ["b"]])
+    assert [s.combination for s in picked] == ["none", "a+c", "b"]
+    with pytest.raises(HazardInputError, match="unknown candidate"):
+        ensemble.scenarios(["a"], combinations=[["z"]])
     with pytest.raises(HazardInputError, match="no uncertain parameters"):
         ensemble.scenarios(["a"], members=4)
 
