@@ -11,9 +11,16 @@ out. It imports ``debrisflow``; the core never imports it.
 - ``errors``: :class:`HazardInputError` (file, field, fix).
 """
 
-from .errors import HazardInputError
-from .outputs import MAPS, HazardResult
-from .run import run_scene
-from .scene import Scene
+import os
+
+# Before the core's first parallel kernel starts OpenMP: GNU OpenMP threads otherwise spin between parallel
+# regions, and on a machine busier than its cores a run becomes tens of times slower (measured: 18 s against
+# 0.4 s for a 200-node scene at load 6 on 2 cores). A user's own setting wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+from .errors import HazardInputError  # noqa: E402
+from .outputs import MAPS, HazardResult  # noqa: E402
+from .run import run_scene  # noqa: E402
+from .scene import Scene  # noqa: E402
 
 __all__ = ["Scene", "run_scene", "HazardResult", "HazardInputError", "MAPS"]

@@ -40,9 +40,13 @@ def quicklook(result, path) -> None:
     origin = "lower" if flip else "upper"
     h = result.maps["max_flow_height"].values
     h = np.where(np.nan_to_num(h) >= p.scene.run.arrival_threshold, h, np.nan)
-    fig, ax = plt.subplots(figsize=(8, 8 * (extent[3] - extent[2]) / max(extent[1] - extent[0], 1e-9) * 0.9 + 0.6))
+    view = _view(result, extent, x, y, h)
+    aspect = (view[3] - view[2]) / max(view[1] - view[0], 1e-9)
+    fig, ax = plt.subplots(figsize=(8, min(max(7 * aspect, 3.0), 12.0) + 0.8))
     ax.imshow(shade, cmap="gray", extent=extent, origin=origin, vmin=0, vmax=1)
-    im = ax.imshow(h, cmap="viridis", extent=extent, origin=origin, alpha=0.85)
+    # a few spikes in narrow gullies would wash out the colour scale: cap it at the 99th percentile
+    top = float(np.nanpercentile(h, 99)) if np.isfinite(h).any() else 1.0
+    im = ax.imshow(h, cmap="viridis", extent=extent, origin=origin, alpha=0.85, vmin=0, vmax=max(top, 1e-3))
     fig.colorbar(im, ax=ax, shrink=0.7, label="max flow height (m)")
     for poly in p.release_polygons:
         for ring in _rings(poly):
@@ -60,11 +64,34 @@ def quicklook(result, path) -> None:
                  f"{s['volumes_m3']['released']:.0f} m³, t = {s['run']['simulated_time_s']:.0f} s", fontsize=10)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_xlim(extent[0], extent[1])
-    ax.set_ylim(extent[2], extent[3])
+    ax.ticklabel_format(useOffset=False, style="plain")
+    ax.set_xlim(view[0], view[1])
+    ax.set_ylim(view[2], view[3])
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _view(result, extent, x, y, h, margin: float = 150.0):
+    """Plot limits: what the flow reached, the release and the measures, with a margin, inside the DTM."""
+    import shapely
+
+    p = result.prepared
+    boxes = []
+    rows, cols = np.nonzero(np.isfinite(h))
+    if rows.size:
+        boxes.append((x[cols].min(), y[rows].min(), x[cols].max(), y[rows].max()))
+    for g in list(p.release_polygons) + list(p.screen_polygons):
+        boxes.append(g.bounds)
+    for cp in p.checkpoints:
+        boxes.append((*cp.vertices.min(axis=0), *cp.vertices.max(axis=0)))
+    if not boxes:
+        return extent
+    b = np.array(boxes, dtype=float)
+    xmin, ymin = b[:, 0].min() - margin, b[:, 1].min() - margin
+    xmax, ymax = b[:, 2].max() + margin, b[:, 3].max() + margin
+    del shapely
+    return (max(xmin, extent[0]), min(xmax, extent[1]), max(ymin, extent[2]), min(ymax, extent[3]))
 
 
 def _rings(poly):
