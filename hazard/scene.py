@@ -560,6 +560,10 @@ def _check_consistency(scene: Scene) -> None:
     if scene.screens is not None and scene.pore_pressure is None:
         raise HazardInputError(src, "[screens]", "screens drain pore pressure, and this scene has none",
                                "add a [pore_pressure] section, or remove [screens]")
+    try:
+        debrisflow.Numerics(cfl=scene.run.cfl)
+    except debrisflow.InputError as exc:
+        raise HazardInputError(src, "[run] cfl", str(exc), "give a Courant number in (0, 0.5], e.g. 0.3") from None
     e = scene.erosion
     if e is not None:
         if (e.path is None) == (e.raster is None):

@@ -1,0 +1,41 @@
+"""notebooks/hazard_maps.ipynb runs end to end (nbclient) on a small synthetic scene with a screen."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import nbformat
+from nbclient import NotebookClient
+
+import hazard_scenes as hs
+
+NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
+
+SCREENED = hs.SCENE_TOML.replace("[checkpoints]", """\
+[pore_pressure]
+hydraulic_conductivity = 1.0e-6
+oedometer_modulus = 5.0e7
+
+[screens]
+path = "layers.gpkg"
+layer = "screens"
+permeability_attribute = "k"
+
+[checkpoints]""").replace('law = "voellmy"', 'law = "voellmy"\nporosity = 0.4').replace(
+    "[release]\n", "[release]\npore_pressure_ratio = 0.8\n")
+
+
+def test_hazard_maps_notebook_runs(tmp_path, monkeypatch):
+    scene = hs.write_scene(tmp_path, SCREENED)
+    monkeypatch.setenv("HAZARD_NOTEBOOK_SCENE", str(scene))
+    monkeypatch.setenv("HAZARD_NOTEBOOK_OUT", str(tmp_path / "nb-out"))
+    monkeypatch.setenv("HAZARD_NOTEBOOK_PRESSURE_KPA", "10")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(NOTEBOOKS.parent), os.environ.get("PYTHONPATH", "")]))
+    nb = nbformat.read(NOTEBOOKS / "hazard_maps.ipynb", as_version=4)
+    NotebookClient(nb, timeout=300, kernel_name="python3",
+                   resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
+    outputs = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
+    assert "m2 above 10 kPa" in outputs and "with screens" in outputs
+    assert (tmp_path / "nb-out" / "with_screens" / "hazard.nc").exists()
+    assert (tmp_path / "nb-out" / "without_screens" / "summary.json").exists()
