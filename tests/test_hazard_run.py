@@ -140,3 +140,22 @@ def test_write_replaces_an_existing_folder(run, tmp_path):
     result.write(out, quicklook=False, geotiff=False)
     assert not (out / "stale.txt").exists() and (out / "hazard.nc").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
+
+
+def test_in_memory_scene_with_snapshots(tmp_path):
+    scene = Scene.build(dtm=hs.plane_dtm(), release=hs.release_gdf(), release_thickness=1.5, friction_angle=20.0,
+                        turbulence=500.0, end_time=6.0, node_spacing=3.0, snapshot_times=[0.0, 5.0],
+                        output_quicklook=False)
+    result = run_scene(scene, out_dir=tmp_path / "mem")
+    snaps = result.snapshots
+    assert snaps.flow_height.dims == ("time", "y", "x") and list(snaps.time.values) == [0.0, 5.0]
+    cos = np.cos(np.radians(hs.SLOPE_DEG))
+    released = result.summary["volumes_m3"]["released"]
+    assert released == pytest.approx(1200.0 * 1.5 / cos, rel=0.01)
+    for k in range(2):
+        on_grid = float(snaps.flow_height.isel(time=k).sum()) / cos * hs.CELL**2
+        assert on_grid == pytest.approx(released, rel=0.03)
+    with xr.open_dataset(tmp_path / "mem" / "snapshots.nc", decode_coords="all") as ds:
+        assert ds.rio.crs == result.maps.rio.crs
+    assert not (tmp_path / "mem" / "quicklook.png").exists()
+    assert result.summary["scene"] == "<scene>" and "checkpoints" not in result.summary
