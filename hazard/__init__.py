@@ -18,9 +18,9 @@ import os
 # 0.4 s for a 200-node scene at load 6 on 2 cores). A user's own setting wins.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from .errors import HazardInputError  # noqa: E402
-from .outputs import MAPS, HazardResult  # noqa: E402
-from .run import run_scene  # noqa: E402
-from .scene import Scene  # noqa: E402
+from .errors import HazardInputError
+from .outputs import MAPS, HazardResult
+from .run import run_scene
+from .scene import Scene
 
-__all__ = ["Scene", "run_scene", "HazardResult", "HazardInputError", "MAPS"]
+__all__ = ["MAPS", "HazardInputError", "HazardResult", "Scene", "run_scene"]

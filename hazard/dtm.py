@@ -26,7 +26,7 @@ def read_dtm(path: str | os.PathLike) -> xr.DataArray:
     coordinates ``x``, ``y`` (m). Raises :class:`HazardInputError` naming ``path`` when the file cannot be read,
     has no CRS, a geographic CRS, a CRS not in metres, a rotated/sheared transform, a bad cell size or no data.
     """
-    import rioxarray  # noqa: F401  (registers the .rio accessor)
+    import rioxarray
 
     path = os.fspath(path)
     try:

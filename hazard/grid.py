@@ -31,7 +31,7 @@ class DtmGrid:
     flip_y: bool
 
     @classmethod
-    def open(cls, source, name: str | None = None) -> "DtmGrid":
+    def open(cls, source, name: str | None = None) -> DtmGrid:
         """Read (a path) or check (a DataArray) a DTM; ``name`` is how messages call it."""
         if isinstance(source, xr.DataArray):
             name = name or "<dtm DataArray>"

@@ -139,8 +139,9 @@ def format_table(summary: dict) -> str:
     if run:
         rows.append(("runout along path", f"{run['runout_m']:.0f} m of {run['path_length_m']:.0f} m"))
     for c in summary.get("checkpoints", []):
-        rows.append((f"checkpoint {c['name']}", f"{c['volume_passed_m3']:.0f} m³ passed "
-                     f"({100 * c['ratio_to_released']:.0f} % of released), peak {c['peak_speed_m_s']:.1f} m/s"))
+        text = (f"{c['volume_passed_m3']:.0f} m³ passed ({100 * c['ratio_to_released']:.0f} % of released), "
+                f"peak {c['peak_speed_m_s']:.1f} m/s")
+        rows.append((f"checkpoint {c['name']}", text))
     for s in summary.get("screens", []):
         drained = s["drained_volume_m3"]
         rows.append((f"screen {s['name']}", f"{s['crossed_volume_m3']:.0f} m³ crossed, drained "
@@ -149,4 +150,4 @@ def format_table(summary: dict) -> str:
     return "\n".join(f"  {k:<{width}}  {val}" for k, val in rows)
 
 
-__all__ = ["HazardResult", "MAPS", "format_table"]
+__all__ = ["MAPS", "HazardResult", "format_table"]

@@ -17,7 +17,14 @@ from .errors import HazardInputError
 from .grid import DtmGrid
 from .release import Release, seed_polygons, seed_raster
 from .scene import Scene, material_of, pore_pressure_of
-from .vectors import LINES, POLYGONS, attribute_values, check_inside, lines_of, read_layer
+from .vectors import (
+    LINES,
+    POLYGONS,
+    attribute_values,
+    check_inside,
+    lines_of,
+    read_layer,
+)
 
 
 @dataclass(frozen=True, eq=False)

@@ -99,4 +99,4 @@ def _rings(poly):
     return [np.asarray(p.exterior.coords)[:, :2] for p in polys]
 
 
-__all__ = ["quicklook", "hillshade"]
+__all__ = ["hillshade", "quicklook"]

@@ -46,7 +46,7 @@ class ProgressBar:
             return
         self.last = now
         frac = min(max(t / self.end_time, 0.0), 1.0)
-        bar = "#" * int(round(frac * self.width))
+        bar = "#" * round(frac * self.width)
         print(f"\r  [{bar:<{self.width}}] t = {t:7.1f} / {self.end_time:.0f} s   wall {now - self.start:6.1f} s"
               f"   nodes {nodes:6d}", end="", file=sys.stderr, flush=True)
 
@@ -193,7 +193,7 @@ def _snapshot_rasters(p: PreparedScene, sim, times):
     import xarray as xr
 
     from debrisflow.simulation import interpolate
-    from debrisflow.sph import ALIVE, ELL, H, HV, ID, NCOL, SPEED, VOL, X, Y
+    from debrisflow.sph import ALIVE, ELL, HV, ID, NCOL, SPEED, VOL, H, X, Y
 
     snaps = sim.snapshots
     if snaps is None:
@@ -351,4 +351,4 @@ def _versions() -> dict:
             "rioxarray": rioxarray.__version__, "geopandas": geopandas.__version__, "shapely": shapely.__version__}
 
 
-__all__ = ["run_scene", "core_features", "ProgressBar"]
+__all__ = ["ProgressBar", "core_features", "run_scene"]

@@ -243,7 +243,7 @@ class Scene:
 
     # ------------------------------------------------------------------ constructors
     @classmethod
-    def from_toml(cls, path: str | os.PathLike) -> "Scene":
+    def from_toml(cls, path: str | os.PathLike) -> Scene:
         """Read and check a scene file; relative paths in it are taken relative to its folder."""
         path = Path(path)
         try:
@@ -258,7 +258,7 @@ class Scene:
         return cls.from_mapping(data, source=str(path), base=path.resolve().parent)
 
     @classmethod
-    def from_mapping(cls, data: dict, *, source: str = "<scene>", base: Path | None = None) -> "Scene":
+    def from_mapping(cls, data: dict, *, source: str = "<scene>", base: Path | None = None) -> Scene:
         """A scene from the nested mapping a TOML file gives (``{"dtm": {"path": ...}, ...}``)."""
         kwargs = {}
         for key, value in data.items():
@@ -281,7 +281,7 @@ class Scene:
         return cls(**kwargs, source=source)
 
     @classmethod
-    def build(cls, **keys) -> "Scene":
+    def build(cls, **keys) -> Scene:
         """A scene from flat keywords, as :meth:`replace` takes them: ``Scene.build(dtm=da, release=gdf,
         release_thickness=2.0, friction_angle=25.0)``."""
         dtm = keys.pop("dtm", None)
@@ -298,7 +298,7 @@ class Scene:
         return base._replaced(**keys)
 
     # ------------------------------------------------------------------ changes
-    def replace(self, **changes) -> "Scene":
+    def replace(self, **changes) -> Scene:
         """A new scene with some sections or keys changed; this one is left as it is.
 
         A change is named by a section (``screens=gdf_or_path`` sets that section's ``path``; ``screens=None``
@@ -309,7 +309,7 @@ class Scene:
         """
         return self._replaced(**changes)
 
-    def _replaced(self, **changes) -> "Scene":
+    def _replaced(self, **changes) -> Scene:
         sections = {name: getattr(self, name) for name in SECTIONS}
         updates: dict[str, dict] = {}
         top = {"title": self.title, "source": self.source}
@@ -674,6 +674,21 @@ def reference_table() -> str:
     return "\n".join(rows)
 
 
-__all__ = ["Scene", "SECTIONS", "DtmSection", "ReleaseSection", "MaterialSection", "PorePressureSection",
-           "ScreensSection", "ErosionSection", "CheckpointsSection", "PathSection", "RunSection", "OutputSection",
-           "material_of", "pore_pressure_of", "rheology_of", "reference_table"]
+__all__ = [
+    "SECTIONS",
+    "CheckpointsSection",
+    "DtmSection",
+    "ErosionSection",
+    "MaterialSection",
+    "OutputSection",
+    "PathSection",
+    "PorePressureSection",
+    "ReleaseSection",
+    "RunSection",
+    "Scene",
+    "ScreensSection",
+    "material_of",
+    "pore_pressure_of",
+    "reference_table",
+    "rheology_of",
+]

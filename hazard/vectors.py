@@ -130,4 +130,4 @@ def lines_of(geom) -> list:
     return list(geom.geoms) if geom.geom_type == "MultiLineString" else [geom]
 
 
-__all__ = ["read_layer", "attribute_values", "check_inside", "lines_of", "POLYGONS", "LINES"]
+__all__ = ["LINES", "POLYGONS", "attribute_values", "check_inside", "lines_of", "read_layer"]

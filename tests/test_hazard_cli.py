@@ -8,9 +8,9 @@ import subprocess
 import sys
 import types
 
+import hazard_scenes as hs
 import pytest
 
-import hazard_scenes as hs
 from hazard import cli
 
 

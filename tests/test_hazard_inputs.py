@@ -4,12 +4,12 @@
 from __future__ import annotations
 
 import geopandas as gpd
+import hazard_scenes as hs
 import numpy as np
 import pytest
 import shapely
 
 import debrisflow
-import hazard_scenes as hs
 from hazard import HazardInputError, Scene, run_scene
 from hazard.prepare import prepare
 

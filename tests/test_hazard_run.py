@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import json
 
+import hazard_scenes as hs
 import numpy as np
 import pytest
 import rasterio
 import rioxarray
 import xarray as xr
 
-import hazard_scenes as hs
 from debrisflow.sph import VOL, X
 from hazard import MAPS, Scene, run_scene
 from hazard.checkpoints import Checkpoint, CrossingRecorder, crossings
@@ -101,8 +101,9 @@ def test_checkpoint_volume_matches_the_nodes_below_it(run):
 def test_crossings_are_signed_along_the_path():
     cp = Checkpoint(name="c", vertices=np.array([[0.0, -1.0], [0.0, 0.0], [0.0, 1.0]]),
                     downstream=np.array([1.0, 1.0]))  # set below
-    from hazard.checkpoints import orient_checkpoint
     import shapely
+
+    from hazard.checkpoints import orient_checkpoint
 
     cp = orient_checkpoint("c", shapely.LineString(cp.vertices), shapely.LineString([(-5, 0.2), (5, 0.2)]))
     a = np.array([[-1.0, 0.5], [1.0, 0.5], [-1.0, 0.0], [-1.0, 3.0], [-1.0, -0.5]])

@@ -5,9 +5,9 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import hazard_scenes as hs
 import pytest
 
-import hazard_scenes as hs
 from hazard import HazardInputError, Scene
 from hazard.scene import SECTIONS, MaterialSection, ReleaseSection, reference_table
 

@@ -5,10 +5,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import hazard_scenes as hs
 import nbformat
 from nbclient import NotebookClient
-
-import hazard_scenes as hs
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 
