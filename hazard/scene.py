@@ -198,6 +198,9 @@ def _unique_parameter_names() -> dict[str, str]:
 
 
 UNIQUE_KEYS = _unique_parameter_names()
+#: Keys that exclude each other: (one value, per-feature attribute); :meth:`Scene.replace` setting one clears the
+#: other.
+EXCLUSIVE_KEYS = {"release": (("thickness", "thickness_attribute"),), "erosion": (("depth", "depth_attribute"),)}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -338,7 +341,13 @@ class Scene:
                                        "use a section name, <section>_<key> or a key listed in README.md")
             updates.setdefault(section, {})[name] = value
         for section, values in updates.items():
-            current = sections[section]
+            # One value replaces a per-feature attribute (and the other way round): an ensemble's
+            # release_thickness=1.5 on a scene that reads thicknesses from its polygons.
+            for value_key, attribute_key in EXCLUSIVE_KEYS.get(section, ()):
+                if values.get(value_key) is not None and attribute_key not in values:
+                    values[attribute_key] = None
+                if values.get(attribute_key) is not None and value_key not in values:
+                    values[value_key] = None
             current = sections[section] if sections[section] is not None else SECTIONS[section]()
             names = [f.name for f in fields(current)]
             for k in values:

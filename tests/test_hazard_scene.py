@@ -34,8 +34,8 @@ def test_build_in_memory_matches_file_defaults():
 
 def test_replace_returns_a_new_scene_with_overrides(tmp_path):
     scene = Scene.from_toml(hs.write_scene(tmp_path))
-    other = scene.replace(friction_angle=30.0, release_thickness_attribute=None, release_thickness=1.5,
-                          run_end_time=5.0)
+    other = scene.replace(friction_angle=30.0, release_thickness=1.5, run_end_time=5.0)
+    assert other.release.thickness_attribute is None  # one value replaces the per-polygon attribute
     assert other.material.friction_angle == 30.0 and other.release.thickness == 1.5 and other.run.end_time == 5.0
     assert scene.material.friction_angle == 18.0 and scene.release.thickness is None  # unchanged
     with_pwp = scene.replace(porosity=0.4, hydraulic_conductivity=1e-4, oedometer_modulus=1e6,
