@@ -7,13 +7,14 @@ The public API:
 - :class:`Rheology`, :class:`Material` — the basal law and the material;
 - :class:`Numerics`, :class:`Output`, :class:`Stopping` — how to run and what to keep;
 - :func:`simulate` — run, returning a :class:`SimulationResult` with xarray maps and snapshots;
-- :class:`PorePressure` — the pore-pressure columns' configuration (the column kernels are in
-  ``porepressure``; the coupling to the flow, model levels 1P+pwp and 2P, comes next).
+- :class:`PorePressure` — the pore fluid: columns of excess pore pressure, drag law, skeleton stiffness;
+- :class:`TwoPhase` — the two-phase model's own parameters (n_min, Sr); ``simulate(model=...)`` picks the level
+  (``1P``, ``1P+pwp``, ``2P``, ``2P+pwp`` or ``auto``, MODEL.md §2).
 
 See ``MODEL.md`` (shipped in the docs of the repository) for the equations each module implements.
 """
 
-from .config import Material, Numerics, Output, Stopping
+from .config import Material, Numerics, Output, Stopping, TwoPhase
 from .errors import DebrisflowError, InputError, SolverError
 from .nodes import NodeSet
 from .porepressure import PorePressure
@@ -25,5 +26,5 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Terrain", "NodeSet", "Rheology", "Material", "Numerics", "Output", "Stopping", "simulate",
-    "SimulationResult", "fit_volumes", "PorePressure", "DebrisflowError", "InputError", "SolverError", "__version__",
+    "SimulationResult", "fit_volumes", "PorePressure", "TwoPhase", "DebrisflowError", "InputError", "SolverError", "__version__",
 ]

@@ -54,6 +54,44 @@ class Material:
     def loading_density(self) -> float:
         return self.density if self.basal_density is None else self.basal_density
 
+    @property
+    def solid_density(self) -> float | None:
+        """Grain density ``ρs = (ρ - n ρw) / (1 - n)`` (kg/m³) of the saturated mixture; ``None`` without
+        porosity."""
+        if self.porosity is None:
+            return None
+        return (self.density - self.porosity * self.fluid_density) / (1.0 - self.porosity)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TwoPhase:
+    """The two-phase model's own parameters (MODEL.md §3, §6); the drag law and the skeleton stiffness come from
+    :class:`~debrisflow.PorePressure`, the densities and the initial porosity from :class:`Material`.
+
+    min_porosity : ``n_min`` (-), 0 ≤ n_min < porosity: the skeleton cannot pack tighter; fluid lost below it
+        leaves the upper layer unsaturated (thesis eqs. 4.1–4.6). Default 0 (no bound).
+    residual_saturation : ``Sr`` (-), 0 ≤ Sr < 1, of the unsaturated upper layer. Default 0 (dry).
+    porosity_gradient : include the porosity-gradient terms ``(Fα/hα) ∇n`` of the full momentum equations
+        (thesis eq. 2.41). Default True.
+    """
+
+    min_porosity: float = 0.0
+    residual_saturation: float = 0.0
+    porosity_gradient: bool = False
+    porosity_rate: bool = False
+
+    def __post_init__(self):
+        n = check_finite_positive("min_porosity (n_min)", self.min_porosity, allow_zero=True)
+        if n >= 1.0:
+            raise InputError(f"min_porosity (n_min) must lie in [0, 1), got {n}")
+        object.__setattr__(self, "min_porosity", n)
+        sr = check_finite_positive("residual_saturation (Sr)", self.residual_saturation, allow_zero=True)
+        if sr >= 1.0:
+            raise InputError(f"residual_saturation (Sr) must lie in [0, 1), got {sr}")
+        object.__setattr__(self, "residual_saturation", sr)
+        object.__setattr__(self, "porosity_gradient", bool(self.porosity_gradient))
+        object.__setattr__(self, "porosity_rate", bool(self.porosity_rate))
+
 
 @dataclass(frozen=True, kw_only=True)
 class Numerics:
@@ -170,4 +208,4 @@ def config_hash(*objs) -> str:
     return hashlib.sha256(blob).hexdigest()[:12]
 
 
-__all__ = ["Material", "Numerics", "Output", "Stopping", "to_dict", "config_hash"]
+__all__ = ["Material", "TwoPhase", "Numerics", "Output", "Stopping", "to_dict", "config_hash"]

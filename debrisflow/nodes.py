@@ -41,7 +41,9 @@ class NodeSet:
     """Initial SPH nodes.
 
     x, y : plan positions (m). volume : fictitious volumes m (m³), > 0. height : bed-normal height at each
-    node (m), > 0. vx, vy : plan velocities (m/s), zero by default.
+    node (m), > 0. vx, vy : plan velocities (m/s), zero by default. initial_ratio : optional per-node
+    pore-pressure ratio ``Ru`` at release (-, 0..1.5; MODEL.md §5), overriding ``PorePressure.initial_ratio`` —
+    for releases whose areas start differently saturated.
     """
 
     x: np.ndarray
@@ -50,11 +52,12 @@ class NodeSet:
     height: np.ndarray
     vx: np.ndarray | None = None
     vy: np.ndarray | None = None
+    initial_ratio: np.ndarray | None = None
 
     def __post_init__(self):
         arrays = {}
         n = None
-        for name in ("x", "y", "volume", "height", "vx", "vy"):
+        for name in ("x", "y", "volume", "height", "vx", "vy", "initial_ratio"):
             a = getattr(self, name)
             if a is None:
                 continue
@@ -72,6 +75,8 @@ class NodeSet:
             raise InputError("node volume must be > 0 (m3)")
         if np.any(arrays["height"] <= 0):
             raise InputError("node height must be > 0 (m); a release thickness <= 0 gives no flow")
+        if "initial_ratio" in arrays and (np.any(arrays["initial_ratio"] < 0) or np.any(arrays["initial_ratio"] > 1.5)):
+            raise InputError("node initial_ratio (Ru) must lie in [0, 1.5]")
         for name in ("vx", "vy"):
             if name not in arrays:
                 arrays[name] = np.zeros(n)

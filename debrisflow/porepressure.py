@@ -354,11 +354,11 @@ def basal_darcy_flux(gradient, k, rho_w, g):
 @kernel
 def initial_columns(dp, h, rho_sub, g, ru):
     """Fill ``dp[i, :]`` (Pa) with the linear release profile ``Ru ρ' g h_i (1 - ζ)`` for the ``len(h)`` nodes
-    (MODEL.md §5). ``h`` per node (m); ``rho_sub`` ρ' (kg/m³), ``g`` (m/s²) and ``ru`` Ru (-) scalars."""
+    (MODEL.md §5). ``h`` and ``ru`` (Ru, -) per node (m); ``rho_sub`` ρ' (kg/m³) and ``g`` (m/s²) scalars."""
     nz = dp.shape[1]
     dz = 1.0 / (nz - 1)
     for i in range(h.shape[0]):
-        base = ru * rho_sub * g * h[i]
+        base = ru[i] * rho_sub * g * h[i]
         for j in range(nz):
             dp[i, j] = base * (1.0 - j * dz)
         dp[i, nz - 1] = 0.0

@@ -13,11 +13,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import stepper
-from .config import Material, Numerics, Output, Stopping, config_hash, to_dict
+from .config import Material, Numerics, Output, Stopping, TwoPhase, config_hash, to_dict
 from .errors import InputError, SolverError, check_finite_positive
 from .maps import NLAYER, new_accumulator, to_dataset
 from .nodes import NodeSet
-from .sph import (ALIVE, DPB, ELL, H, HV, ID, NCOL, SPEED, VOL, VX, VY, X, X0, Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY)
+from .sph import (ALIVE, DPB, DPM, ELL, FLUID, H, HV, ID, NCOL, PHASE, POR, SAT, SOLID, SPEED, VOL, VX, VY, X, X0,
+                  Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY)
 from .terrain import Terrain
 
 CHUNK_STEPS = 200
@@ -176,21 +177,38 @@ def _summed(rows, terrain, numerics, px, py):
 def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: float,
              numerics: Numerics | None = None, output: Output | None = None,
              stopping: Stopping | None = None, max_steps: int = 50_000_000,
-             pore_pressure=None, screens: np.ndarray | None = None) -> SimulationResult:
-    """Run the one-phase model (MODEL.md §3) from ``nodes`` on ``terrain`` until ``end_time`` (s) or a stopping
-    criterion.
+             pore_pressure=None, screens: np.ndarray | None = None, model: str | None = None,
+             two_phase: TwoPhase | None = None, observer=None, observe_interval: float | None = None,
+             path_length: float | None = None) -> SimulationResult:
+    """Run the flow (MODEL.md §2–§6) from ``nodes`` on ``terrain`` until ``end_time`` (s) or a stopping criterion.
 
-    ``max_steps`` bounds the steps taken (the run then ends with status "step limit").
+    ``model`` picks the level (MODEL.md §2): ``"1P"``, ``"1P+pwp"``, ``"2P"``, ``"2P+pwp"``, ``"auto"`` (the
+    cheapest level that gives the full model's answer, :mod:`~debrisflow.levels`; ``path_length`` (m), if known,
+    sets the propagation time) or ``None`` (``1P+pwp`` when ``pore_pressure`` is given, else ``1P``).
+    ``result.attrs["model"]`` is the level run, ``result.attrs["model_choice"]`` the numbers behind it.
 
-    With ``pore_pressure`` (a :class:`~debrisflow.porepressure.PorePressure`) the run is the ``1P+pwp`` model
-    (MODEL.md §2): every node carries a column of excess pore pressure (MODEL.md §5) whose basal value enters the
-    friction, ``σ'b = ρ' g h - Δpb`` with ``ρ' = ρ - ρw`` (MODEL.md §1, for a saturated mixture); the material
-    must give ``porosity``. ``screens`` is a boolean mask on the terrain grid: over it a column's base is
-    drained (MODEL.md §6), and the fluid that leaves is reported as ``volume["drained"]`` (the one-phase mixture
-    keeps its volume; dewatering is the two-phase model's).
+    - ``1P``: the mixture, basal friction from ``material.loading_density``.
+    - ``1P+pwp``: every node carries a column of excess pore pressure (MODEL.md §5, ``pore_pressure``) whose basal
+      value enters the friction, ``σ'b = ρ' g h - Δpb`` with ``ρ' = ρ - ρw`` (the material must give
+      ``porosity``). Over screens the columns drain; the mixture keeps its volume and the fluid the columns let
+      out is reported as ``volume["drained"]``.
+    - ``2P``, ``2P+pwp``: solid and fluid node sets (MODEL.md §3; ``two_phase`` a :class:`TwoPhase`, the drag law
+      and stiffness from ``pore_pressure``; ρs from the mixture density and porosity). Over screens fluid leaves
+      the flow (dewatering, MODEL.md §6) and ``volume["drained"]`` is what left.
+
+    ``screens`` is a mask on the terrain grid, boolean or integer labels (0 none, k > 0 screen k);
+    ``volume["drained_by_screen"]`` books the drained volume per label. ``observer(t, state)`` is called at
+    ``t = 0``, every ``observe_interval`` s of simulated time and at the end, with ``state`` a dict of 1-D arrays
+    of the live nodes (``id, phase, x, y, vx, vy, speed, height, volume``) — copies, between compiled chunks,
+    never inside the time-step loop. ``max_steps`` bounds the steps taken (status "step limit").
+
     Raises :class:`InputError` for invalid inputs before anything runs, :class:`SolverError` if the state turns
     non-finite (with the simulated time and the node position).
     """
+    from .levels import choose_level
+    from .porepressure import PorePressure, column_operators, initial_columns
+    from .twophase import NTP, pack_params
+
     t_wall = time.perf_counter()
     if not isinstance(terrain, Terrain):
         raise InputError(f"terrain must be a debrisflow.Terrain, got {type(terrain).__name__}")
@@ -198,52 +216,111 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         raise InputError(f"nodes must be a debrisflow.NodeSet, got {type(nodes).__name__}")
     if not isinstance(material, Material):
         raise InputError(f"material must be a debrisflow.Material, got {type(material).__name__}")
+    if pore_pressure is not None and not isinstance(pore_pressure, PorePressure):
+        raise InputError(f"pore_pressure must be a debrisflow.PorePressure, got {type(pore_pressure).__name__}")
+    if two_phase is not None and not isinstance(two_phase, TwoPhase):
+        raise InputError(f"two_phase must be a debrisflow.TwoPhase, got {type(two_phase).__name__}")
     end_time = check_finite_positive("end_time (s)", end_time)
+    if observer is not None:
+        if not callable(observer):
+            raise InputError("observer must be callable as observer(t, state)")
+        observe_interval = check_finite_positive("observe_interval (s)", observe_interval or end_time)
+    if path_length is not None:
+        path_length = check_finite_positive("path_length (m)", path_length)
     numerics = numerics or Numerics()
     output = output or Output()
     stopping = stopping or Stopping()
+    g = numerics.gravity
+
+    screen_grid = np.zeros((1, 1))
+    n_labels = 1
+    if screens is not None:
+        screen_grid = np.asarray(screens, dtype=np.float64)
+        if screen_grid.shape != terrain.shape:
+            raise InputError(f"screens mask shape {screen_grid.shape} differs from the terrain's {terrain.shape}")
+        if not np.all(np.isfinite(screen_grid)) or np.any(screen_grid < 0) or np.any(screen_grid != np.round(screen_grid)):
+            raise InputError("screens must be a boolean mask or non-negative integer labels (0 = no screen)")
+        n_labels = int(screen_grid.max()) + 1
 
     rows, ell_min, ell_max = prepare_rows(terrain, nodes, numerics)
+    spacing = float(np.median(np.sqrt(rows[:, VOL] / rows[:, HV]))) if numerics.dimension == 2 else \
+        float(np.median(rows[:, VOL] / rows[:, HV]))
+    choice = choose_level(model, material, pore_pressure, two_phase, screens, rows[:, H], spacing,
+                          end_time=end_time, cfl=numerics.cfl, g=g, path_length=path_length)
+    level = choice.level
+    pwp = level.endswith("+pwp")
+    two = level.startswith("2P")
     released = float(rows[:, VOL].sum())
-    pwp = pore_pressure is not None
-    loading_density = material.loading_density
     rho_w = material.fluid_density
-    screen_grid = np.zeros((1, 1))
-    if pwp:
-        from .porepressure import PorePressure, column_operators, initial_columns
-
-        if not isinstance(pore_pressure, PorePressure):
-            raise InputError(f"pore_pressure must be a debrisflow.PorePressure, got {type(pore_pressure).__name__}")
-        if material.porosity is None:
-            raise InputError("the pore-pressure model needs Material(porosity=...) (fluid volume fraction, 0..1)")
-        n_por = material.porosity
-        rho_sub = material.density - rho_w  # (1-n)(ρs - ρw) for a saturated mixture of density ρ
-        if rho_sub <= 0:
+    loading_density = material.loading_density
+    if (pwp or two) and pore_pressure is None:
+        raise InputError(f"model {level} needs pore_pressure=PorePressure(...) (columns, drag law, stiffness)")
+    if (pwp or two) and material.porosity is None:
+        raise InputError(f"model {level} needs Material(porosity=...) (fluid volume fraction, 0..1)")
+    if screens is not None and not pwp:
+        raise InputError("screens act through the pore pressure: give pore_pressure=PorePressure(...) and a "
+                         "model with pore pressure (1P+pwp or 2P+pwp)")
+    n0 = material.porosity
+    rho_s = material.solid_density
+    if pwp or two:
+        if material.density <= rho_w:
             raise InputError(f"density {material.density} kg/m3 must exceed fluid_density {rho_w} kg/m3 for a "
                              "saturated mixture carrying pore pressure")
-        rho_s = (material.density - n_por * rho_w) / (1.0 - n_por)
+        rho_sub = material.density - rho_w  # (1-n)(ρs - ρw) for a saturated mixture of density ρ
         loading_density = rho_sub
+    elif (pore_pressure is not None and n0 is not None and material.basal_density is None
+          and material.density > rho_w):
+        loading_density = material.density - rho_w  # a saturated mixture, drained (MODEL.md §4)
+    tp_params = np.zeros(NTP)
+    if two:
+        if pore_pressure.drag_law is None:
+            raise InputError("the two-phase model needs a drag law: PorePressure(hydraulic_conductivity=...) or "
+                             "PorePressure(terminal_velocity=..., exponent=...)")
+        tpc = two_phase or TwoPhase()
+        if tpc.min_porosity >= n0:
+            raise InputError(f"TwoPhase.min_porosity {tpc.min_porosity} must be below the porosity {n0}")
+        cd0 = float(pore_pressure.drag_coefficient(n0, rho_s, rho_w, g))
+        kv = pore_pressure.modulus
+        if kv is None or pore_pressure.consolidation_coefficient is not None:
+            # cv given: the modulus that gives it with this drag law (cv = Kv n² / Cd)
+            kv = float(pore_pressure.cv(n0, rho_s, rho_w, g)) * cd0 / (n0 * n0)
+        tp_params = pack_params(two_phase=True, solid_density=rho_s, fluid_density=rho_w,
+                                min_porosity=tpc.min_porosity, residual_saturation=tpc.residual_saturation,
+                                drag_law=pore_pressure.drag_law,
+                                hydraulic_conductivity=pore_pressure.hydraulic_conductivity,
+                                terminal_velocity=pore_pressure.terminal_velocity, exponent=pore_pressure.exponent,
+                                bulk_modulus=kv, porosity_gradient=tpc.porosity_gradient,
+                                porosity_rate=tpc.porosity_rate)
+        rows = split_phases(rows, n0)
+    n_mix = nodes.count
+    n = rows.shape[0]
+    rows[:, POR] = n0 if n0 is not None else 0.0
+    rows[:, SAT] = 1.0
+    if pwp:
         nz = pore_pressure.points
-        dp = np.zeros((rows.shape[0], nz))
-        initial_columns(dp, rows[:, H].copy(), rho_sub, numerics.gravity, pore_pressure.initial_ratio)
+        dp = np.zeros((n, nz))
+        ru = (nodes.initial_ratio if nodes.initial_ratio is not None
+              else np.full(n_mix, pore_pressure.initial_ratio))
+        h_col = rows[:, H].copy()
+        ru_rows = np.zeros(n)
+        ru_rows[:n_mix] = ru
+        if two:
+            h_col[n_mix:] = 0.0
+        initial_columns(dp, h_col, rho_sub, g, ru_rows)
         rows[:, DPB] = dp[:, 0]
-        col = np.empty((3, rows.shape[0]))
-        col[0] = float(pore_pressure.cv(n_por, rho_s, rho_w, numerics.gravity))
-        col[1] = float(pore_pressure.permeability_k(n_por, rho_s, rho_w, numerics.gravity))
+        rows[:, DPM] = 0.5 * dp[:, 0]
+        col = np.empty((3, n))
+        col[0] = float(pore_pressure.cv(n0, rho_s, rho_w, g))
+        col[1] = float(pore_pressure.permeability_k(n0, rho_s, rho_w, g))
         col[2] = rho_sub
         basis, eig = column_operators(nz)
         scheme = pore_pressure.scheme_code
-        if screens is not None:
-            screen_grid = np.asarray(screens, dtype=np.float64)
-            if screen_grid.shape != terrain.shape:
-                raise InputError(f"screens mask shape {screen_grid.shape} differs from the terrain's {terrain.shape}")
     else:
-        if screens is not None:
-            raise InputError("screens act through the pore pressure: give pore_pressure=PorePressure(...) too")
         dp = np.zeros((1, 3))
         col = np.zeros((3, 1))
-        basis, eig = column_operators_dummy()
+        basis, eig = column_operators(3)
         scheme = 0
+    screen_volume = np.zeros(n_labels)
     grids, gx0, gy0, gdx, gdy, pxf, pyf = terrain.kernel_args()
     px, py = _periods(terrain)
     ext = terrain.extent
@@ -252,7 +329,6 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     counters = np.zeros(stepper.NCOUNTER)
     cells = np.zeros((3, 1024), dtype=np.int64)
     reach = np.zeros(1024)
-    n = rows.shape[0]
     t = 0.0
     step = 0
     status = stepper.REACHED_TIME
@@ -261,28 +337,32 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     if targets and targets[0] == 0.0:
         snaps.append((0.0, rows[:n].copy()))
         targets = targets[1:]
+    next_obs = np.inf
+    if observer is not None:
+        observer(0.0, node_state_dict(rows[:n]))
+        next_obs = observe_interval
     last_print = 0.0
     stepping = 0.0
     while True:
-        t_stop = min(targets[0], end_time) if targets else end_time
+        t_stop = min(targets[0] if targets else end_time, next_obs, end_time)
         t_chunk = time.perf_counter()
         t, step, n, code, cells, reach = stepper.advance(
             rows, n, t, t_stop, step, min(CHUNK_STEPS, max_steps - step),
             grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2], px, py,
-            law, tan_phi, inv_xi, mu, tau_y, material.density, loading_density, numerics.gravity,
+            law, tan_phi, inv_xi, mu, tau_y, material.density, loading_density, g,
             numerics.cfl, numerics.smoothing, ell_min, ell_max, numerics.dimension, numerics.normalise_heights,
             numerics.resort_interval, numerics.max_dt, numerics.artificial_viscosity,
             output.maps, acc, output.arrival_threshold, stopping.at_rest, stopping.kinetic_energy_fraction,
             counters, cells, reach,
-            pwp, dp, col, screen_grid, rho_w, scheme, basis, eig)
+            pwp, dp, col, screen_grid, rho_w, scheme, basis, eig, tp_params, screen_volume)
         stepping += time.perf_counter() - t_chunk
         if code == stepper.NOT_FINITE:
             live = rows[:n]
             bad = ~np.all(np.isfinite(live[:, :4]), axis=1)
             where = live[np.argmax(bad)] if bad.any() else live[0]
             raise SolverError(
-                f"non-finite state at t = {t:.4g} s, step {step}, near x = {where[X]:.4g}, y = {where[Y]:.4g} m; "
-                "reduce cfl or check the material parameters"
+                f"non-finite state at t = {t:.4g} s, step {step}, near x = {where[X]:.4g}, y = {where[Y]:.4g} m "
+                f"(model {level}); reduce cfl or check the material parameters"
             )
         if output.progress and (time.perf_counter() - last_print > 1.0 or code != stepper.STEP_LIMIT):
             last_print = time.perf_counter()
@@ -293,9 +373,13 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
                 status = code
                 break
             continue
-        if code == stepper.REACHED_TIME and targets and t >= targets[0] and t < end_time:
-            snaps.append((t, rows[:n].copy()))
-            targets = targets[1:]
+        if code == stepper.REACHED_TIME and t < end_time:
+            if t >= next_obs:
+                observer(t, node_state_dict(rows[:n]))
+                next_obs = t + observe_interval
+            if targets and t >= targets[0]:
+                snaps.append((t, rows[:n].copy()))
+                targets = targets[1:]
             continue
         status = code
         break
@@ -304,6 +388,8 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     # Times asked for past an early stop see the final (resting) state.
     while targets:
         snaps.append((targets.pop(0), rows[:n].copy()))
+    if observer is not None:
+        observer(t, node_state_dict(rows[:n]))
     final = rows[:n][rows[:n, ALIVE] != 0.0].copy()
     if output.maps:
         cells, reach = stepper.final_maps(final, final.shape[0], grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0],
@@ -318,12 +404,17 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         "left_terrain": float(counters[stepper.C_VOLUME_LEFT]),
         "nodes_left_terrain": int(counters[stepper.C_NODES_LEFT]),
     }
+    if two:
+        volume["final_solid"] = float(final[final[:, PHASE] == SOLID, VOL].sum())
+        volume["final_fluid"] = float(final[final[:, PHASE] == FLUID, VOL].sum())
     if pwp:
         volume["drained"] = float(counters[stepper.C_DRAINED])
+        volume["drained_by_screen"] = {k: float(screen_volume[k]) for k in range(1, n_labels)}
     attrs = {
-        "model": "1P+pwp" if pwp else "1P",
+        "model": level,
+        "model_choice": choice.to_dict(),
         "status": stepper.STATUS_NAMES[status],
-        "config_hash": config_hash(material, numerics, output, stopping),
+        "config_hash": config_hash(material, numerics, output, stopping, pore_pressure, two_phase, level),
         "material": to_dict(material),
         "numerics": to_dict(numerics),
         "end_time_requested": end_time,
@@ -331,17 +422,47 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     maps = None
     if output.maps:
         maps = to_dataset(acc, terrain.x, terrain.y, attrs={
-            "source": "debrisflow one-phase SPH", "model": "1P", "simulated_time_s": t,
-            "config_hash": attrs["config_hash"],
+            "source": "debrisflow depth-integrated SPH", "model": level, "model_choice": choice.reason,
+            "simulated_time_s": t, "config_hash": attrs["config_hash"],
             "height_convention": "bed-normal flow height (thickness measured normal to the bed)",
             "arrival_threshold_m": output.arrival_threshold,
         })
-    snapshots = _snapshot_dataset(snaps, nodes.count) if snaps else None
+    snapshots = _snapshot_dataset(snaps, rows_total(nodes.count, two)) if snaps else None
     return SimulationResult(maps=maps, snapshots=snapshots, final=final, time=t, steps=step,
                             status=stepper.STATUS_NAMES[status], volume=volume,
                             wall_time=time.perf_counter() - t_wall, stepping_time=stepping, attrs=attrs,
                             terrain=terrain,
                             dimension=numerics.dimension)
+
+
+def rows_total(n_mix: int, two: bool) -> int:
+    return 2 * n_mix if two else n_mix
+
+
+def split_phases(rows: np.ndarray, porosity: float) -> np.ndarray:
+    """Two-phase rows from mixture rows: a solid node and a fluid node at each mixture node's place, with the
+    volumes ``(1-n) m`` and ``n m`` and the phase heights ``(1-n) hv`` and ``n hv`` (MODEL.md §1); the fluid
+    rows follow the solid ones and take the ids ``N..2N-1``."""
+    n = rows.shape[0]
+    out = np.concatenate([rows, rows])
+    out[:n, PHASE] = SOLID
+    out[n:, PHASE] = FLUID
+    out[:n, VOL] *= 1.0 - porosity
+    out[n:, VOL] *= porosity
+    out[:n, HV] *= 1.0 - porosity
+    out[n:, HV] *= porosity
+    out[n:, ID] += n
+    return out
+
+
+def node_state_dict(rows: np.ndarray) -> dict[str, np.ndarray]:
+    """The live nodes of ``rows`` as a dict of 1-D arrays (copies): id, phase (0 solid/mixture, 1 fluid), x, y (m),
+    vx, vy, speed (m/s), height (bed-normal, m), volume (m³), porosity (-), basal_excess_pore_pressure (Pa)."""
+    live = rows[rows[:, ALIVE] != 0.0]
+    return {"id": live[:, ID].astype(np.int64), "phase": live[:, PHASE].astype(np.int8),
+            "x": live[:, X].copy(), "y": live[:, Y].copy(), "vx": live[:, VX].copy(), "vy": live[:, VY].copy(),
+            "speed": live[:, SPEED].copy(), "height": live[:, H].copy(), "volume": live[:, VOL].copy(),
+            "porosity": live[:, POR].copy(), "basal_excess_pore_pressure": live[:, DPB].copy()}
 
 
 def column_operators_dummy():
@@ -359,7 +480,9 @@ def _snapshot_dataset(snaps, n_total):
               "velocity_x": (VX, "m s-1", "plan x velocity"), "velocity_y": (VY, "m s-1", "plan y velocity"),
               "speed": (SPEED, "m s-1", "speed along the bed"), "flow_height": (H, "m", "bed-normal height"),
               "volume": (VOL, "m3", "node volume"), "smoothing_length": (ELL, "m", "SPH smoothing length"),
-              "basal_excess_pore_pressure": (DPB, "Pa", "basal excess pore pressure")}
+              "basal_excess_pore_pressure": (DPB, "Pa", "basal excess pore pressure"),
+              "porosity": (POR, "1", "porosity n = hw / (hs + hw), held >= n_min"),
+              "phase": (PHASE, "1", "node set: 0 solid (or one-phase mixture), 1 pore fluid")}
     data = {k: np.full((times.size, n_total), np.nan) for k in fields}
     for k, (_, r) in enumerate(snaps):
         live = r[r[:, ALIVE] != 0.0]
@@ -373,4 +496,5 @@ def _snapshot_dataset(snaps, n_total):
     )
 
 
-__all__ = ["simulate", "SimulationResult", "fit_volumes", "interpolate", "prepare_rows"]
+__all__ = ["simulate", "SimulationResult", "fit_volumes", "interpolate", "prepare_rows", "split_phases",
+           "node_state_dict"]

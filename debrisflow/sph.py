@@ -31,8 +31,11 @@ SIGMA2D = 10.0 / (7.0 * math.pi)
 SIGMA1D = 2.0 / 3.0
 
 # Node row layout (one row per node; columns documented in ``nodes.py``).
-X, Y, VX, VY, VOL, HV, H, ELL, PRES, DPB, X0, Y0, Z, SPEED, ZX, ZY, ZXX, ZXY, ZYY, AX, AY, ALIVE, ID = range(23)
-NCOL = 23
+(X, Y, VX, VY, VOL, HV, H, ELL, PRES, DPB, X0, Y0, Z, SPEED, ZX, ZY, ZXX, ZXY, ZYY, AX, AY, ALIVE, ID,
+ PHASE, HS, HW, POR, SAT, DPM, OVX, OVY, QB) = range(32)
+NCOL = 32
+SOLID, FLUID = 0.0, 1.0
+"""``PHASE`` values: the one-phase mixture's nodes are ``SOLID`` rows (they carry the columns)."""
 
 
 @kernel
@@ -72,7 +75,8 @@ def wrap(d, period, periodic):
 @parallel_kernel
 def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, growth, periodic_x,
                 periodic_y, period_x, period_y, dim, mode, density, out):
-    """Kernel sums over the neighbours, by ``mode``:
+    """Kernel sums over the neighbours *of the node's own phase* (two-phase runs keep two node sets in one
+    array, MODEL.md §8; a one-phase run has one), by ``mode``:
 
     - 0: ``out[I] = hv_I = Σ_J mJ W_IJ``, volume per plan area (m) by summation (thesis 2.66);
     - 1: ``out[I] = ν_I = Σ_J W_IJ``, the node number density (1/m²), whose inverse is the node's plan area;
@@ -91,6 +95,7 @@ def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, r
         cy = c // ncx
         num = 0.0
         den = 0.0
+        phase = nodes[i, PHASE]
         filt = not (periodic_x or periodic_y)
         own = growth * li
         for dy_ in range(-kc, kc + 1):
@@ -102,6 +107,8 @@ def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, r
                     continue
                 for k in range(start[cc], start[cc + 1]):
                     j = order[k]
+                    if nodes[j, PHASE] != phase:
+                        continue
                     rx = wrap(xi - nodes[j, X], period_x, periodic_x)
                     ry = wrap(yi - nodes[j, Y], period_y, periodic_y)
                     ell = 0.5 * (li + nodes[j, ELL])
@@ -120,7 +127,8 @@ def sum_heights(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, r
 
 @parallel_kernel
 def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, growth,
-                          periodic_x, periodic_y, period_x, period_y, dim, g, alpha):
+                          periodic_x, periodic_y, period_x, period_y, dim, g, alpha, porosity_terms, rho_s, rho_w,
+                          density):
     """Plan acceleration (m/s²) from the depth-integrated pressure into ``nodes[:, AX:AY+1]``:
     ``-Σ_J mJ (P_I/hv_I² + P_J/hv_J² + Π_IJ) ∇I W_IJ``.
 
@@ -128,7 +136,14 @@ def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy,
     ``Π_IJ = -α c̄ μ_IJ / h̄``, ``μ_IJ = ℓ (v_IJ · r_IJ) / (r² + 0.01 ℓ²)`` (0 for receding pairs),
     ``c = sqrt(g h)``. Without it the sharp corners of a release ring on without damping and, at fine
     resolution, grow into node clumping; ``α`` of 0.05–0.1 removes that at an error cost the Ritter case shows.
-    It is symmetric in I and J, so momentum stays conserved."""
+    It is symmetric in I and J, so momentum stays conserved.
+
+    Two-phase runs (MODEL.md §3): each phase feels the gradient of its own pressure ``Πα`` (in ``PRES``) over its
+    own node set (``HV`` its own vertical phase height), and with ``porosity_terms`` the porosity-gradient terms of
+    the full form (thesis eqs. 2.38–2.41): ``-(Fs/hs) ∇n`` on the solid, ``+(Fw/hw) ∇n`` on the fluid, with
+    ``Fs = ½ (ρw/ρs) g h² + h Δp̄/ρs`` and ``Fw = ½ g h² + h Δp̄/ρw`` (h the bed-normal mixture height, Δp̄ in
+    ``DPM``); they cancel in the mixture sum. ``∇n_I = Σ_J (n_J - n_I) ∇I W_IJ / ν_J`` over the node's own set,
+    ``ν`` the set's number density (``density``), which vanishes for a uniform porosity."""
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             nodes[i, AX] = 0.0
@@ -146,6 +161,10 @@ def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy,
         cy = c // ncx
         ax = 0.0
         ay = 0.0
+        gnx = 0.0
+        gny = 0.0
+        phase = nodes[i, PHASE]
+        ni = nodes[i, POR]
         filt = not (periodic_x or periodic_y)
         own = growth * li
         for dy_ in range(-kc, kc + 1):
@@ -157,7 +176,7 @@ def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy,
                     continue
                 for k in range(start[cc], start[cc + 1]):
                     j = order[k]
-                    if j == i:
+                    if j == i or nodes[j, PHASE] != phase:
                         continue
                     rx = wrap(xi - nodes[j, X], period_x, periodic_x)
                     ry = wrap(yi - nodes[j, Y], period_y, periodic_y)
@@ -174,8 +193,114 @@ def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy,
                             mu = ell * vr / (r2 + 0.01 * ell * ell)
                             cbar = 0.5 * (ci + math.sqrt(g * nodes[j, H]))
                             visc = -alpha * cbar * mu / (0.5 * (nodes[i, HV] + hj))
-                    f = nodes[j, VOL] * (pi_ + nodes[j, PRES] / (hj * hj) + visc) * dw_cubic(r, ell, dim) / r
+                    dw = dw_cubic(r, ell, dim) / r
+                    f = nodes[j, VOL] * (pi_ + nodes[j, PRES] / (hj * hj) + visc) * dw
                     ax -= f * rx
                     ay -= f * ry
+                    if porosity_terms:
+                        fn = (nodes[j, POR] - ni) * dw / density[j]
+                        gnx += fn * rx
+                        gny += fn * ry
+        if porosity_terms:
+            h = nodes[i, H]
+            if phase == SOLID:
+                c = -(0.5 * (rho_w / rho_s) * g * h * h + h * nodes[i, DPM] / rho_s) / nodes[i, HV]
+            else:
+                c = (0.5 * g * h * h + h * nodes[i, DPM] / rho_w) / nodes[i, HV]
+            ax += c * gnx
+            ay += c * gny
         nodes[i, AX] = ax
         nodes[i, AY] = ay
+
+
+@parallel_kernel
+def sum_other_phase(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, growth, periodic_x,
+                    periodic_y, period_x, period_y, dim, mode, normalise, density, out):
+    """What a node of one phase sees of the other phase's node set (MODEL.md §8: heights interpolated across
+    the sets). Shepard weights ``W_IJ / ν_J`` over the other set, ``ν`` its number density (``density``):
+
+    - ``mode`` 0: ``out[I] = (h_other, Δp̄, Δpb, q)``: the other phase's vertical height (m; normalised as
+      :func:`sum_heights` mode 2, or the plain sum ``Σ mJ WIJ`` without ``normalise``) and, seen from a fluid
+      node, the solid columns' depth-mean and basal excess pressures (Pa) and basal Darcy flux (m/s) — zeros where
+      no node of the other set is in reach;
+    - ``mode`` 1: ``OVX, OVY`` of the node := the relative velocity ``w = ṽs - ṽw`` at the node, both phases'
+      plan velocities interpolated there with the same weights (``Σ mJ vJ WIJ / Σ mJ WIJ`` over each set;
+      ``density`` unused); 0 where either set is out of reach. Interpolating *both* keeps the kernel's smoothing
+      out of ``w``: two sets moving as one have ``w = 0`` exactly, however steep the velocity field.
+    """
+    for i in prange(n):
+        if nodes[i, ALIVE] == 0.0:
+            if mode == 0:
+                for q in range(4):
+                    out[i, q] = 0.0
+            continue
+        xi = nodes[i, X]
+        yi = nodes[i, Y]
+        li = nodes[i, ELL]
+        c = cell_of[i]
+        cx = c % ncx
+        cy = c // ncx
+        phase = nodes[i, PHASE]
+        num = 0.0
+        den = 0.0
+        f1 = 0.0
+        f2 = 0.0
+        f3 = 0.0
+        own_den = 0.0
+        g1 = 0.0
+        g2 = 0.0
+        filt = not (periodic_x or periodic_y)
+        own = growth * li
+        for dy_ in range(-kc, kc + 1):
+            for dx_ in range(-kc, kc + 1):
+                cc = cell_at(cx, cy, dx_, dy_, ncx, ncy, periodic_x, periodic_y)
+                if cc < 0 or start[cc] == start[cc + 1]:
+                    continue
+                if filt and far_from_cell(xi, yi, cc % ncx, cc // ncx, ox, oy, wx, wy, own + reach[cc]):
+                    continue
+                for k in range(start[cc], start[cc + 1]):
+                    j = order[k]
+                    same = nodes[j, PHASE] == phase
+                    if same and mode == 0:
+                        continue
+                    rx = wrap(xi - nodes[j, X], period_x, periodic_x)
+                    ry = wrap(yi - nodes[j, Y], period_y, periodic_y)
+                    ell = 0.5 * (li + nodes[j, ELL])
+                    r2 = rx * rx + ry * ry
+                    if r2 >= 4.0 * ell * ell:
+                        continue
+                    w = w_cubic(math.sqrt(r2), ell, dim)
+                    if same:
+                        wn = nodes[j, VOL] * w
+                        own_den += wn
+                        g1 += nodes[j, VX] * wn
+                        g2 += nodes[j, VY] * wn
+                    elif mode == 0:
+                        wn = w / density[j]
+                        den += wn
+                        num += nodes[j, VOL] * w
+                        f1 += nodes[j, DPM] * wn
+                        f2 += nodes[j, DPB] * wn
+                        f3 += nodes[j, QB] * wn
+                    else:
+                        wn = nodes[j, VOL] * w
+                        den += wn
+                        f1 += nodes[j, VX] * wn
+                        f2 += nodes[j, VY] * wn
+        if mode == 0:
+            if den > 0.0:
+                out[i, 0] = num / den if normalise else num
+                out[i, 1] = f1 / den
+                out[i, 2] = f2 / den
+                out[i, 3] = f3 / den
+            else:
+                for q in range(4):
+                    out[i, q] = 0.0
+        else:
+            if den > 0.0 and own_den > 0.0:
+                sign = 1.0 if phase == SOLID else -1.0
+                nodes[i, OVX] = sign * (g1 / own_den - f1 / den)
+                nodes[i, OVY] = sign * (g2 / own_den - f2 / den)
+            else:
+                nodes[i, OVX] = 0.0
+                nodes[i, OVY] = 0.0

@@ -43,8 +43,11 @@ from ._jit import kernel, parallel_kernel, prange
 from .maps import accumulate, mark_active_cells
 from .neighbours import build_cells, cell_grid, cell_reach, permute_rows
 from .rheology import implicit_speed
-from .sph import (ALIVE, AX, AY, DPB, ELL, H, HV, NCOL, PRES, SPEED, VOL, VX, VY, X, Y, Z, ZX, ZXX, ZXY, ZY,
-                  ZYY, pressure_acceleration, sum_heights, w_cubic)
+from .rheology import FRICTIONLESS
+from .sph import (ALIVE, AX, AY, DPB, DPM, ELL, H, HS, HV, NCOL, PHASE, POR, PRES, QB, SAT, SOLID, SPEED, VOL, VX,
+                  VY, X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY, pressure_acceleration, sum_heights, sum_other_phase,
+                  w_cubic)
+from .twophase import TP_ON, TP_PGRAD, TP_RHO_S, TP_RHO_W, drain_fluid, phase_state, relax_drag, update_columns
 from .porepressure import step_columns
 from .terrain import locate, sample_point
 
@@ -59,6 +62,7 @@ NCOUNTER = 7
 
 HV_FLOOR = 1e-9  # m: a node alone on the plan still has a finite height
 ELL_GROWTH = 1.05  # largest growth of a smoothing length in one evaluation
+MIN_FLUID_VOLUME = 1e-9  # m³: a fluid node drained below this is removed whole
 
 
 @parallel_kernel
@@ -89,44 +93,64 @@ def node_state(nodes, n, hv_new, g, cfl, kappa, ell_min, ell_max, dim, dt_node):
         dt_node[i] = cfl * nodes[i, ELL] / (math.sqrt(g * h) + nodes[i, SPEED])
 
 
+@kernel
+def basal_step(nodes, i, vx, vy, dt, g, curv, gg, law, tan_phi, inv_xi, viscosity, yield_stress, density,
+               loading_density, height):
+    """Apply the basal law implicitly to the trial plan velocity ``(vx, vy)`` of node ``i``: effective normal
+    stress ``σ'b = ρ_load g_n h - Δpb`` (≥ 0), ``g_n = (g + κ)/sqrt(1 + |∇Z|²)``; the deceleration
+    ``τb / (density · height)`` (``rheology.implicit_speed``). Writes ``VX, VY, SPEED``."""
+    zx = nodes[i, ZX]
+    zy = nodes[i, ZY]
+    vz = zx * vx + zy * vy
+    trial = math.sqrt(vx * vx + vy * vy + vz * vz)
+    gn = (g + curv) / math.sqrt(gg)
+    if gn < 0.0:
+        gn = 0.0
+    sigma = loading_density * gn * nodes[i, H] - nodes[i, DPB]
+    if sigma < 0.0:
+        sigma = 0.0
+    s = implicit_speed(law, trial, dt, height, density, sigma, tan_phi, inv_xi, viscosity, yield_stress, g)
+    if trial > 0.0:
+        f = s / trial
+        vx *= f
+        vy *= f
+    else:
+        vx = 0.0
+        vy = 0.0
+    nodes[i, VX] = vx
+    nodes[i, VY] = vy
+    nodes[i, SPEED] = s
+
+
+@kernel
+def accelerate(nodes, i, dt, g):
+    """Trial plan velocity of node ``i`` after ``dt`` of every force but the basal one and drag: the pressure
+    acceleration (``AX, AY``) and gravity on the bed, projected by ``G⁻¹`` (module docstring). Returns
+    ``(vx, vy, κ, 1 + |∇Z|²)``."""
+    zx = nodes[i, ZX]
+    zy = nodes[i, ZY]
+    gg = 1.0 + zx * zx + zy * zy
+    vx = nodes[i, VX]
+    vy = nodes[i, VY]
+    curv = nodes[i, ZXX] * vx * vx + 2.0 * nodes[i, ZXY] * vx * vy + nodes[i, ZYY] * vy * vy
+    fx = nodes[i, AX] - zx * (g + curv)
+    fy = nodes[i, AY] - zy * (g + curv)
+    dot = (zx * fx + zy * fy) / gg
+    vx += dt * (fx - zx * dot)
+    vy += dt * (fy - zy * dot)
+    return vx, vy, curv, gg
+
+
 @parallel_kernel
 def kick(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density):
-    """Velocity update over ``dt`` (a half step) with the pressure acceleration in ``AX, AY``, gravity on the
-    bed and, implicitly, the basal law (module docstring). Sets ``SPEED``."""
+    """One-phase velocity update over ``dt`` (a half step) with the pressure acceleration in ``AX, AY``, gravity
+    on the bed and, implicitly, the basal law (module docstring). Sets ``SPEED``."""
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             continue
-        zx = nodes[i, ZX]
-        zy = nodes[i, ZY]
-        gg = 1.0 + zx * zx + zy * zy
-        vx = nodes[i, VX]
-        vy = nodes[i, VY]
-        curv = nodes[i, ZXX] * vx * vx + 2.0 * nodes[i, ZXY] * vx * vy + nodes[i, ZYY] * vy * vy
-        fx = nodes[i, AX] - zx * (g + curv)
-        fy = nodes[i, AY] - zy * (g + curv)
-        dot = (zx * fx + zy * fy) / gg
-        vx += dt * (fx - zx * dot)
-        vy += dt * (fy - zy * dot)
-        vz = zx * vx + zy * vy
-        trial = math.sqrt(vx * vx + vy * vy + vz * vz)
-        gn = (g + curv) / math.sqrt(gg)
-        if gn < 0.0:
-            gn = 0.0
-        h = nodes[i, H]
-        sigma = loading_density * gn * h - nodes[i, DPB]
-        if sigma < 0.0:
-            sigma = 0.0
-        s = implicit_speed(law, trial, dt, h, density, sigma, tan_phi, inv_xi, viscosity, yield_stress, g)
-        if trial > 0.0:
-            f = s / trial
-            vx *= f
-            vy *= f
-        else:
-            vx = 0.0
-            vy = 0.0
-        nodes[i, VX] = vx
-        nodes[i, VY] = vy
-        nodes[i, SPEED] = s
+        vx, vy, curv, gg = accelerate(nodes, i, dt, g)
+        basal_step(nodes, i, vx, vy, dt, g, curv, gg, law, tan_phi, inv_xi, viscosity, yield_stress, density,
+                   loading_density, nodes[i, H])
 
 
 @parallel_kernel
@@ -205,42 +229,103 @@ def build_cell_list(nodes, n, periodic_x, periodic_y, px0, py0, period_x, period
 
 @kernel
 def evaluate(nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
-             dim, normalise, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node):
+             dim, normalise, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node, nu, other, tp):
     """Cell list, heights, pressures and pressure accelerations at the current positions.
 
-    Returns ``(dt, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach)``: the stable step, the live-node count and
-    the cell geometry."""
+    Two-phase runs (``tp[TP_ON]``) sum each set for its own phase height and interpolate the other set
+    (``twophase.phase_state``). ``nu`` receives each node's own-set number density. Returns
+    ``(dt, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach)``: the stable step, the live-node count and the
+    cell geometry."""
     count, ox, oy, wx, wy, ncx, ncy, k, cells, reach = build_cell_list(
         nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, dim, cells, reach, cell_of, order)
     dt = max_dt
     if count == 0:
         return dt, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach
+    two_phase = tp[TP_ON] != 0.0
+    if normalise or two_phase:
+        sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
+                    periodic_x, periodic_y, period_x, period_y, dim, 1, hv_new, nu)
     if normalise:
         sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
-                    periodic_x, periodic_y, period_x, period_y, dim, 1, hv_new, dt_node)
-        sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
-                    periodic_x, periodic_y, period_x, period_y, dim, 2, dt_node, hv_new)
+                    periodic_x, periodic_y, period_x, period_y, dim, 2, nu, hv_new)
     else:
         sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
-                    periodic_x, periodic_y, period_x, period_y, dim, 0, dt_node, hv_new)
-    node_state(nodes, n, hv_new, g, cfl, kappa, ell_min, ell_max, dim, dt_node)
+                    periodic_x, periodic_y, period_x, period_y, dim, 0, nu, hv_new)
+    if two_phase:
+        sum_other_phase(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
+                        periodic_x, periodic_y, period_x, period_y, dim, 0, normalise, nu, other)
+        phase_state(nodes, n, hv_new, other, g, cfl, kappa, ell_min, ell_max, dim, ELL_GROWTH, HV_FLOOR, tp,
+                    dt_node)
+    else:
+        node_state(nodes, n, hv_new, g, cfl, kappa, ell_min, ell_max, dim, dt_node)
     for i in range(n):
         if dt_node[i] < dt:
             dt = dt_node[i]
     # node_state may have grown some ℓ (by at most ELL_GROWTH, which ``reach`` already allows for).
     pressure_acceleration(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, 1.0,
-                          periodic_x, periodic_y, period_x, period_y, dim, g, alpha)
+                          periodic_x, periodic_y, period_x, period_y, dim, g, alpha,
+                          two_phase and tp[TP_PGRAD] != 0.0, tp[TP_RHO_S], tp[TP_RHO_W], nu)
     return dt, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach
 
 
+@parallel_kernel
+def trial_all(nodes, n, dt, g, bend):
+    """Every node's trial velocity (``accelerate``) into ``VX, VY``; its ``(κ, 1 + |∇Z|²)`` into ``bend``."""
+    for i in prange(n):
+        if nodes[i, ALIVE] == 0.0:
+            continue
+        vx, vy, curv, gg = accelerate(nodes, i, dt, g)
+        nodes[i, VX] = vx
+        nodes[i, VY] = vy
+        bend[i, 0] = curv
+        bend[i, 1] = gg
+
+
+@parallel_kernel
+def drag_and_basal(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, tp, bend):
+    """Drag (``twophase.relax_drag``), then the basal law on the solid nodes (see :func:`kick_two_phase`)."""
+    rho_s = tp[TP_RHO_S]
+    rho_w = tp[TP_RHO_W]
+    for i in prange(n):
+        if nodes[i, ALIVE] == 0.0:
+            continue
+        vx, vy = relax_drag(nodes, i, nodes[i, VX], nodes[i, VY], dt, tp, g)
+        curv = bend[i, 0]
+        gg = bend[i, 1]
+        if nodes[i, PHASE] == SOLID:
+            loading = (1.0 - nodes[i, POR]) * (rho_s - nodes[i, SAT] * rho_w)
+            hs_normal = max(nodes[i, HS], HV_FLOOR) / math.sqrt(gg)
+            basal_step(nodes, i, vx, vy, dt, g, curv, gg, law, tan_phi, inv_xi, viscosity, yield_stress, rho_s,
+                       loading, hs_normal)
+        else:
+            basal_step(nodes, i, vx, vy, dt, g, curv, gg, FRICTIONLESS, 0.0, 0.0, 0.0, 0.0, rho_w, 0.0,
+                       nodes[i, H])
+
+
 @kernel
-def screen_state(x, y, screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y):
-    """True if the plan point lies in a screen cell of the terrain grid (the cell whose centre is nearest)."""
+def kick_two_phase(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, tp, order, start, cell_of,
+                   ncx, ncy, kc, ox, oy, wx, wy, reach, periodic_x, periodic_y, period_x, period_y, dim, nu,
+                   bend):
+    """Two-phase velocity update over ``dt`` (MODEL.md §3): every node's trial velocity from its pressure and
+    gravity; the other set's trial velocity interpolated at each node; the drag applied exactly
+    (``twophase.relax_drag``); then the basal law on the solid, implicitly, from the solid's effective stress
+    ``σ'b = (1-n) g_n h (ρs - a ρw) - Δpb`` and inertia ``ρs hs``. The fluid is inviscid. ``bend`` is scratch.
+    The cell list is the last evaluation's: positions have not moved since."""
+    trial_all(nodes, n, dt, g, bend)
+    sum_other_phase(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, ELL_GROWTH,
+                    periodic_x, periodic_y, period_x, period_y, dim, 1, True, nu, bend)
+    drag_and_basal(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, tp, bend)
+
+
+@kernel
+def screen_label(x, y, screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y):
+    """The screen under a plan point: the label (> 0) of the terrain-grid cell whose centre is nearest, 0 if none
+    (MODEL.md §6, the node's screen-boundary state)."""
     ny = screens.shape[0]
     nx = screens.shape[1]
     i, j, fx, fy, inside = locate(x, y, gx0, gy0, gdx, gdy, nx, ny, periodic_x, periodic_y)
     if not inside:
-        return False
+        return 0
     if fx >= 0.5:
         i += 1
     if fy >= 0.5:
@@ -249,42 +334,59 @@ def screen_state(x, y, screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y):
         i -= nx
     if j >= ny:
         j -= ny
-    return screens[j, i] > 0.5
+    return int(screens[j, i])
 
 
 @parallel_kernel
 def prepare_columns(nodes, n, dt, h_old, screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y, h_now, dhdt,
-                    drained):
-    """Per node: height now, its rate of change over the step, and the screen-boundary state (MODEL.md §6)."""
+                    hsat, dndt_term, labels, drained, tp, g, por_old, col):
+    """Per node: column height now and its rate of change over the step, the saturated height, the porosity
+    term, and the screen-boundary state (``labels``, ``drained``; MODEL.md §5, §6). Two-phase runs refresh the
+    solid columns' coefficients from the porosity (``twophase.update_columns``); fluid rows get empty columns."""
+    two_phase = tp[TP_ON] != 0.0
+    if two_phase:
+        update_columns(nodes, n, dt, tp, g, por_old, col, dndt_term, h_now, hsat)
     for i in prange(n):
-        h = nodes[i, H] if nodes[i, ALIVE] != 0.0 else 0.0
-        h_now[i] = h
-        dhdt[i] = (h - h_old[i]) / dt if dt > 0.0 else 0.0
-        drained[i] = screen_state(nodes[i, X], nodes[i, Y], screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y)
+        if not two_phase:
+            h = nodes[i, H] if nodes[i, ALIVE] != 0.0 else 0.0
+            h_now[i] = h
+            hsat[i] = h
+            dndt_term[i] = 0.0
+        dhdt[i] = (h_now[i] - h_old[i]) / dt if dt > 0.0 else 0.0
+        lab = screen_label(nodes[i, X], nodes[i, Y], screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y)
+        labels[i] = lab
+        drained[i] = lab > 0
 
 
 @kernel
-def pore_pressure_step(nodes, n, dt, h_old, dp, col, screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y, g,
-                       rho_w, scheme, basis, eig, work, scratch, drained):
-    """Advance every node's column over the step just taken and set its basal excess ``DPB``.
+def pore_pressure_step(nodes, n, dt, h_old, por_old, dp, col, screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y,
+                       g, rho_w, scheme, basis, eig, work, scratch, labels, drained, tp, screen_volume):
+    """Advance every solid node's column over the step just taken; set its ``DPB``, ``DPM`` and, over a screen,
+    the basal Darcy flux ``QB``. In two-phase runs the fluid nodes over screens lose what the columns there
+    drain (``twophase.drain_fluid``, with the flux interpolated at them by the last evaluation).
 
-    ``col`` rows: cv, k, ρ' per node. ``scratch`` rows: h, dh/dt, hsat, dn/dt term, Δpb, Δp̄, flux;
-    ``drained`` receives each node's screen-boundary state.
-    Returns the fluid volume that left through screens over the step (m³; not removed from the one-phase
-    mixture — dewatering belongs to the two-phase model)."""
+    ``col`` rows: cv, k, ρ' per node. ``scratch`` rows: h, dh/dt, hsat, dn/dt term, Δpb, Δp̄, flux.
+    Returns the fluid volume that drained through screens over the step (m³), also booked per screen label in
+    ``screen_volume``. In the one-phase model it is the volume the columns let out (the mixture keeps its
+    volume: dewatering is the two-phase model's)."""
     prepare_columns(nodes, n, dt, h_old, screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y, scratch[0],
-                    scratch[1], drained)
-    for i in range(n):
-        scratch[2, i] = scratch[0, i]
-        scratch[3, i] = 0.0
+                    scratch[1], scratch[2], scratch[3], labels, drained, tp, g, por_old, col)
     step_columns(dp, n, scratch[0], scratch[1], col[0], dt, col[2], g, drained, rho_w, scratch[2], col[1],
                  scratch[3], scratch[4], scratch[5], scratch[6], work, basis, eig, scheme)
     out = 0.0
+    two_phase = tp[TP_ON] != 0.0
     for i in range(n):
-        if nodes[i, ALIVE] != 0.0:
-            nodes[i, DPB] = scratch[4, i]
-            if drained[i]:
-                out += scratch[6, i] * dt * nodes[i, VOL] / nodes[i, HV]
+        if nodes[i, ALIVE] == 0.0 or nodes[i, PHASE] != SOLID:
+            continue
+        nodes[i, DPB] = scratch[4, i]
+        nodes[i, DPM] = scratch[5, i]
+        nodes[i, QB] = scratch[6, i] if drained[i] else 0.0
+        if drained[i] and not two_phase:
+            dv = scratch[6, i] * dt * nodes[i, VOL] / nodes[i, HV]
+            screen_volume[labels[i]] += dv
+            out += dv
+    if two_phase:
+        out += drain_fluid(nodes, n, dt, labels, screen_volume, MIN_FLUID_VOLUME)
     return out
 
 
@@ -295,9 +397,10 @@ def advance(nodes, n, t, t_stop, step, max_steps,
             cfl, kappa, ell_min, ell_max, dim, normalise, resort_interval, max_dt, alpha,
             do_maps, acc, arrival_threshold, stop_at_rest, ke_fraction,
             counters, cells, reach,
-            pwp, dp, col, screens, rho_w, scheme, basis, eig):
+            pwp, dp, col, screens, rho_w, scheme, basis, eig, tp, screen_volume):
     """Advance the live nodes ``nodes[:n]`` from ``t`` until ``t_stop``, a stopping criterion, or
     ``max_steps`` steps, by kick-drift-kick (velocity Verlet: second order, one force evaluation per step).
+    Two-phase runs (``tp[TP_ON]``) hold both node sets in ``nodes`` and kick with ``kick_two_phase``.
     Returns ``(t, step, n, status, cells, reach)``; ``cells``, ``reach`` are the cell list's work buffers."""
     hv_new = np.empty(n)
     dt_node = np.empty(n)
@@ -314,12 +417,18 @@ def advance(nodes, n, t, t_stop, step, max_steps,
     dp_scratch = np.empty((n, nz)) if pwp else np.empty((1, nz))
     col_scratch_rows = np.empty((n, 3)) if pwp else np.empty((1, 3))
     drained = np.zeros(n if pwp else 1, dtype=np.bool_)
+    labels = np.zeros(n if pwp else 1, dtype=np.int64)
+    por_old = np.empty(n)
+    nu = np.empty(n)
+    two_phase = tp[TP_ON] != 0.0
+    other = np.zeros((n, 4)) if two_phase else np.zeros((1, 4))
+    bend = np.zeros((n, 2)) if two_phase else np.zeros((1, 2))
     status = STEP_LIMIT
     taken = 0
     # Forces at the current state (a chunk starts where the last one ended, so this repeats that evaluation).
     dt, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach = evaluate(
         nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
-        dim, normalise, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node)
+        dim, normalise, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node, nu, other, tp)
     if count == 0:
         return t, step, n, ALL_LEFT, cells, reach
     if step == 0 and do_maps:
@@ -336,7 +445,12 @@ def advance(nodes, n, t, t_stop, step, max_steps,
             dt = t_stop - t
             last = True
         live = count
-        kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density)
+        if two_phase:
+            kick_two_phase(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, tp, order,
+                           cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, periodic_x, periodic_y,
+                           period_x, period_y, dim, nu, bend)
+        else:
+            kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density)
         drift(nodes, n, dt, grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
               sample, lost, bad)
         n_bad = 0
@@ -352,15 +466,22 @@ def advance(nodes, n, t, t_stop, step, max_steps,
             break
         if pwp:
             for i in range(n):
-                h_old[i] = nodes[i, H]
+                h_old[i] = nodes[i, H] if nodes[i, PHASE] == SOLID else 0.0
+                por_old[i] = nodes[i, POR]
         dt_next, count, ox, oy, wx, wy, ncx, ncy, k, cells, reach = evaluate(
             nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, cfl, kappa, ell_min, ell_max,
-            dim, normalise, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node)
+            dim, normalise, max_dt, alpha, cells, reach, cell_of, order, hv_new, dt_node, nu, other, tp)
         if pwp:
-            counters[C_DRAINED] += pore_pressure_step(nodes, n, dt, h_old, dp, col, screens, gx0, gy0, gdx, gdy,
-                                                      periodic_x, periodic_y, g, rho_w, scheme, basis, eig,
-                                                      col_work, col_scratch, drained)
-        kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density)
+            counters[C_DRAINED] += pore_pressure_step(nodes, n, dt, h_old, por_old, dp, col, screens, gx0, gy0,
+                                                      gdx, gdy, periodic_x, periodic_y, g, rho_w, scheme, basis,
+                                                      eig, col_work, col_scratch, labels, drained, tp,
+                                                      screen_volume)
+        if two_phase:
+            kick_two_phase(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, tp, order,
+                           cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, periodic_x, periodic_y,
+                           period_x, period_y, dim, nu, bend)
+        else:
+            kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density)
         t = t_stop if last else t + dt
         dt = dt_next
         step += 1
@@ -401,6 +522,11 @@ def advance(nodes, n, t, t_stop, step, max_steps,
                 permute_rows(col.T, order, count, col_scratch_rows)
             permute_rows(nodes, order, count, scratch)
             n = count
+            if two_phase:
+                # the next half kick interpolates across the sets on this cell list: renumber it
+                count, ox, oy, wx, wy, ncx, ncy, k, cells, reach = build_cell_list(
+                    nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, dim, cells, reach, cell_of,
+                    order)
         if n_moving == 0 and stop_at_rest:
             status = AT_REST
             break

@@ -18,11 +18,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from . import references as ref
-from .config import Material, Numerics, Output, Stopping
+from .config import Material, Numerics, Output, Stopping, TwoPhase
+from .porepressure import PorePressure
 from .nodes import NodeSet
 from .rheology import Rheology
 from .simulation import fit_volumes, interpolate, simulate
-from .sph import SPEED, VX, VY, X, X0, Y, Y0
+from .sph import DPB, FLUID, H, PHASE, POR, SAT, SOLID, SPEED, VX, VY, X, X0, Y, Y0
 from .terrain import Terrain
 
 G = 9.81
@@ -333,6 +334,61 @@ def seed_chapter3_run(law: str, value: float, dx: float, end_time: float = 60.0)
     return res, float(res.final[:, X].max() - 10.0)
 
 
+CH4_SOLID, CH4_FLUID, CH4_POROSITY, CH4_MIN_POROSITY = 2400.0, 1000.0, 0.42, 0.4
+CH4_FRICTION = 30.0  # deg; the seed does not state the friction angle of its chapter-4 runs
+
+
+def seed_chapter4_run(*, terminal_velocity: float = 1.0, pore_pressure: bool = True, stiffness: float = 1e6,
+                      screen_length: float = 0.0, screen_start: float = 10.0, dx: float = 0.5,
+                      end_time: float = 10.0, model: str | None = None, points: int = 11,
+                      snapshot_times=(), friction_angle: float = CH4_FRICTION, porosity_gradient: bool = False,
+                      porosity_rate: bool = False):
+    """The seed's chapter-4 two-phase dam break (MODEL.md §10): 10 m high, 10 m long (a symmetric 20 m lock stands
+    for the back wall, as in chapter 3), ρs = 2400, ρw = 1000 kg/m³, n0 = 0.42, n_min = 0.4, liquefied at release
+    (Ru = 1), Anderson–Jackson drag with ``terminal_velocity`` (m/s, exponent 2), Young's modulus ``stiffness``
+    (Pa, ν = 0.3), frictional base. A screen of ``screen_length`` m starts ``screen_start`` m past the dam.
+    Returns ``(result, runout past the dam in m)``; the runout is the farthest solid node past the dam."""
+    terrain = _flume(700.0, -300.0, 0.25)
+    numerics = Numerics(dimension=1, smoothing=1.3, max_smoothing_growth=100.0)
+    nodes = _line_nodes(-10.0, 10.0, dx, 10.0, terrain.dy)
+    n0 = CH4_POROSITY
+    material = Material(density=(1 - n0) * CH4_SOLID + n0 * CH4_FLUID, porosity=n0, fluid_density=CH4_FLUID,
+                        rheology=Rheology(law="frictional", friction_angle=friction_angle))
+    pp = PorePressure(points=points, initial_ratio=1.0 if pore_pressure else 0.0,
+                      terminal_velocity=terminal_velocity, exponent=2.0, stiffness=stiffness, poisson_ratio=0.3)
+    screens = None
+    if screen_length > 0:
+        x = terrain.x
+        screens = np.zeros(terrain.shape)
+        screens[:, (x >= 10.0 + screen_start) & (x < 10.0 + screen_start + screen_length)] = 1
+    level = model or ("2P+pwp" if pore_pressure else "2P")
+    if not level.endswith("+pwp") and screens is not None:
+        raise ValueError("screens need a pore-pressure level")
+    res = simulate(terrain, nodes, material, end_time=end_time, numerics=numerics,
+                   output=Output(maps=False, snapshot_times=tuple(snapshot_times)),
+                   stopping=Stopping(at_rest=False), pore_pressure=pp,
+                   two_phase=TwoPhase(min_porosity=CH4_MIN_POROSITY, porosity_gradient=porosity_gradient,
+                                                porosity_rate=porosity_rate), screens=screens, model=level)
+    return res, front_past_dam(res)
+
+
+def front_past_dam(res) -> float:
+    """Runout past the dam (m): the farthest solid (or mixture) node."""
+    fin = res.final
+    solid = fin[fin[:, PHASE] == SOLID]
+    return float(solid[:, X].max() - 10.0) if solid.size else 0.0
+
+
+def profile(res, x):
+    """Bed-normal mixture height (m) of a flume result at ``x`` (both node sets summed)."""
+    return res.field_at(x, np.full_like(x, res.terrain.dy))["height"]
+
+
+def relative_l1(a, b, x):
+    """``∫|a - b| dx / ∫|b| dx``."""
+    return float(np.trapezoid(np.abs(a - b), x) / np.trapezoid(np.abs(b), x))
+
+
 def case_seed_chapter3(level: int):
     """Runout against time for Newtonian, Bingham (μ = 100 Pa s) and frictional flows (seed figs. 3.6–3.14)."""
     dx = (0.5, 0.25, 0.125)[level]
@@ -378,7 +434,7 @@ def _column_run(points, mult, targets, *, drained=False, h=2.0, cv=1e-3, scheme=
     scheme = pp.EXPONENTIAL if scheme is None else scheme
     dp = np.zeros((1, points))
     hh = np.full(1, h)
-    pp.initial_columns(dp, hh, rho_sub, g, 1.0)
+    pp.initial_columns(dp, hh, rho_sub, g, np.ones(1))
     arrays = dict(dhdt=np.zeros(1), cv=np.full(1, cv), rho_sub=np.full(1, rho_sub),
                   drained=np.full(1, drained), hsat=hh.copy(), k=np.full(1, 1e-6), dndt=np.zeros(1))
     base, mean, flux = np.zeros(1), np.zeros(1), np.zeros(1)
@@ -429,6 +485,188 @@ def case_consolidation(level: int):
     ]
 
 
+# ------------------------------------------------------------------------------------- two-phase cases
+def case_mixture_ritter(level: int):
+    """Ritter's dam break run by the two-phase model: no excess pressure, locked phases (VT = 1e-7 m/s), no
+    friction — the mixture must follow Ritter as the one-phase model does (same tolerances)."""
+    dx = (0.1, 0.05, 0.025)[level]
+    h0, t_end = 1.0, 3.0
+    c0 = math.sqrt(G * h0)
+    terrain = _flume(140.0, -90.0, 0.1)
+    numerics = Numerics(dimension=1, smoothing=1.3, max_smoothing_growth=200.0)
+    nodes = _line_nodes(-40.0, 0.0, dx, h0, terrain.dy)
+    n0 = CH4_POROSITY
+    material = Material(density=(1 - n0) * CH4_SOLID + n0 * CH4_FLUID, porosity=n0,
+                        rheology=Rheology(law="frictionless"))
+    pp = PorePressure(terminal_velocity=1e-7, exponent=2.0, stiffness=1e6, poisson_ratio=0.3)
+    res = simulate(terrain, nodes, material, end_time=t_end, numerics=numerics, output=Output(maps=False),
+                   stopping=Stopping(at_rest=False), pore_pressure=pp, two_phase=TwoPhase(), model="2P")
+    x = np.linspace(-2 * c0 * t_end, 3 * c0 * t_end, 8001)
+    h = profile(res, x)
+    exact = ref.ritter_height(x, t_end, h0=h0)
+    l1 = float(np.trapezoid(np.abs(h - exact), x) / (h0 * 3 * c0 * t_end))
+    front = float(x[h >= 0.01 * h0].max())
+    front_err = abs(front - ref.ritter_threshold_front(t_end, h0=h0)) / (2 * c0 * t_end)
+    return res, f"dx={dx} m", [
+        Measure("L1 height error / (h0 3 c0 t)", l1, "<=", 0.01, 0.015),
+        Measure("front (h >= 0.01 h0) error / (2 c0 t)", front_err, "<=", 0.02, 0.1),
+    ]
+
+
+def case_locked_phases(level: int):
+    """Locked phases: the chapter-4 dam break with VT = 1e-7 m/s run by 2P against 1P (no excess pressure) and by
+    2P+pwp against 1P+pwp (Ru = 1) — the two-phase model must give the one-phase mixture's answer."""
+    dx = (0.5, 0.25, 0.125)[level]
+    x = np.linspace(-60.0, 300.0, 7201)
+    out = []
+    steps = 0
+    for pwp in (False, True):
+        full, r_full = seed_chapter4_run(terminal_velocity=1e-7, pore_pressure=pwp, dx=dx,
+                                         model="2P+pwp" if pwp else "2P")
+        one, r_one = seed_chapter4_run(terminal_velocity=1e-7, pore_pressure=pwp, dx=dx,
+                                       model="1P+pwp" if pwp else "1P")
+        steps += full.steps + one.steps
+        tag = "2P+pwp vs 1P+pwp" if pwp else "2P vs 1P"
+        out += [Measure(f"{tag}: |runout difference| / runout at t = 10 s", abs(r_full - r_one) / r_one,
+                        "<=", 0.02, 0.02),
+                Measure(f"{tag}: L1 height difference / L1 height", relative_l1(profile(full, x), profile(one, x), x),
+                        "<=", 0.05, 0.05)]
+    return _Cost(steps, full.node_count), f"dx={dx} m", out
+
+
+def case_saturated_rest(level: int):
+    """A saturated layer at rest (1 m, n = 0.42, VT = 1 m/s: the weakest drag) on a flat, doubly periodic bed with
+    basal friction, no excess pressure, 20 s: nothing may move and the phases may not separate."""
+    spacing = (1.0, 0.5)[level]
+    # periods that hold whole hexagonal cells (an even number of rows √3/2 apart): a uniform lattice
+    nx, ny = int(round(16.0 / spacing)), 2 * int(round(9.0 / spacing))
+    dy = spacing * math.sqrt(3.0) / 2.0
+    terrain = Terrain(np.zeros((ny, nx)), x0=0.0, y0=0.0, dx=spacing, dy=dy, periodic=(True, True))
+    nodes = NodeSet.from_thickness(terrain, lambda x, y: np.ones_like(x), spacing=spacing,
+                                   bounds=(0.0, nx * spacing, 0.0, ny * dy))
+    n0 = CH4_POROSITY
+    material = Material(density=(1 - n0) * CH4_SOLID + n0 * CH4_FLUID, porosity=n0,
+                        rheology=Rheology(law="frictional", friction_angle=CH4_FRICTION))
+    pp = PorePressure(terminal_velocity=1.0, exponent=2.0, stiffness=1e6, poisson_ratio=0.3)
+    res = simulate(terrain, nodes, material, end_time=20.0, output=Output(maps=False),
+                   stopping=Stopping(at_rest=False), pore_pressure=pp, two_phase=TwoPhase(min_porosity=0.4),
+                   model="2P")
+    f = res.final
+    return res, f"spacing={spacing} m", [
+        Measure("max speed of either phase after 20 s, m/s", float(np.abs(f[:, SPEED]).max()), "<=", 1e-4, 1e-4),
+        Measure("phase separation: max |n - n0| after 20 s", float(np.abs(f[:, POR] - n0).max()), "<=", 1e-3, 1e-3),
+    ]
+
+
+def _energy_observer(store):
+    """An observer that appends the mechanical energy per unit density scale (J/(kg/m3)-like) of the flume:
+    kinetic ``½ m s²`` plus potential ``½ g m h`` of every node (flat bed), densities weighting the phases."""
+    def observe(t, state):
+        rho = np.where(state["phase"] == 0, CH4_SOLID, CH4_FLUID)
+        e = rho * state["volume"] * (0.5 * state["speed"] ** 2 + 0.5 * G * state["height"])
+        store.append((t, float(e.sum())))
+    return observe
+
+
+def case_stiff_drag(level: int):
+    """Stiff drag: the chapter-4 dam break with VT = 1e-5 m/s (drag relaxation ~1e-9 s, a million times below the
+    step) runs at the CFL step of VT = 1 m/s, stays finite, never gains energy, and gives the locked answer."""
+    dx = (0.5, 0.25, 0.125)[level]
+    x = np.linspace(-60.0, 300.0, 7201)
+    energies: list = []
+    stiff, r_stiff = _ch4_observed(1e-5, dx, energies)
+    loose, _ = seed_chapter4_run(terminal_velocity=1.0, pore_pressure=False, dx=dx)
+    locked, r_locked = seed_chapter4_run(terminal_velocity=1e-7, pore_pressure=False, dx=dx)
+    e = np.array([v for _, v in energies])
+    rise = float(np.max(np.diff(e)) / e[0]) if e.size > 1 else 0.0
+    return _Cost(stiff.steps + loose.steps + locked.steps, stiff.node_count), f"dx={dx} m", [
+        Measure("steps, VT = 1e-5 / VT = 1 m/s (no drag limit on dt)", stiff.steps / loose.steps, "<=", 1.3, 1.3),
+        Measure("largest energy rise between 0.1 s observations / initial energy", max(rise, 0.0), "<=", 1e-3,
+                1e-3),
+        Measure("|runout - locked runout| / locked runout", abs(r_stiff - r_locked) / r_locked, "<=", 0.02, 0.02),
+        Measure("L1 height difference to the locked case / L1 height",
+                relative_l1(profile(stiff, x), profile(locked, x), x), "<=", 0.05, 0.05),
+    ]
+
+
+def _ch4_observed(vt, dx, store):
+    """``seed_chapter4_run`` without pore pressure and with an energy observer (2P)."""
+    terrain = _flume(700.0, -300.0, 0.25)
+    numerics = Numerics(dimension=1, smoothing=1.3, max_smoothing_growth=100.0)
+    nodes = _line_nodes(-10.0, 10.0, dx, 10.0, terrain.dy)
+    n0 = CH4_POROSITY
+    material = Material(density=(1 - n0) * CH4_SOLID + n0 * CH4_FLUID, porosity=n0, fluid_density=CH4_FLUID,
+                        rheology=Rheology(law="frictional", friction_angle=CH4_FRICTION))
+    pp = PorePressure(terminal_velocity=vt, exponent=2.0, stiffness=1e6, poisson_ratio=0.3)
+    res = simulate(terrain, nodes, material, end_time=10.0, numerics=numerics, output=Output(maps=False),
+                   stopping=Stopping(at_rest=False), pore_pressure=pp,
+                   two_phase=TwoPhase(min_porosity=CH4_MIN_POROSITY), model="2P",
+                   observer=_energy_observer(store), observe_interval=0.1)
+    return res, front_past_dam(res)
+
+
+CH4_SCREENS = (0.0, 5.0, 10.0, 20.0, 40.0)
+
+
+def seed_chapter4_study(dx: float) -> dict:
+    """The runs behind the seed's chapter-4 findings (MODEL.md §10): runout at t = 10 s with and without pore
+    pressure for VT = 1 and 1e-5 m/s, against screen length, and against stiffness. Returns a dict of results."""
+    out = {"runout": {}, "screen": {}, "stiffness": {}, "results": {}}
+    for vt in (1.0, 1e-5):
+        for pwp in (False, True):
+            res, r = seed_chapter4_run(terminal_velocity=vt, pore_pressure=pwp, dx=dx)
+            out["runout"][(vt, pwp)] = r
+            out["results"][(vt, pwp, 0.0)] = res
+        for length in CH4_SCREENS[1:]:
+            res, r = seed_chapter4_run(terminal_velocity=vt, screen_length=length, dx=dx)
+            out["results"][(vt, True, length)] = res
+            out["screen"][(vt, length)] = r
+        out["screen"][(vt, 0.0)] = out["runout"][(vt, True)]
+    for e in (1e6, 1e7, 1e8):
+        out["stiffness"][e] = seed_chapter4_run(terminal_velocity=1.0, stiffness=e, dx=dx)[1]
+    return out
+
+
+def case_seed_chapter4(level: int):
+    """The seed's chapter-4 two-phase dam break (figs. 4.4–4.12): what the seed found, as assertions."""
+    dx = (0.5, 0.25, 0.125)[level]
+    st = seed_chapter4_study(dx)
+    ro, sc = st["runout"], st["screen"]
+    rises = {vt: max(sc[(vt, b)] - sc[(vt, a)] for a, b in zip(CH4_SCREENS, CH4_SCREENS[1:])) for vt in (1.0, 1e-5)}
+    drop = {vt: 1.0 - sc[(vt, 20.0)] / sc[(vt, 0.0)] for vt in (1.0, 1e-5)}
+    # over the screen (10 m long, VT = 1): total basal pore pressure and basal excess of the solid nodes on it
+    res = st["results"][(1.0, True, 10.0)]
+    f = res.final
+    on = (f[:, PHASE] == SOLID) & (f[:, X] >= 20.0) & (f[:, X] < 30.0) & (f[:, H] > 1e-3)
+    total = CH4_FLUID * G * f[on, SAT] * f[on, H] + f[on, DPB]
+    scale = CH4_FLUID * G * max(float(f[on, H].max()), 1e-9) if on.any() else 1.0
+    hp = st["results"][(1.0, True, 0.0)].final
+    fluid_ahead = float(hp[hp[:, PHASE] == FLUID, X].max() - hp[hp[:, PHASE] == SOLID, X].max())
+    nmin = min(float(r.final[:, POR].min()) for r in st["results"].values())
+    steps = sum(r.steps for r in st["results"].values())
+    return _Cost(steps, res.node_count), f"dx={dx} m", [
+        Measure("VT = 1e-5: runout with pore pressure - without, m (t = 10 s)", ro[(1e-5, True)] - ro[(1e-5, False)],
+                ">", 0.0),
+        Measure("VT = 1: runout with pore pressure - without, m", ro[(1.0, True)] - ro[(1.0, False)], ">", 0.0),
+        Measure("runout VT = 1e-5 - runout VT = 1 (low permeability runs further), m",
+                ro[(1e-5, True)] - ro[(1.0, True)], ">", 0.0),
+        Measure("VT = 1: largest runout rise from one screen length to the next (0..40 m), m", rises[1.0],
+                "<=", dx, dx),
+        Measure("VT = 1e-5: largest runout rise from one screen length to the next, m", rises[1e-5], "<=", dx, dx),
+        Measure("runout drop with a 20 m screen: fraction at VT = 1e-5 - at VT = 1", drop[1e-5] - drop[1.0],
+                ">", 0.0),
+        Measure("over the screen: max |total basal pore pressure| / (ρw g h)",
+                float(np.abs(total).max() / scale) if on.any() else 1.0, "<=", 1e-9, 1e-9),
+        Measure("over the screen: -(largest basal excess), Pa (excess must be negative)",
+                -float(f[on, DPB].max()) if on.any() else -1.0, ">", 0.0),
+        Measure("n_min - smallest porosity anywhere (porosity must stay >= n_min)",
+                CH4_MIN_POROSITY - nmin, "<=", 1e-12, 1e-12),
+        Measure("VT = 1: fluid front - solid front, m (fluid runs ahead, n = 1 there)", fluid_ahead, ">", 0.0),
+        Measure("runout E = 1 MPa - E = 100 MPa (softer skeleton consolidates slower), m",
+                st["stiffness"][1e6] - st["stiffness"][1e8], ">", 0.0),
+    ]
+
+
 CASES = {
     "ritter": ("1P", case_ritter, 4),
     "lake_at_rest": ("1P", case_lake_at_rest, 3),
@@ -438,6 +676,11 @@ CASES = {
     "savage_hutter": ("1P", case_savage_hutter, 3),
     "seed_chapter3": ("1P", case_seed_chapter3, 3),
     "consolidation": ("pwp", case_consolidation, 3),
+    "mixture_ritter": ("2P", case_mixture_ritter, 3),
+    "locked_phases": ("2P", case_locked_phases, 3),
+    "saturated_rest": ("2P", case_saturated_rest, 2),
+    "stiff_drag": ("2P", case_stiff_drag, 3),
+    "seed_chapter4": ("2P+pwp", case_seed_chapter4, 3),
 }
 
 

@@ -27,7 +27,7 @@ class Column:
         self.nz, self.n, self.scheme = nz, n, scheme
         self.dp = np.zeros((n, nz))
         self.h = np.full(n, float(h))
-        initial_columns(self.dp, self.h, RHO_SUB, G, ru)
+        initial_columns(self.dp, self.h, RHO_SUB, G, np.full(n, float(ru)))
         self.dhdt = np.zeros(n)
         self.cv = np.full(n, float(cv))
         self.rho_sub = np.full(n, RHO_SUB)
@@ -213,7 +213,7 @@ def test_many_nodes_in_parallel_match_one_by_one():
     col = Column(n=n, ru=0.7)
     rng = np.random.default_rng(3)
     col.h[:] = rng.uniform(0.5, 3.0, n)
-    initial_columns(col.dp, col.h, RHO_SUB, G, 0.7)
+    initial_columns(col.dp, col.h, RHO_SUB, G, np.full(n, 0.7))
     col.hsat[:] = col.h
     col.cv[:] = rng.uniform(1e-4, 1e-2, n)
     col.drained[:] = rng.random(n) < 0.5

@@ -1,0 +1,219 @@
+"""Two-phase kernels: phase heights and pressures, drag, dewatering (MODEL.md §3, §4, §6, §8).
+
+The solid and the pore fluid are two SPH node sets kept in one row array (``PHASE`` column), sharing the cell list.
+Each node sums its own set for its own phase height and interpolates the other set (``sph.sum_other_phase``);
+from the two vertical phase heights ``hs``, ``hw`` at a node follow (thesis eqs. 4.1–4.6, MODEL.md §6)
+
+- the porosity ``n = hw / (hs + hw)``, held at ``n ≥ n_min``: a skeleton cannot pack tighter, so fluid missing
+  below ``n_min`` is air in the upper layer. The saturated lower layer's relative height is
+  ``a = (hw/(n h) - Sr) / (1 - Sr)`` (eq. 4.5, with ``n = n_min``) and the bulk height
+  ``h = (hs + hw) / (1 - n (1 - Sr)(1 - a))`` (eq. 4.6); ``a = 1`` while saturated;
+- the phase "pressures" per unit phase density (MODEL.md §3; slope factors as the one-phase ``P = ½ g h²`` with
+  ``h`` bed-normal): ``Πs = ½ (1-n) g h² - n h Δp̄/ρs`` and ``Πw = ½ n g (a h)² + n h Δp̄/ρw`` — the fluid's
+  hydrostatic part counts only the saturated layer, so ``ρs Πs + ρw Πw`` is the depth-integrated pressure of the
+  layered column exactly;
+- the basal effective stress of the solid ``σ'b = (1-n) g_n h (ρs - a ρw) - Δpb`` (total weight minus the
+  pore-fluid pressure of the saturated layer; ``(1-n)(ρs - ρw) g h - Δpb`` when saturated, MODEL.md §1).
+
+Drag (MODEL.md §4) ``R = Cd (vw - vs)`` per unit mixture volume, Darcy ``Cd = n² ρw g / k`` or Anderson–Jackson
+``Cd = n (1-n)(ρs - ρw) g / (VT n^m)``. At a node it relaxes the relative velocity ``w = vs - vw`` at the rate
+``β = h Cd (1/(ρs hs) + 1/(ρw hw))`` and leaves the local mixture velocity ``u = (ρs hs vs + ρw hw vw)/M``,
+``M = ρs hs + ρw hw``, untouched. The step applies it exactly, ``w ← w e^(-β dt)`` — unconditionally stable and
+monotone, so ``VT = 1e-5 m/s`` (``β dt ~ 10⁶``) locks the phases at the time step of ``VT = 1 m/s``:
+
+    vs ← vs + (ρw hw / M) (e^(-β dt) - 1) w,        vw ← vw - (ρs hs / M) (e^(-β dt) - 1) w
+
+(operator split from the other forces, first order in the drag–force coupling). ``w`` is the difference of the
+two phases' trial velocities, both interpolated at the node with the same kernel weights: the kernel's smoothing
+then cancels, so two sets moving as one feel no drag (comparing a node's own velocity with the other set's
+smoothed one would drag every steep front back like a strong viscosity). ``tr = 1/β``-like relaxation time of MODEL.md §2 is
+``ρs (1-n) / Cd``.
+
+Dewatering: over a screen the solid columns drain (``porepressure``); the basal Darcy flux ``q`` they give,
+interpolated at each fluid node, removes fluid volume ``q dt`` times the fluid node's plan area ``m / hw`` — and
+the removed volume is booked per screen. Solid does not pass. Fluid nodes that run ahead of the solid (no column
+under them) are not drained: the model has no skeleton there to give a flux.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import kernel, parallel_kernel, prange
+from .sph import (ALIVE, DPB, DPM, ELL, FLUID, H, HS, HV, HW, OVX, OVY, PHASE, POR, PRES, QB, SAT, SOLID, SPEED,
+                  VOL, ZX, ZY)
+
+# Layout of the two-phase parameter vector ``tp`` (float64) the kernels take.
+(TP_ON, TP_RHO_S, TP_RHO_W, TP_NMIN, TP_SR, TP_DRAG, TP_K, TP_VT, TP_M, TP_KV, TP_PGRAD, TP_DNDT) = range(12)
+NTP = 12
+DARCY, ANDERSON_JACKSON = 0, 1
+PHASE_FLOOR = 1e-9  # m: below this a phase is absent at a node (no drag, no column)
+
+
+def pack_params(*, two_phase: bool, solid_density: float, fluid_density: float, min_porosity: float,
+                residual_saturation: float, drag_law: str | None, hydraulic_conductivity: float | None,
+                terminal_velocity: float | None, exponent: float | None, bulk_modulus: float,
+                porosity_gradient: bool, porosity_rate: bool = True) -> np.ndarray:
+    """The ``tp`` vector of the kernels (SI units; see the module docstring for each quantity)."""
+    tp = np.zeros(NTP)
+    tp[TP_ON] = 1.0 if two_phase else 0.0
+    tp[TP_RHO_S] = solid_density
+    tp[TP_RHO_W] = fluid_density
+    tp[TP_NMIN] = min_porosity
+    tp[TP_SR] = residual_saturation
+    tp[TP_DRAG] = ANDERSON_JACKSON if drag_law == "anderson_jackson" else DARCY
+    tp[TP_K] = hydraulic_conductivity or 0.0
+    tp[TP_VT] = terminal_velocity or 0.0
+    tp[TP_M] = exponent or 0.0
+    tp[TP_KV] = bulk_modulus
+    tp[TP_PGRAD] = 1.0 if porosity_gradient else 0.0
+    tp[TP_DNDT] = 1.0 if porosity_rate else 0.0
+    return tp
+
+
+@kernel
+def drag_coefficient(n, tp, g):
+    """``Cd`` (kg m⁻³ s⁻¹) at porosity ``n`` (MODEL.md §4); 0 where a phase is missing (n = 0 or 1)."""
+    if n <= 0.0 or n >= 1.0:
+        return 0.0
+    if tp[TP_DRAG] == ANDERSON_JACKSON:
+        return n * (1.0 - n) * (tp[TP_RHO_S] - tp[TP_RHO_W]) * g / (tp[TP_VT] * n ** tp[TP_M])
+    return n * n * tp[TP_RHO_W] * g / tp[TP_K]
+
+
+@kernel
+def column_coefficients(n, tp, g):
+    """``(cv, k)`` of a solid column at porosity ``n``: ``cv = Kv n² / Cd`` (m²/s), ``k = n² ρw g / Cd`` (m/s)."""
+    cd = drag_coefficient(n, tp, g)
+    if cd <= 0.0:
+        return 0.0, 0.0
+    return tp[TP_KV] * n * n / cd, n * n * tp[TP_RHO_W] * g / cd
+
+
+@parallel_kernel
+def phase_state(nodes, n, hv_own, other, g, cfl, kappa, ell_min, ell_max, dim, growth, floor, tp, dt_node):
+    """Take the summed own-phase heights ``hv_own`` and the other set's fields ``other`` (``sph.sum_other_phase``
+    mode 0); set ``HS, HW, POR, SAT`` (vertical phase heights, porosity, saturated fraction), ``H`` (bed-normal
+    bulk height), ``HV`` (own vertical phase height), ``PRES`` (``Πs`` or ``Πw``), ``ELL`` and, on fluid nodes, the
+    solid columns' ``DPM, DPB, QB`` seen there; each node's stable step into ``dt_node`` (module docstring)."""
+    rho_s = tp[TP_RHO_S]
+    rho_w = tp[TP_RHO_W]
+    n_min = tp[TP_NMIN]
+    sr = tp[TP_SR]
+    for i in prange(n):
+        if nodes[i, ALIVE] == 0.0:
+            dt_node[i] = np.inf
+            continue
+        own = max(hv_own[i], floor)
+        solid = nodes[i, PHASE] == SOLID
+        hs = own if solid else other[i, 0]
+        hw = other[i, 0] if solid else own
+        spacing = nodes[i, VOL] / own
+        ell = kappa * (math.sqrt(spacing) if dim == 2 else spacing)
+        ell = min(ell, growth * nodes[i, ELL])
+        nodes[i, ELL] = min(max(ell, ell_min), ell_max)
+        if not solid:
+            nodes[i, DPM] = other[i, 1]
+            nodes[i, DPB] = other[i, 2]
+            nodes[i, QB] = other[i, 3]
+        a = 1.0
+        if hs > PHASE_FLOOR:
+            por = hw / (hs + hw)
+            if por < n_min:
+                por = n_min
+                hb = hs / (1.0 - n_min)
+                a = (hw / (n_min * hb) - sr) / (1.0 - sr)
+                a = min(max(a, 0.0), 1.0)
+                hb = (hs + hw) / (1.0 - por * (1.0 - sr) * (1.0 - a))
+            else:
+                hb = hs + hw
+        else:
+            por = 1.0
+            hb = hw
+        zx = nodes[i, ZX]
+        zy = nodes[i, ZY]
+        c = 1.0 / math.sqrt(1.0 + zx * zx + zy * zy)
+        h = hb * c
+        nodes[i, HS] = hs
+        nodes[i, HW] = hw
+        nodes[i, POR] = por
+        nodes[i, SAT] = a
+        nodes[i, H] = h
+        nodes[i, HV] = own
+        dpm = nodes[i, DPM]
+        if solid:
+            nodes[i, PRES] = 0.5 * (1.0 - por) * g * h * h - por * h * dpm / rho_s
+        else:
+            nodes[i, PRES] = 0.5 * por * g * (a * h) * (a * h) + por * h * dpm / rho_w
+        dt_node[i] = cfl * nodes[i, ELL] / (math.sqrt(g * h) + nodes[i, SPEED])
+
+
+@kernel
+def relax_drag(nodes, i, vx, vy, dt, tp, g):
+    """Node ``i``'s plan velocity ``(vx, vy)`` after the drag has acted exactly over ``dt`` on the relative
+    velocity ``w = vs - vw`` interpolated at the node (``OVX, OVY``; module docstring). Returns the new
+    ``(vx, vy)``."""
+    hs = nodes[i, HS]
+    hw = nodes[i, HW]
+    if hs <= PHASE_FLOOR or hw <= PHASE_FLOOR:
+        return vx, vy
+    rho_s = tp[TP_RHO_S]
+    rho_w = tp[TP_RHO_W]
+    ms = rho_s * hs
+    mw = rho_w * hw
+    m = ms + mw
+    cd = drag_coefficient(nodes[i, POR], tp, g)
+    beta = (hs + hw) * cd * (1.0 / ms + 1.0 / mw)
+    change = math.expm1(-beta * dt)  # e^(-β dt) - 1, in (-1, 0]
+    wx = nodes[i, OVX]
+    wy = nodes[i, OVY]
+    if nodes[i, PHASE] == SOLID:
+        return vx + (mw / m) * change * wx, vy + (mw / m) * change * wy
+    return vx - (ms / m) * change * wx, vy - (ms / m) * change * wy
+
+
+@parallel_kernel
+def update_columns(nodes, n, dt, tp, g, por_old, col, dndt_term, h_now, hsat):
+    """Per solid node: the column's coefficients at the current porosity (``col`` rows cv, k, ρ'), the porosity
+    term ``(Kv/α) (1/(1-n)) dn/dt`` of MODEL.md §5, the column height and its saturated height ``a h``. Fluid rows
+    get an empty column (``h = 0``)."""
+    for i in prange(n):
+        if nodes[i, ALIVE] == 0.0 or nodes[i, PHASE] != SOLID or nodes[i, HS] <= PHASE_FLOOR:
+            h_now[i] = 0.0
+            hsat[i] = 0.0
+            dndt_term[i] = 0.0
+            continue
+        por = nodes[i, POR]
+        cv, k = column_coefficients(por, tp, g)
+        col[0, i] = cv
+        col[1, i] = k
+        col[2, i] = (1.0 - por) * (tp[TP_RHO_S] - tp[TP_RHO_W])
+        h_now[i] = nodes[i, H]
+        hsat[i] = nodes[i, SAT] * nodes[i, H]
+        dndt_term[i] = tp[TP_DNDT] * tp[TP_KV] / (1.0 - por) * (por - por_old[i]) / dt if dt > 0.0 else 0.0
+
+
+@kernel
+def drain_fluid(nodes, n, dt, labels, screen_volume, min_volume):
+    """Remove the fluid that left through screens over ``dt`` (MODEL.md §6): each fluid node over screen
+    ``labels[i] > 0`` loses ``QB dt`` times its plan area ``m / hw`` (capped at what it holds; a node left with less
+    than ``min_volume`` m³ is removed whole). The volume goes to ``screen_volume[label]``; returns the total (m³)."""
+    total = 0.0
+    for i in range(n):
+        lab = labels[i]
+        if lab <= 0 or nodes[i, ALIVE] == 0.0 or nodes[i, PHASE] != FLUID:
+            continue
+        q = nodes[i, QB]
+        if q <= 0.0:
+            continue
+        dv = q * dt * nodes[i, VOL] / nodes[i, HV]
+        if dv >= nodes[i, VOL] - min_volume:
+            dv = nodes[i, VOL]
+            nodes[i, ALIVE] = 0.0
+            nodes[i, SPEED] = 0.0
+        nodes[i, VOL] -= dv
+        screen_volume[lab] += dv
+        total += dv
+    return total
