@@ -333,9 +333,9 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     step = 0
     status = stepper.REACHED_TIME
     targets = [s for s in output.snapshot_times if s <= end_time]
-    snaps: list[tuple[float, np.ndarray]] = []
+    snaps: list[tuple] = []
     if targets and targets[0] == 0.0:
-        snaps.append((0.0, rows[:n].copy()))
+        snaps.append((0.0, rows[:n].copy(), dp[:n].copy() if pwp else None))
         targets = targets[1:]
     next_obs = np.inf
     if observer is not None:
@@ -378,7 +378,7 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
                 observer(t, node_state_dict(rows[:n]))
                 next_obs = t + observe_interval
             if targets and t >= targets[0]:
-                snaps.append((t, rows[:n].copy()))
+                snaps.append((t, rows[:n].copy(), dp[:n].copy() if pwp else None))
                 targets = targets[1:]
             continue
         status = code
@@ -387,7 +387,7 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         print(file=sys.stderr)
     # Times asked for past an early stop see the final (resting) state.
     while targets:
-        snaps.append((targets.pop(0), rows[:n].copy()))
+        snaps.append((targets.pop(0), rows[:n].copy(), dp[:n].copy() if pwp else None))
     if observer is not None:
         observer(t, node_state_dict(rows[:n]))
     final = rows[:n][rows[:n, ALIVE] != 0.0].copy()
@@ -473,6 +473,8 @@ def column_operators_dummy():
 
 
 def _snapshot_dataset(snaps, n_total):
+    """Node states at the snapshot times (dims ``time``, ``node``; NaN where a node had left), and with pore
+    pressure the columns ``excess_pore_pressure`` (dims ``time``, ``node``, ``zeta``; ζ = x3/h, 0 at the base)."""
     import xarray as xr
 
     times = np.array([s[0] for s in snaps])
@@ -482,18 +484,31 @@ def _snapshot_dataset(snaps, n_total):
               "volume": (VOL, "m3", "node volume"), "smoothing_length": (ELL, "m", "SPH smoothing length"),
               "basal_excess_pore_pressure": (DPB, "Pa", "basal excess pore pressure"),
               "porosity": (POR, "1", "porosity n = hw / (hs + hw), held >= n_min"),
+              "saturated_fraction": (SAT, "1", "relative height of the saturated lower layer"),
               "phase": (PHASE, "1", "node set: 0 solid (or one-phase mixture), 1 pore fluid")}
     data = {k: np.full((times.size, n_total), np.nan) for k in fields}
-    for k, (_, r) in enumerate(snaps):
-        live = r[r[:, ALIVE] != 0.0]
+    columns = snaps[0][2] is not None
+    nz = snaps[0][2].shape[1] if columns else 0
+    dp = np.full((times.size, n_total, nz), np.nan) if columns else None
+    for k, (_, r, d) in enumerate(snaps):
+        alive = r[:, ALIVE] != 0.0
+        live = r[alive]
         ids = live[:, ID].astype(np.int64)
         for name, (col, _, _) in fields.items():
             data[name][k, ids] = live[:, col]
-    return xr.Dataset(
+        if columns:
+            dp[k, ids] = d[alive]
+    ds = xr.Dataset(
         {name: (("time", "node"), data[name], {"units": u, "long_name": ln}) for name, (_, u, ln) in fields.items()},
         coords={"time": ("time", times, {"units": "s", "long_name": "simulated time"}),
                 "node": ("node", np.arange(n_total))},
     )
+    if columns:
+        ds["excess_pore_pressure"] = (("time", "node", "zeta"), dp,
+                                      {"units": "Pa", "long_name": "excess pore pressure along the column"})
+        ds = ds.assign_coords(zeta=("zeta", np.linspace(0.0, 1.0, nz),
+                                    {"units": "1", "long_name": "relative height above the bed, x3 / h"}))
+    return ds
 
 
 __all__ = ["simulate", "SimulationResult", "fit_volumes", "interpolate", "prepare_rows", "split_phases",
