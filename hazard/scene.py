@@ -198,6 +198,9 @@ def _unique_parameter_names() -> dict[str, str]:
 
 
 UNIQUE_KEYS = _unique_parameter_names()
+#: Keys that exclude each other: (one value, per-feature attribute); :meth:`Scene.replace` setting one clears the
+#: other.
+EXCLUSIVE_KEYS = {"release": (("thickness", "thickness_attribute"),), "erosion": (("depth", "depth_attribute"),)}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -243,7 +246,7 @@ class Scene:
 
     # ------------------------------------------------------------------ constructors
     @classmethod
-    def from_toml(cls, path: str | os.PathLike) -> "Scene":
+    def from_toml(cls, path: str | os.PathLike) -> Scene:
         """Read and check a scene file; relative paths in it are taken relative to its folder."""
         path = Path(path)
         try:
@@ -258,7 +261,7 @@ class Scene:
         return cls.from_mapping(data, source=str(path), base=path.resolve().parent)
 
     @classmethod
-    def from_mapping(cls, data: dict, *, source: str = "<scene>", base: Path | None = None) -> "Scene":
+    def from_mapping(cls, data: dict, *, source: str = "<scene>", base: Path | None = None) -> Scene:
         """A scene from the nested mapping a TOML file gives (``{"dtm": {"path": ...}, ...}``)."""
         kwargs = {}
         for key, value in data.items():
@@ -281,7 +284,7 @@ class Scene:
         return cls(**kwargs, source=source)
 
     @classmethod
-    def build(cls, **keys) -> "Scene":
+    def build(cls, **keys) -> Scene:
         """A scene from flat keywords, as :meth:`replace` takes them: ``Scene.build(dtm=da, release=gdf,
         release_thickness=2.0, friction_angle=25.0)``."""
         dtm = keys.pop("dtm", None)
@@ -298,7 +301,7 @@ class Scene:
         return base._replaced(**keys)
 
     # ------------------------------------------------------------------ changes
-    def replace(self, **changes) -> "Scene":
+    def replace(self, **changes) -> Scene:
         """A new scene with some sections or keys changed; this one is left as it is.
 
         A change is named by a section (``screens=gdf_or_path`` sets that section's ``path``; ``screens=None``
@@ -309,7 +312,7 @@ class Scene:
         """
         return self._replaced(**changes)
 
-    def _replaced(self, **changes) -> "Scene":
+    def _replaced(self, **changes) -> Scene:
         sections = {name: getattr(self, name) for name in SECTIONS}
         updates: dict[str, dict] = {}
         top = {"title": self.title, "source": self.source}
@@ -338,7 +341,13 @@ class Scene:
                                        "use a section name, <section>_<key> or a key listed in README.md")
             updates.setdefault(section, {})[name] = value
         for section, values in updates.items():
-            current = sections[section]
+            # One value replaces a per-feature attribute (and the other way round): an ensemble's
+            # release_thickness=1.5 on a scene that reads thicknesses from its polygons.
+            for value_key, attribute_key in EXCLUSIVE_KEYS.get(section, ()):
+                if values.get(value_key) is not None and attribute_key not in values:
+                    values[attribute_key] = None
+                if values.get(attribute_key) is not None and value_key not in values:
+                    values[value_key] = None
             current = sections[section] if sections[section] is not None else SECTIONS[section]()
             names = [f.name for f in fields(current)]
             for k in values:
@@ -560,6 +569,10 @@ def _check_consistency(scene: Scene) -> None:
     if scene.screens is not None and scene.pore_pressure is None:
         raise HazardInputError(src, "[screens]", "screens drain pore pressure, and this scene has none",
                                "add a [pore_pressure] section, or remove [screens]")
+    try:
+        debrisflow.Numerics(cfl=scene.run.cfl)
+    except debrisflow.InputError as exc:
+        raise HazardInputError(src, "[run] cfl", str(exc), "give a Courant number in (0, 0.5], e.g. 0.3") from None
     e = scene.erosion
     if e is not None:
         if (e.path is None) == (e.raster is None):
@@ -670,6 +683,21 @@ def reference_table() -> str:
     return "\n".join(rows)
 
 
-__all__ = ["Scene", "SECTIONS", "DtmSection", "ReleaseSection", "MaterialSection", "PorePressureSection",
-           "ScreensSection", "ErosionSection", "CheckpointsSection", "PathSection", "RunSection", "OutputSection",
-           "material_of", "pore_pressure_of", "rheology_of", "reference_table"]
+__all__ = [
+    "SECTIONS",
+    "CheckpointsSection",
+    "DtmSection",
+    "ErosionSection",
+    "MaterialSection",
+    "OutputSection",
+    "PathSection",
+    "PorePressureSection",
+    "ReleaseSection",
+    "RunSection",
+    "Scene",
+    "ScreensSection",
+    "material_of",
+    "pore_pressure_of",
+    "reference_table",
+    "rheology_of",
+]
