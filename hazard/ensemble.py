@@ -281,6 +281,12 @@ def run_scenario(base, task: dict, runner: Callable | None = None, store: str | 
     """
     if not isinstance(base, Base):
         base = Base(base)
+    threads = task.get("numba_threads")
+    if threads:
+        import numba
+
+        # Per calling thread: scenarios side by side share the cores instead of each spreading over all.
+        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     t0 = time.perf_counter()
     record = {"key": task["key"], "combination": task["combination"], "member": task["member"],
               "parameters": dict(task["parameters"]), "scenario_hash": task["scenario_hash"],
@@ -432,7 +438,8 @@ def run_ensemble(scene, candidates=None, *, max_screens: int = 1, members: int =
                  out_dir: str | os.PathLike | None = None, client=None, scheduler: str | None = None,
                  n_workers: int | None = None, processes: bool = True, runner: Callable | None = None,
                  resume: bool = True, keep_maps: int = 3, baseline: bool = True,
-                 combinations: Sequence[Sequence[str]] | None = None, progress: bool = True) -> EnsembleResult:
+                 combinations: Sequence[Sequence[str]] | None = None, numba_threads: int | None = None,
+                 progress: bool = True) -> EnsembleResult:
     """Run a screen-placement ensemble of ``scene`` and rank the placements.
 
     candidates : GeoDataFrame of candidate screens (``name`` column, polygons; see :mod:`hazard.placements`).
@@ -447,6 +454,8 @@ def run_ensemble(scene, candidates=None, *, max_screens: int = 1, members: int =
     client / scheduler / n_workers / processes : where it runs (:func:`connect`).
     runner : ``runner(scene) -> result`` (default :func:`hazard.run_scene`); must be picklable for processes.
     keep_maps : full maps are loaded for the baseline and this many best placements.
+    numba_threads : threads of the core's parallel kernels per scenario; default: the machine's cores shared
+        among the cluster's worker threads (1 each when there are as many workers as cores).
     """
     t_start = time.perf_counter()
     if objective not in OBJECTIVES:
@@ -492,6 +501,11 @@ def run_ensemble(scene, candidates=None, *, max_screens: int = 1, members: int =
     if pending:
         with connect(client, scheduler, n_workers=n_workers or min(os.cpu_count() or 1, len(pending)),
                      processes=processes) as c:
+            if numba_threads is None:
+                slots = sum(c.nthreads().values()) or 1
+                numba_threads = max(1, (os.cpu_count() or 1) // slots)
+            for t in pending:
+                t["numba_threads"] = int(numba_threads)
             _run_pending(c, base, pending, runner, store, index, index_path, records, progress)
     index["scenarios"].update(records)
     _write_index(index_path, index)

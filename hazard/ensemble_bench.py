@@ -39,31 +39,38 @@ def _friction(scene) -> float:
     return float(phi) if phi is not None else 20.0
 
 
-def _timed_run(scene, n, client, runner, workers, out):
+def _timed_run(scene, n, client, runner, workers, out, numba_threads):
     """Warm every worker with one scenario each, then time ``n`` scenarios; (wall s, Σ scenario s)."""
     phi = _friction(scene)
     params = {"friction_angle": ("uniform", phi - 0.01, phi + 0.01)}
     ensemble.run_ensemble(scene, None, members=max(workers, 2), parameters=params, seed=99, client=client,
                           runner=runner, out_dir=os.path.join(out, "warm"), resume=False, progress=False,
-                          keep_maps=0)
+                          keep_maps=0, numba_threads=numba_threads)
     t0 = time.perf_counter()
     res = ensemble.run_ensemble(scene, None, members=n, parameters=params, seed=1, client=client, runner=runner,
-                                out_dir=os.path.join(out, "run"), resume=False, progress=False, keep_maps=0)
+                                out_dir=os.path.join(out, "run"), resume=False, progress=False, keep_maps=0,
+                                numba_threads=numba_threads)
     wall = time.perf_counter() - t0
     return wall, float(res.scenarios["wall_time"].sum()), res.failed
 
 
-def run_bench(scene, *, n: int = 8, runner=None, configs=((1, True), (2, True), (2, False)),
-              null_scenarios: int = 40, progress=print) -> list[dict]:
-    """Time ``n`` scenarios of ``scene`` per ``(workers, processes)`` config; returns one row per config plus a
-    ``null`` row. Each row: ``config``, ``workers``, ``wall_s``, ``per_scenario_s``, ``speedup`` (against the
-    first config), ``overhead_s`` (per scenario)."""
+#: (workers, processes, kernel threads per scenario): the ensemble's scaling with one kernel thread per scenario,
+#: workers as threads, and one worker whose scenarios use the core's parallel kernels on every core instead.
+CONFIGS = ((1, True, 1), (2, True, 1), (2, False, 1), (1, True, 2))
+
+
+def run_bench(scene, *, n: int = 8, runner=None, configs=CONFIGS, null_scenarios: int = 40,
+              progress=print) -> list[dict]:
+    """Time ``n`` scenarios of ``scene`` per ``(workers, processes, numba_threads)`` config; returns one row per
+    config plus a ``null`` row. Each row: ``config``, ``workers``, ``wall_s``, ``per_scenario_s``, ``speedup``
+    (against the first config), ``overhead_s`` (per scenario)."""
     rows = []
     with tempfile.TemporaryDirectory(prefix="ensemble-bench-") as tmp:
-        for k, (w, proc) in enumerate(configs):
-            name = f"{w} worker{'s' if w > 1 else ''} ({'processes' if proc else 'threads'})"
+        for k, (w, proc, nt) in enumerate(configs):
+            name = (f"{w} worker{'s' if w > 1 else ''} ({'processes' if proc else 'threads'}), "
+                    f"{nt} kernel thread{'s' if nt > 1 else ''}")
             with ensemble.connect(n_workers=w, processes=proc) as c:
-                wall, busy, failed = _timed_run(scene, n, c, runner, w, os.path.join(tmp, f"c{k}"))
+                wall, busy, failed = _timed_run(scene, n, c, runner, w, os.path.join(tmp, f"c{k}"), nt)
             row = {"config": name, "workers": w, "wall_s": wall, "per_scenario_s": wall / n,
                    "overhead_s": max(wall * w - busy, 0.0) / n, "failed": failed}
             row["speedup"] = rows[0]["wall_s"] / wall if rows else 1.0
@@ -95,24 +102,30 @@ def _row_text(r: dict) -> str:
 
 
 def main(argv=None) -> int:
-    """``python -m hazard.ensemble_bench [SCENE.toml] [--n 8]``: print the figures (default: the demo scene)."""
+    """``python -m hazard.ensemble_bench [SCENE.toml] [--n 8] [--spacing M]``: print the figures (default: the
+    demo scene)."""
     import argparse
 
     p = argparse.ArgumentParser(prog="python -m hazard.ensemble_bench", description=__doc__.split("\n\n")[0])
     p.add_argument("scene", nargs="?", default=None, help="scene file (default: the demo scene, data/kot)")
     p.add_argument("--n", type=int, default=8, help="scenarios per configuration")
+    p.add_argument("--spacing", type=float, default=None, help="node spacing (m) instead of the scene's")
     a = p.parse_args(argv)
     from . import Scene
 
     path = a.scene or os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "kot",
                                    "scene.toml")
     scene = Scene.from_toml(path)
+    if a.spacing:
+        scene = scene.replace(node_spacing=a.spacing)
     print(f"ensemble bench: {a.n} scenarios of {path} per configuration, on {os.cpu_count()} cores", flush=True)
     rows = run_bench(scene, n=a.n, progress=lambda s: print(s, flush=True))
     two = next((r for r in rows if r["workers"] == 2), None)
     if two:
         print(f"speed-up 2 vs 1 worker: {two['speedup']:.2f}x (target >= 1.7x); "
-              f"overhead per scenario: {rows[-1]['overhead_s']:.3f} s (target < 1 s)")
+              f"engine overhead per scenario: {rows[-1]['overhead_s']:.3f} s (target < 1 s)")
+    print(f"load average during the bench: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores "
+          "(other processes on the machine slow every row)")
     return 0
 
 
