@@ -810,6 +810,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="comma-separated stations (m along the scene's path line) for generated candidates")
     p.add_argument("--screen-length", type=float, default=20.0, help="generated screen length along the path (m)")
     p.add_argument("--screen-width", type=float, default=30.0, help="generated screen width across the path (m)")
+    p.add_argument("--screen-conductivity", type=float, default=None,
+                   help="hydraulic conductivity of generated screens (m/s; default: that of the scene's screens)")
     p.add_argument("--max-screens", type=int, default=1, help="combinations up to this size (default 1)")
     p.add_argument("--members", type=int, default=1, help="samples of the uncertain parameters per placement")
     p.add_argument("--param", action="append", default=[], metavar="NAME=KIND:A:B",
@@ -828,8 +830,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def candidates_for(scene, screens: str | None = None, stations: str | None = None, *, length: float = 20.0,
-                   width: float = 30.0):
-    """The candidate screens of the command line: a layer, generated stations, both, or the scene's own."""
+                   width: float = 30.0, conductivity: float | None = None):
+    """The candidate screens of the command line: a layer, generated stations, both, or the scene's own.
+
+    Generated screens get the hydraulic conductivity ``conductivity`` (m/s) in the scene's screen permeability
+    attribute; by default the one value the scene's own screens share, if they do (else none: they drain with
+    the scene's pore-pressure permeability)."""
     import pandas as pd
 
     crs = None
@@ -843,7 +849,13 @@ def candidates_for(scene, screens: str | None = None, stations: str | None = Non
             raise HazardInputError("--stations", "stations", f"{stations!r} is not a comma-separated list of "
                                    "numbers", "e.g. --stations 400,450,500") from None
         line, crs = path_line_of(scene)
-        parts.append(_placements.along_path(line, st, length=length, width=width, crs=crs, source="--stations"))
+        gen = _placements.along_path(line, st, length=length, width=width, crs=crs, source="--stations")
+        attr, value = _own_conductivity(scene)
+        if conductivity is not None:
+            value = float(conductivity)
+        if attr is not None and value is not None:
+            gen[attr] = value
+        parts.append(gen)
     if not parts:
         own = own_screens(scene)
         if own is None or len(own) == 0:
@@ -873,6 +885,16 @@ def path_line_of(scene):
     return p.path_line, p.grid.crs
 
 
+def _own_conductivity(scene) -> tuple[str | None, float | None]:
+    """The scene's screen permeability attribute and the one value its screens share (or None)."""
+    if not _is_hazard_scene(scene) or scene.screens is None or scene.screens.permeability_attribute is None:
+        return (None, None)
+    attr = scene.screens.permeability_attribute
+    own = own_screens(scene)
+    values = set(own[attr].tolist()) if attr in own.columns else set()
+    return attr, (float(values.pop()) if len(values) == 1 else None)
+
+
 def own_screens(scene):
     """The scene's own screen polygons as a GeoDataFrame (None if it has none)."""
     sc = getattr(scene, "screens", None)
@@ -892,7 +914,7 @@ def main(args) -> int:
     try:
         scene = Scene.from_toml(args.scene)
         cands = candidates_for(scene, args.screens, args.stations, length=args.screen_length,
-                               width=args.screen_width)
+                               width=args.screen_width, conductivity=args.screen_conductivity)
         params = dict(parse_distribution(t) for t in args.param)
         print(f"ensemble: {len(cands)} candidate screens ({', '.join(cands['name'])}), up to {args.max_screens} "
               f"at once, {args.members} member(s); store {args.out}", flush=True)
