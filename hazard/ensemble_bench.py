@@ -60,7 +60,7 @@ CONFIGS = ((1, True, 1), (2, True, 1), (2, False, 1), (1, True, 2))
 
 
 def run_bench(scene, *, n: int = 8, runner=None, configs=CONFIGS, null_scenarios: int = 40,
-              progress=print) -> list[dict]:
+              null_processes: bool = True, progress=print) -> list[dict]:
     """Time ``n`` scenarios of ``scene`` per ``(workers, processes, numba_threads)`` config; returns one row per
     config plus a ``null`` row. Each row: ``config``, ``workers``, ``wall_s``, ``per_scenario_s``, ``speedup``
     (against the first config), ``overhead_s`` (per scenario)."""
@@ -77,7 +77,7 @@ def run_bench(scene, *, n: int = 8, runner=None, configs=CONFIGS, null_scenarios
             rows.append(row)
             if progress:
                 progress(_row_text(row))
-        with ensemble.connect(n_workers=2, processes=True) as c:
+        with ensemble.connect(n_workers=2, processes=null_processes) as c:
             ensemble.run_ensemble(scene, None, members=2, parameters={"friction_angle": ("uniform", 20, 21)},
                                   client=c, runner=null_run, out_dir=os.path.join(tmp, "nw"), progress=False,
                                   keep_maps=0)
@@ -86,7 +86,8 @@ def run_bench(scene, *, n: int = 8, runner=None, configs=CONFIGS, null_scenarios
                                   parameters={"friction_angle": ("uniform", 20, 21)}, client=c, runner=null_run,
                                   out_dir=os.path.join(tmp, "null"), progress=False, keep_maps=0)
             wall = time.perf_counter() - t0
-        row = {"config": f"null runner, {null_scenarios} scenarios, 2 workers (processes)", "workers": 2,
+        kind = "processes" if null_processes else "threads"
+        row = {"config": f"null runner, {null_scenarios} scenarios, 2 workers ({kind})", "workers": 2,
                "wall_s": wall, "per_scenario_s": wall / null_scenarios, "overhead_s": wall / null_scenarios,
                "speedup": float("nan"), "failed": 0}
         rows.append(row)
@@ -110,6 +111,7 @@ def main(argv=None) -> int:
     p.add_argument("scene", nargs="?", default=None, help="scene file (default: the demo scene, data/kot)")
     p.add_argument("--n", type=int, default=8, help="scenarios per configuration")
     p.add_argument("--spacing", type=float, default=None, help="node spacing (m) instead of the scene's")
+    p.add_argument("--end-time", type=float, default=None, help="simulated time (s) instead of the scene's")
     a = p.parse_args(argv)
     from . import Scene
 
@@ -118,6 +120,8 @@ def main(argv=None) -> int:
     scene = Scene.from_toml(path)
     if a.spacing:
         scene = scene.replace(node_spacing=a.spacing)
+    if a.end_time:
+        scene = scene.replace(end_time=a.end_time)
     print(f"ensemble bench: {a.n} scenarios of {path} per configuration, on {os.cpu_count()} cores", flush=True)
     rows = run_bench(scene, n=a.n, progress=lambda s: print(s, flush=True))
     two = next((r for r in rows if r["workers"] == 2), None)

@@ -225,3 +225,14 @@ def test_from_layer__reads_names_and_rejects_a_layer_without_crs(tmp_path):
     gdf.set_crs(None, allow_override=True).to_file(tmp_path / "n.shp")  # a shapefile without its .prj
     with pytest.raises(HazardInputError, match="no CRS"):
         placements.from_layer(tmp_path / "n.shp")
+
+
+def test_bench__prints_rows_for_each_configuration():
+    from hazard import ensemble_bench
+
+    lines = []
+    rows = ensemble_bench.run_bench(FakeScene(), n=2, runner=fake_run, configs=((1, False, 1), (2, False, 1)),
+                                    null_scenarios=4, null_processes=False, progress=lines.append)
+    assert [r["workers"] for r in rows] == [1, 2, 2] and len(lines) == 3
+    assert all(r["failed"] == 0 and r["wall_s"] > 0 for r in rows)  # timings printed, never asserted
+    assert "speed-up" in lines[1] and "overhead" in lines[2]

@@ -30,6 +30,7 @@ UNCERTAIN = {{"friction_angle": ("normal", 18.0, 1.0), "pore_pressure_ratio": ("
 HEIGHT_THRESHOLDS = [0.1, 0.5]
 OUT = {out!r}
 WORKERS = 2
+PROCESSES = False
 """
 
 
