@@ -502,8 +502,11 @@ def run_ensemble(scene, candidates=None, *, max_screens: int = 1, members: int =
         with connect(client, scheduler, n_workers=n_workers or min(os.cpu_count() or 1, len(pending)),
                      processes=processes) as c:
             if numba_threads is None:
+                # On our own LocalCluster the cores are shared out among its worker threads; on a given
+                # cluster (whose machines we do not know) each scenario takes one kernel thread.
                 slots = sum(c.nthreads().values()) or 1
-                numba_threads = max(1, (os.cpu_count() or 1) // slots)
+                own = client is None and not scheduler
+                numba_threads = max(1, (os.cpu_count() or 1) // slots) if own else 1
             for t in pending:
                 t["numba_threads"] = int(numba_threads)
             _run_pending(c, base, pending, runner, store, index, index_path, records, progress)
@@ -535,8 +538,10 @@ def _run_pending(client, base, pending, runner, store, index, index_path, record
     base = client.scatter(base, broadcast=True, hash=False)
     futures = {}
     for t in pending:
-        f = client.submit(run_scenario, base, t, runner, store, pure=False,
-                          key=f"scenario-{hashlib.sha256((t['key'] + t['scenario_hash']).encode()).hexdigest()[:16]}")
+        # Named after the scenario and its store, so the dashboard shows which scenario runs and two
+        # ensembles on one cluster never share a task.
+        tag = hashlib.sha256((t["key"] + t["scenario_hash"] + os.path.abspath(store)).encode()).hexdigest()[:16]
+        f = client.submit(run_scenario, base, t, runner, store, pure=False, key=f"scenario-{tag}")
         futures[f] = t
     bar = _Progress(len(pending), progress)
     try:
@@ -766,7 +771,7 @@ def probability_maps(out_dir: str, ds: xr.Dataset, thresholds: Mapping[str, Sequ
         keys = ds["scenario"].values[(ds["screens"].values == c) & (ds["status"].values == "ok")]
         if keys.size == 0:
             continue
-        members = [load_maps(out_dir, str(k)) for k in keys]
+        members = (load_maps(out_dir, str(k)) for k in keys)  # one member's maps in memory at a time
         per.append(_probability.exceedance_maps(members, thresholds))
         combos.append(c)
     if not per:

@@ -7,7 +7,7 @@ value in a member (NaN: nodata, or never reached when a map leaves it NaN) count
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 import xarray as xr
@@ -43,19 +43,42 @@ def exceedance(stack: xr.DataArray, thresholds: Sequence[float], *, dim: str = "
     return out
 
 
-def exceedance_maps(members: Sequence[xr.Dataset], thresholds: dict[str, Sequence[float]] | None = None
+def exceedance_maps(members: Iterable[xr.Dataset], thresholds: dict[str, Sequence[float]] | None = None
                     ) -> xr.Dataset:
     """Exceedance maps of several layers over members (datasets of hazard maps on one grid).
 
-    ``thresholds`` maps a layer name to its thresholds (default :data:`DEFAULT_THRESHOLDS`). Returns a Dataset
-    with one variable ``probability_<layer>`` per layer, dims ``(threshold_<layer>, y, x)``.
+    ``members`` may be a generator: maps are counted one member at a time, so an ensemble's maps never need to
+    be in memory together. ``thresholds`` maps a layer name to its thresholds (default
+    :data:`DEFAULT_THRESHOLDS`). Returns a Dataset with one variable ``probability_<layer>`` per layer, dims
+    ``(threshold_<layer>, y, x)``, values in [0, 1].
     """
-    thresholds = dict(DEFAULT_THRESHOLDS if thresholds is None else thresholds)
+    thresholds = {k: np.asarray(list(v), dtype=np.float64)
+                  for k, v in dict(DEFAULT_THRESHOLDS if thresholds is None else thresholds).items()}
+    counts: dict[str, np.ndarray] = {}
+    first: xr.Dataset | None = None
+    m = 0
+    for ds in members:
+        if first is None:
+            first = ds
+        for layer, ts in thresholds.items():
+            v = np.nan_to_num(ds[layer].values, nan=-np.inf)
+            hit = np.stack([v > t for t in ts]).astype(np.int64)
+            counts[layer] = hit if layer not in counts else counts[layer] + hit
+        m += 1
+    if first is None:
+        raise ValueError("exceedance_maps needs at least one member")
     out = {}
     for layer, ts in thresholds.items():
-        stack = xr.concat([m[layer] for m in members], dim="member", coords="minimal", compat="override",
-                          join="override")
-        p = exceedance(stack, ts).rename(threshold=f"threshold_{layer}")
+        template = first[layer]
+        dim = f"threshold_{layer}"
+        coords = {d: template.coords[d] for d in template.dims if d in template.coords}
+        coords[dim] = (dim, ts, {"units": template.attrs.get("units", ""), "long_name": f"threshold on {layer}"})
+        p = xr.DataArray(counts[layer] / m, dims=(dim,) + template.dims, coords=coords,
+                         attrs={"units": "1", "long_name": f"probability that {layer} exceeds the threshold",
+                                "members": m})
+        for c, v in template.coords.items():  # scalar coordinates such as spatial_ref (the CRS)
+            if v.ndim == 0 and c not in p.coords:
+                p = p.assign_coords({c: v})
         out[f"probability_{layer}"] = p
     return xr.Dataset(out)
 
