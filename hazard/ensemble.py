@@ -815,6 +815,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="comma-separated stations (m along the scene's path line) for generated candidates")
     p.add_argument("--screen-length", type=float, default=20.0, help="generated screen length along the path (m)")
     p.add_argument("--screen-width", type=float, default=30.0, help="generated screen width across the path (m)")
+    p.add_argument("--offset", default="0", help="generated screens' offset across the path (m, positive left of "
+                   "its direction; one value or one per station)")
     p.add_argument("--screen-conductivity", type=float, default=None,
                    help="hydraulic conductivity of generated screens (m/s; default: that of the scene's screens)")
     p.add_argument("--max-screens", type=int, default=1, help="combinations up to this size (default 1)")
@@ -835,12 +837,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def candidates_for(scene, screens: str | None = None, stations: str | None = None, *, length: float = 20.0,
-                   width: float = 30.0, conductivity: float | None = None):
+                   width: float = 30.0, conductivity: float | None = None, offset: float | str = 0.0):
     """The candidate screens of the command line: a layer, generated stations, both, or the scene's own.
 
     Generated screens get the hydraulic conductivity ``conductivity`` (m/s) in the scene's screen permeability
     attribute; by default the one value the scene's own screens share, if they do (else none: they drain with
-    the scene's pore-pressure permeability)."""
+    the scene's pore-pressure permeability). ``offset`` moves them across the path (m, positive left of its
+    direction; one value, or comma-separated one per station; :func:`hazard.placements.flow_offsets` finds where
+    a baseline run's flow crosses)."""
     import pandas as pd
 
     crs = None
@@ -854,7 +858,19 @@ def candidates_for(scene, screens: str | None = None, stations: str | None = Non
             raise HazardInputError("--stations", "stations", f"{stations!r} is not a comma-separated list of "
                                    "numbers", "e.g. --stations 400,450,500") from None
         line, crs = path_line_of(scene)
-        gen = _placements.along_path(line, st, length=length, width=width, crs=crs, source="--stations")
+        if isinstance(offset, str) and offset.strip() == "":
+            offs = 0.0
+        elif isinstance(offset, str):
+            try:
+                offs = [float(v) for v in offset.split(",")]
+            except ValueError:
+                raise HazardInputError("--offset", "offset", f"{offset!r} is not a comma-separated list of numbers",
+                                       "e.g. --offset 50 or --offset 55,50 (m, one per station)") from None
+            offs = offs[0] if len(offs) == 1 else offs
+        else:
+            offs = offset
+        gen = _placements.along_path(line, st, length=length, width=width, crs=crs, offset=offs,
+                                     source="--stations")
         attr, value = _own_conductivity(scene)
         if conductivity is not None:
             value = float(conductivity)
@@ -919,7 +935,8 @@ def main(args) -> int:
     try:
         scene = Scene.from_toml(args.scene)
         cands = candidates_for(scene, args.screens, args.stations, length=args.screen_length,
-                               width=args.screen_width, conductivity=args.screen_conductivity)
+                               width=args.screen_width, conductivity=args.screen_conductivity,
+                               offset=args.offset)
         params = dict(parse_distribution(t) for t in args.param)
         print(f"ensemble: {len(cands)} candidate screens ({', '.join(cands['name'])}), up to {args.max_screens} "
               f"at once, {args.members} member(s); store {args.out}", flush=True)

@@ -23,15 +23,52 @@ import numpy as np
 from .errors import HazardInputError
 
 
+def _frame(path_line, s: float, length: float):
+    """Centre on the path at station ``s`` and the unit tangent (chord over ``s ± length/2``) and left normal."""
+    total = float(path_line.length)
+    centre = path_line.interpolate(s)
+    a = path_line.interpolate(max(s - length / 2.0, 0.0))
+    b = path_line.interpolate(min(s + length / 2.0, total))
+    t = np.array([b.x - a.x, b.y - a.y])
+    t /= np.hypot(*t)
+    return np.array([centre.x, centre.y]), t, np.array([-t[1], t[0]])
+
+
+def flow_offsets(path_line, stations: Sequence[float], height, *, search: float = 100.0, step: float = 2.0,
+                 length: float = 20.0) -> list[float]:
+    """Offsets (m, positive to the left of the path's direction) of the flow's centre across the path at each
+    station: the mean offset within ``± search`` m weighted by ``height`` (e.g. a baseline run's
+    ``max_flow_height``, an ``xarray.DataArray`` with ``x``, ``y`` coordinates, sampled at the nearest cell).
+    Where the path line is not on the channel the flow is, and screens belong where the flow goes. 0 where no
+    flow crosses the section.
+    """
+    import xarray as xr
+
+    offs = np.arange(-search, search + step / 2.0, step)
+    out = []
+    for s in stations:
+        c, _, n = _frame(path_line, float(s), length)
+        px = xr.DataArray(c[0] + offs * n[0], dims="p")
+        py = xr.DataArray(c[1] + offs * n[1], dims="p")
+        h = height.sel(x=px, y=py, method="nearest").values
+        inside = ((px.values >= float(height.x.min())) & (px.values <= float(height.x.max()))
+                  & (py.values >= float(height.y.min())) & (py.values <= float(height.y.max())))
+        w = np.where(inside & np.isfinite(h), np.maximum(h, 0.0), 0.0)
+        out.append(float(np.sum(w * offs) / np.sum(w)) if np.sum(w) > 0 else 0.0)
+    return out
+
+
 def along_path(path_line, stations: Sequence[float], *, length: float = 20.0, width: float = 30.0, crs=None,
-               prefix: str = "s", source: str = "path line"):
+               offset: float | Sequence[float] = 0.0, prefix: str = "s", source: str = "path line"):
     """Rectangular screens at ``stations`` (m along ``path_line`` from its first vertex).
 
     ``length`` (m, along the path) and ``width`` (m, across it) set the rectangle; its long axis follows the
-    chord of the path between ``station ± length/2`` (clipped to the line's ends). Names are ``f"{prefix}{station:g}"``
-    (e.g. ``s120``), with columns ``station`` (m), ``length`` (m), ``width`` (m). ``crs`` is the layer's CRS (the
-    scene's). Raises :class:`HazardInputError` (``source`` names the origin) for a missing or degenerate path, a
-    station outside ``[0, path length]``, or a length or width that is not positive.
+    chord of the path between ``station ± length/2`` (clipped to the line's ends). ``offset`` (m, one value or
+    one per station) moves the centre across the path, positive to the left of its direction (e.g. onto the
+    flow, :func:`flow_offsets`). Names are ``f"{prefix}{station:g}"`` (e.g. ``s120``), with columns
+    ``station``, ``offset``, ``length``, ``width`` (m). ``crs`` is the layer's CRS (the scene's). Raises
+    :class:`HazardInputError` (``source`` names the origin) for a missing or degenerate path, a station outside
+    ``[0, path length]``, or a length or width that is not positive.
     """
     import geopandas as gpd
     from shapely.geometry import LineString, Polygon
@@ -50,21 +87,21 @@ def along_path(path_line, stations: Sequence[float], *, length: float = 20.0, wi
     if not stations:
         raise HazardInputError(source, "stations", "no stations given", "give at least one station (m along path)")
     total = float(path_line.length)
+    offsets = [float(offset)] * len(stations) if np.isscalar(offset) else [float(o) for o in offset]
+    if len(offsets) != len(stations) or not all(np.isfinite(offsets)):
+        raise HazardInputError(source, "offset", f"{len(offsets)} finite offsets for {len(stations)} stations",
+                               "give one offset (m) or one per station")
     rows = []
-    for s in stations:
+    for s, off in zip(stations, offsets):
         if not np.isfinite(s) or s < 0.0 or s > total:
             raise HazardInputError(source, "stations", f"station {s:g} m is outside the path line (0 to {total:.1f} m)",
                                    "give stations between 0 and the path length (m from its first vertex)")
-        centre = path_line.interpolate(s)
-        a = path_line.interpolate(max(s - length / 2.0, 0.0))
-        b = path_line.interpolate(min(s + length / 2.0, total))
-        t = np.array([b.x - a.x, b.y - a.y])
-        t /= np.hypot(*t)
-        n = np.array([-t[1], t[0]])
-        c = np.array([centre.x, centre.y])
+        c, t, n = _frame(path_line, s, length)
+        c = c + off * n
         hl, hw = length / 2.0, width / 2.0
         corners = [c - hl * t - hw * n, c + hl * t - hw * n, c + hl * t + hw * n, c - hl * t + hw * n]
-        rows.append({"name": f"{prefix}{s:g}", "station": s, "length": float(length), "width": float(width),
+        rows.append({"name": f"{prefix}{s:g}", "station": s, "offset": off, "length": float(length),
+                     "width": float(width),
                      "geometry": Polygon([tuple(p) for p in corners])})
     names = [r["name"] for r in rows]
     if len(set(names)) != len(names):
@@ -134,4 +171,4 @@ def check_polygons(gdf, source: str = "candidates") -> None:
             raise HazardInputError(source, f"screen {name}", "polygon has no area", "draw a polygon with an area")
 
 
-__all__ = ["along_path", "from_layer", "named", "check_polygons"]
+__all__ = ["along_path", "flow_offsets", "from_layer", "named", "check_polygons"]

@@ -207,6 +207,14 @@ def test_along_path__rectangles_at_stations_oriented_along_the_path():
     minx, miny, maxx, maxy = b.bounds
     assert (maxx - minx, maxy - miny) == pytest.approx((8.0, 20.0))  # and along y on the second leg
     placements.check_polygons(gdf)
+    left = placements.along_path(path, [50.0], length=20.0, width=8.0, offset=5.0)
+    assert (left.geometry[0].centroid.x, left.geometry[0].centroid.y) == pytest.approx((50.0, 5.0))  # left of east
+    # A flow running 6 m left of the line (north of it on the first leg) is found there.
+    x = np.arange(0.0, 120.0, 1.0)
+    y = np.arange(-30.0, 30.0, 1.0)
+    h = xr.DataArray(np.exp(-((y[:, None] - 6.0) / 3.0) ** 2) * np.ones(x.size), dims=("y", "x"),
+                     coords={"y": y, "x": x})
+    assert placements.flow_offsets(path, [40.0], h, search=25.0, step=0.5)[0] == pytest.approx(6.0, abs=0.5)
     with pytest.raises(HazardInputError, match="outside the path line"):
         placements.along_path(path, [250.0])
     with pytest.raises(HazardInputError, match="width"):
