@@ -23,6 +23,7 @@ oedometer_modulus = 5.0e7
 PARAMETERS = """\
 SCENE = {scene!r}
 STATIONS = [150.0, 190.0]
+OFFSETS = [0.0, 0.0]
 SCREEN_LENGTH, SCREEN_WIDTH = 20.0, 100.0
 CHECKPOINT = "lower"
 MEMBERS = 3
