@@ -72,6 +72,10 @@ def prepare(scene: Scene) -> PreparedScene:
             thickness = np.full(len(gdf), float(rel.thickness))
         polygons = list(gdf.geometry.values)
         release = seed_polygons(grid.terrain, polygons, thickness, spacing=spacing, name=name)
+        if rel.pore_pressure_ratio_attribute is not None:
+            ru = attribute_values(gdf, rel.pore_pressure_ratio_attribute, name=name, what="pore-pressure ratio Ru",
+                                  unit="-", allow_zero=True, upper=1.5)
+            release = release.with_initial_ratio(ru[release.polygon_of_node])
 
     labels = None
     screen_polygons: list = []

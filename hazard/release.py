@@ -14,6 +14,7 @@ Over a thickness raster the node volumes are the lattice's, ``h / cos θ`` times
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,16 @@ class Release:
     area_m2: float
     expected_volume_m3: float
     thickness_m: list
+
+    def with_initial_ratio(self, ratio: np.ndarray) -> Release:
+        """The same release with a per-node initial pore-pressure ratio Ru (the core's ``NodeSet.initial_ratio``)."""
+        n = self.nodes
+        try:
+            nodes = debrisflow.NodeSet(x=n.x, y=n.y, volume=n.volume, height=n.height, initial_ratio=ratio)
+        except TypeError:  # a core without per-node Ru
+            raise HazardInputError("<release>", "pore_pressure_ratio_attribute", "this core takes one Ru only",
+                                   "use [release] pore_pressure_ratio") from None
+        return dataclasses.replace(self, nodes=nodes)
 
     def summary(self) -> dict:
         return {"nodes": int(self.nodes.count), "volume_m3": float(self.nodes.total_volume),

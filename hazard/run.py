@@ -95,6 +95,12 @@ def _simulate(p: PreparedScene, progress: bool) -> HazardResult:
     level, reason = _model_level(p, features)
     if features["model"]:
         kwargs["model"] = run.model
+        if p.path_line is not None:
+            kwargs["path_length"] = float(p.path_line.length)  # sets the propagation time of the auto choice
+        if p.pore_pressure is not None and hasattr(debrisflow, "TwoPhase"):
+            # Describing the two-phase material lets "auto" pick 2P when the phases can separate (MODEL.md §2).
+            kwargs["two_phase"] = debrisflow.TwoPhase(min_porosity=scene.material.min_porosity,
+                                                      residual_saturation=scene.material.residual_saturation)
     if p.erodible_depth is not None and scene.erosion.rate > 0:
         if features["erosion"]:
             kwargs["erosion"] = debrisflow.Erosion(depth=p.erodible_depth, rate=scene.erosion.rate)

@@ -73,6 +73,8 @@ class ReleaseSection:
                                     "instead of polygons; reprojected onto the DTM grid if needed", "raster")
     pore_pressure_ratio: float = _key(0.0, "-", "initial basal pore-pressure ratio Ru = Δpb/(ρ' g h) (MODEL.md §1, "
                                       "§5), 0..1.5; > 0 needs a `[pore_pressure]` section", "nonneg")
+    pore_pressure_ratio_attribute: str | None = _key(None, "-", "polygon attribute with each polygon's Ru "
+                                                     "(overrides `pore_pressure_ratio` there)", "str")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -89,6 +91,10 @@ class MaterialSection:
                                     "pos")
     viscosity: float | None = _key(None, "Pa s", "dynamic viscosity μ (newtonian, bingham)", "nonneg")
     yield_stress: float | None = _key(None, "Pa", "Bingham yield stress τy", "nonneg")
+    min_porosity: float = _key(0.0, "-", "two-phase model: n_min, the tightest packing; fluid lost below it leaves "
+                               "the upper layer unsaturated (MODEL.md §6), 0 <= n_min < porosity", "fraction0")
+    residual_saturation: float = _key(0.0, "-", "two-phase model: saturation Sr of the unsaturated upper layer, "
+                                      "0..1", "fraction0")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -543,6 +549,12 @@ def _check_consistency(scene: Scene) -> None:
     if r.pore_pressure_ratio > 1.5:
         raise HazardInputError(src, "[release] pore_pressure_ratio", f"must lie in [0, 1.5], got "
                                f"{r.pore_pressure_ratio}", "give Ru between 0 (drained) and 1 (liquefied)")
+    if r.pore_pressure_ratio_attribute is not None and scene.pore_pressure is None:
+        raise HazardInputError(src, "[release] pore_pressure_ratio_attribute", "Ru needs the pore-pressure columns",
+                               "add a [pore_pressure] section, or remove the key")
+    if m_porosity_bound(scene):
+        raise HazardInputError(src, "[material] min_porosity", f"{scene.material.min_porosity} is not below the "
+                               f"porosity {scene.material.porosity}", "give n_min < porosity (e.g. 0.9 × porosity)")
     if r.pore_pressure_ratio > 0 and scene.pore_pressure is None:
         raise HazardInputError(src, "[release] pore_pressure_ratio", "Ru > 0 needs the pore-pressure columns",
                                "add a [pore_pressure] section (hydraulic_conductivity and a modulus), or set Ru = 0")
@@ -581,6 +593,12 @@ def _check_consistency(scene: Scene) -> None:
         if e.path is not None and (e.depth is None) == (e.depth_attribute is None):
             raise HazardInputError(src, "[erosion] depth", "depth and depth_attribute: give exactly one",
                                    "write depth = <m> or depth_attribute = \"<field>\"")
+
+
+def m_porosity_bound(scene: Scene) -> bool:
+    """True when n_min is given and not below the porosity."""
+    m = scene.material
+    return m.min_porosity > 0 and (m.porosity is None or m.min_porosity >= m.porosity)
 
 
 def rheology_of(m: MaterialSection) -> debrisflow.Rheology:
@@ -681,6 +699,32 @@ def reference_table() -> str:
                                                           json.dumps(_jsonable(f.default), ensure_ascii=False))
             rows.append(f"| `[{name}]` | `{f.name}` | {md['unit']} | {default} | {md['doc']} |")
     return "\n".join(rows)
+
+
+README_START = "<!-- scene-keys:start (generated: python -m hazard.scene --readme) -->"
+README_END = "<!-- scene-keys:end -->"
+
+
+def update_readme(path: str | os.PathLike) -> bool:
+    """Rewrite the scene-key table between the README's markers from :func:`reference_table`; True if changed."""
+    path = Path(path)
+    text = path.read_text()
+    start = text.index(README_START) + len(README_START)
+    end = text.index(README_END)
+    new = text[:start] + "\n" + reference_table() + "\n" + text[end:]
+    if new != text:
+        path.write_text(new)
+    return new != text
+
+
+if __name__ == "__main__":
+    import sys
+
+    if sys.argv[1:] == ["--readme"]:
+        readme = Path(__file__).resolve().parent.parent / "README.md"
+        print(f"{readme}: {'updated' if update_readme(readme) else 'already up to date'}")
+    else:
+        print(reference_table())
 
 
 __all__ = [

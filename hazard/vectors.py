@@ -72,8 +72,9 @@ def _layer_field(layer):
     return f"layer {layer!r}" if layer is not None else "layer"
 
 
-def attribute_values(gdf, attribute: str, *, name: str, what: str, unit: str) -> np.ndarray:
-    """A numeric per-feature attribute, each value finite and > 0."""
+def attribute_values(gdf, attribute: str, *, name: str, what: str, unit: str, allow_zero: bool = False,
+                     upper: float | None = None) -> np.ndarray:
+    """A numeric per-feature attribute, each value finite and > 0 (>= 0 with ``allow_zero``, <= ``upper``)."""
     if attribute not in gdf.columns:
         raise HazardInputError(name, f"attribute {attribute!r}", "missing from the layer",
                                f"add a numeric field {attribute!r} ({what}, {unit}) or name one of "
@@ -84,9 +85,11 @@ def attribute_values(gdf, attribute: str, *, name: str, what: str, unit: str) ->
         raise HazardInputError(name, f"attribute {attribute!r}", "is not numeric",
                                f"store {what} as numbers ({unit})") from None
     for i, v in enumerate(values):
-        if not np.isfinite(v) or v <= 0:
+        low = v < 0 if allow_zero else v <= 0
+        if not np.isfinite(v) or low or (upper is not None and v > upper):
+            bound = f"finite and {'>=' if allow_zero else '>'} 0" + (f" and <= {upper}" if upper is not None else "")
             raise HazardInputError(name, f"feature {i} attribute {attribute!r}",
-                                   f"{what} is {v}, must be finite and > 0", f"give {what} in {unit}")
+                                   f"{what} is {v}, must be {bound}", f"give {what} in {unit}")
     return values
 
 

@@ -64,6 +64,8 @@ def test_hash_is_stable_and_tracks_content(tmp_path):
 
 def test_every_key_is_documented_in_the_readme():
     text = README.read_text()
+    table = text.split("<!-- scene-keys:start")[1].split("-->", 1)[1].split("<!-- scene-keys:end -->")[0]
+    assert table.strip() == reference_table(), "README's key table is stale: python -m hazard.scene --readme"
     for name, cls in SECTIONS.items():
         for f in cls.__dataclass_fields__.values():
             assert f"| `[{name}]` | `{f.name}` |" in text, f"[{name}] {f.name} missing from README.md"
