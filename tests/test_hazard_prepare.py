@@ -54,3 +54,20 @@ def test_default_node_spacing_is_the_cell_size():
     assert p.node_spacing == hs.CELL
     assert p.release.nodes.total_volume == pytest.approx(1200.0 * 2.0 / np.cos(np.radians(hs.SLOPE_DEG)),
                                                          rel=0.01)
+
+
+def test_pore_pressure_ratio_per_polygon():
+    import geopandas as gpd
+
+    two = gpd.GeoDataFrame({"thickness": [2.0, 1.0], "ru": [0.9, 0.2]},
+                           geometry=[hs.box(20.0, 40.0, 60.0, 90.0), hs.box(40.0, 60.0, 60.0, 90.0)], crs=hs.CRS)
+    scene = Scene.build(dtm=hs.plane_dtm(), release=two, release_thickness_attribute="thickness",
+                        release_pore_pressure_ratio_attribute="ru", porosity=0.4, hydraulic_conductivity=1e-5,
+                        oedometer_modulus=1e6, node_spacing=2.5)
+    p = prepare(scene)
+    nodes = p.release.nodes
+    owner = p.release.polygon_of_node
+    np.testing.assert_array_equal(nodes.initial_ratio, np.where(owner == 0, 0.9, 0.2))
+    np.testing.assert_array_equal(nodes.height, np.where(owner == 0, 2.0, 1.0))
+    cos = np.cos(np.radians(hs.SLOPE_DEG))
+    assert nodes.total_volume == pytest.approx(600.0 * (2.0 + 1.0) / cos, rel=1e-9)
