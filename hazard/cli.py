@@ -89,6 +89,15 @@ def _run(scene_file: Path, out, *, progress: bool, label: str = "run") -> int:
     from .run import run_scene
     from .scene import Scene
 
+    import logging
+
+    # the "reprojecting ... to the DTM's CRS" lines and other notes of the GIS layer
+    handler = logging.StreamHandler(sys.stdout)
+    handler.setFormatter(logging.Formatter("  %(message)s"))
+    log = logging.getLogger("hazard")
+    if not log.handlers:
+        log.addHandler(handler)
+    log.setLevel(logging.INFO)
     t0 = time.perf_counter()
     scene = Scene.from_toml(scene_file)
     out_dir = Path(out) if out is not None else Path(scene.output.dir)

@@ -82,3 +82,17 @@ def test_kot_demo_runs_in_under_two_minutes(tmp_path):
     summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
     assert summary["release"]["volume_m3"] == pytest.approx(summary["release"]["expected_volume_m3"], rel=0.01)
     assert len(summary["screens"]) == 2 and len(summary["checkpoints"]) == 1
+
+
+def test_solver_failure_exits_1(tmp_path, monkeypatch, capsys):
+    import debrisflow
+    import hazard.run
+
+    def fail(scene, out_dir=None, progress=False):
+        raise debrisflow.SolverError("non-finite state at t = 12.5 s, step 900, near x = 1.0, y = 2.0 m")
+
+    monkeypatch.setattr(hazard.run, "run_scene", fail)
+    assert cli.main(["run", str(hs.write_scene(tmp_path)), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err
+    assert "solver failure: non-finite state at t = 12.5 s" in err
+    assert not (tmp_path / "o").exists()

@@ -71,3 +71,13 @@ def test_pore_pressure_ratio_per_polygon():
     np.testing.assert_array_equal(nodes.height, np.where(owner == 0, 2.0, 1.0))
     cos = np.cos(np.radians(hs.SLOPE_DEG))
     assert nodes.total_volume == pytest.approx(600.0 * (2.0 + 1.0) / cos, rel=1e-9)
+
+
+def test_esri_ascii_dtm_with_prj(tmp_path):
+    dtm = hs.plane_dtm()
+    dtm.rio.to_raster(tmp_path / "dtm.asc", driver="AAIGrid")
+    assert (tmp_path / "dtm.prj").exists()
+    p = prepare(Scene.build(dtm=str(tmp_path / "dtm.asc"), release=hs.release_gdf(), release_thickness=2.0))
+    assert p.grid.crs == dtm.rio.crs
+    np.testing.assert_allclose(p.grid.dtm.values, dtm.values, rtol=1e-6)
+    assert p.grid.transform == dtm.rio.transform()
