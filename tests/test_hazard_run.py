@@ -74,6 +74,7 @@ def test_files_round_trip_through_rasterio_and_netcdf(run):
     assert summary["model"]["level"] == "1P" and summary["model"]["reason"]
     assert summary["run"]["steps"] > 0 and summary["run"]["wall_time_s"] > 0
     assert "numpy" in summary["versions"]
+    assert summary["scene_content"]["material"]["friction_angle"] == 18.0
     assert (out / "quicklook.png").stat().st_size > 10_000
     assert not list(folder.glob(".out.tmp-*"))
 
