@@ -45,6 +45,7 @@ class PreparedScene:
     checkpoints: list[Checkpoint]
     path_line: object  # shapely LineString or None
     node_spacing: float
+    scene_hash: str  # Scene.hash() when the inputs were read
 
 
 def prepare(scene: Scene) -> PreparedScene:
@@ -155,7 +156,7 @@ def prepare(scene: Scene) -> PreparedScene:
                          material=material_of(scene), pore_pressure=pore_pressure_of(scene),
                          screen_labels=labels, screen_polygons=screen_polygons, screen_names=screen_names,
                          screen_permeability=permeability, erodible_depth=erodible, checkpoints=checkpoints,
-                         path_line=path_line, node_spacing=float(spacing))
+                         path_line=path_line, node_spacing=float(spacing), scene_hash=scene.hash())
 
 
 def _name(source, section: str) -> str:

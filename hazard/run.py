@@ -17,6 +17,7 @@ import numpy as np
 import debrisflow
 
 from .checkpoints import CrossingRecorder
+from .errors import HazardInputError
 from .outputs import MAPS, HazardResult
 from .prepare import PreparedScene, prepare
 from .scene import Scene
@@ -111,11 +112,19 @@ def _simulate(p: PreparedScene, progress: bool) -> HazardResult:
     output = debrisflow.Output(snapshot_times=tuple(sorted(set(obs_times) | set(snapshot_times))), maps=True,
                                arrival_threshold=run.arrival_threshold,
                                progress=progress and not features["observer"])
-    sim = debrisflow.simulate(
-        terrain, p.release.nodes, p.material, end_time=run.end_time,
-        numerics=debrisflow.Numerics(cfl=run.cfl), output=output,
-        stopping=debrisflow.Stopping(at_rest=run.stop_at_rest, kinetic_energy_fraction=run.kinetic_energy_fraction),
-        pore_pressure=p.pore_pressure, **kwargs)
+    try:
+        sim = debrisflow.simulate(
+            terrain, p.release.nodes, p.material, end_time=run.end_time,
+            numerics=debrisflow.Numerics(cfl=run.cfl), output=output,
+            stopping=debrisflow.Stopping(at_rest=run.stop_at_rest,
+                                         kinetic_energy_fraction=run.kinetic_energy_fraction),
+            pore_pressure=p.pore_pressure, **kwargs)
+    except debrisflow.InputError as exc:
+        if isinstance(exc, HazardInputError):
+            raise
+        # the core checks combinations the scene cannot see alone (e.g. a level the inputs do not support)
+        raise HazardInputError(scene.source, "scene", str(exc), "change the scene keys the message names "
+                               "(README.md, 'Scene files')") from None
     if bar is not None:
         bar.update(sim.time, sim.node_count, force=True)
         bar.close()
@@ -136,8 +145,6 @@ def _simulate(p: PreparedScene, progress: bool) -> HazardResult:
 
 def _model_level(p: PreparedScene, features: dict) -> tuple[str, str]:
     """The level this run uses and why (the core decides when it knows how; MODEL.md §2)."""
-    from .errors import HazardInputError
-
     requested = p.scene.run.model
     have = "1P+pwp" if p.pore_pressure is not None else "1P"
     if requested == "auto":
@@ -186,7 +193,7 @@ def _maps(p: PreparedScene, sim):
         "title": p.scene.title or "debrisflow hazard maps",
         "source": f"debrisflow {debrisflow.__version__} ({sim.attrs.get('model', '1P')})",
         "history": f"hazard.run_scene, simulated {sim.time:.3f} s",
-        "scene_hash": p.scene.hash(),
+        "scene_hash": p.scene_hash,
         "height_convention": "bed-normal flow height (thickness measured normal to the bed)",
         "arrival_threshold_m": p.scene.run.arrival_threshold,
     })
@@ -232,7 +239,7 @@ def _snapshot_rasters(p: PreparedScene, sim, times):
                         {"units": "m s-1", "long_name": "depth-averaged flow speed"})},
         coords={"time": ("time", np.asarray(kept), {"units": "s", "long_name": "simulated time"}),
                 "y": p.grid.dtm[p.grid.dtm.rio.y_dim].values, "x": p.grid.dtm[p.grid.dtm.rio.x_dim].values},
-        attrs={"Conventions": "CF-1.8", "scene_hash": p.scene.hash()})
+        attrs={"Conventions": "CF-1.8", "scene_hash": p.scene_hash})
     return p.grid.georeference(ds)
 
 
@@ -257,7 +264,7 @@ def _summary(p: PreparedScene, sim, maps, checkpoints, recorder, level, reason, 
     summary: dict = {
         "title": p.scene.title,
         "scene": p.scene.source,
-        "scene_hash": p.scene.hash(),
+        "scene_hash": p.scene_hash,
         "scene_content": p.scene.to_dict(),
         "model": {"level": level, "reason": reason, "choice": _plain(sim.attrs.get("model_choice"))},
         "nodes": {"count": int(p.release.nodes.count), "spacing_m": p.node_spacing,

@@ -185,3 +185,7 @@ def test_reprojected_vectors_keep_the_volume(tmp_path, caplog):
     cos = np.cos(np.radians(hs.SLOPE_DEG))
     expected = 40.0 * 30.0 * hs.THICKNESS / cos
     assert p.release.nodes.total_volume == pytest.approx(expected, rel=0.01)
+
+
+def test_level_the_inputs_cannot_support(tmp_path):
+    _fails(_scene(tmp_path, run_model="2P"), "scene.toml", "scene", out=tmp_path / "out")
