@@ -63,7 +63,7 @@ class HazardResult:
             quicklook = scene.output.quicklook if scene is not None else True
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
         try:
-            self.maps.to_netcdf(tmp / "hazard.nc")
+            self.maps.to_netcdf(tmp / "hazard.nc", encoding=_compressed(self.maps))
             files = ["hazard.nc"]
             if geotiff:
                 for name in self.maps.data_vars:
@@ -75,7 +75,7 @@ class HazardResult:
                 self.checkpoints.to_netcdf(tmp / "checkpoints.nc")
                 files.append("checkpoints.nc")
             if self.snapshots is not None:
-                self.snapshots.to_netcdf(tmp / "snapshots.nc")
+                self.snapshots.to_netcdf(tmp / "snapshots.nc", encoding=_compressed(self.snapshots, "float32"))
                 files.append("snapshots.nc")
             if quicklook and self.prepared is not None:
                 from .quicklook import quicklook as draw
@@ -91,6 +91,19 @@ class HazardResult:
             raise
         self.summary["files"] = files
         return out
+
+
+def _compressed(ds, dtype: str | None = None) -> dict:
+    """netCDF4 encoding: deflate every data variable (mostly zeros away from the flow), optionally as ``dtype``."""
+    enc = {}
+    for name in ds.data_vars:
+        enc[name] = {"zlib": True, "complevel": 4}
+        grid_mapping = ds[name].encoding.get("grid_mapping")
+        if grid_mapping and "grid_mapping" not in ds[name].attrs:
+            enc[name]["grid_mapping"] = grid_mapping  # rioxarray keeps the CRS link here
+        if dtype is not None:
+            enc[name]["dtype"] = dtype
+    return enc
 
 
 def _swap_into_place(tmp: Path, out: Path) -> None:

@@ -20,7 +20,9 @@ def hillshade(z: np.ndarray, dx: float, dy: float, azimuth: float = 315.0, altit
 
 
 def quicklook(result, path) -> None:
-    """Draw ``result`` (a :class:`hazard.HazardResult`) into ``path`` (PNG)."""
+    """Draw ``result`` (a :class:`hazard.HazardResult`) into ``path`` (PNG): hillshade, maximum flow height above
+    the arrival threshold, release (red), erodible bed (brown), screens (cyan), checkpoints (orange), path
+    (dashed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -51,7 +53,10 @@ def quicklook(result, path) -> None:
     for poly in p.release_polygons:
         for ring in _rings(poly):
             ax.plot(*ring.T, color="red", lw=1.2)
-    for k, poly in enumerate(p.screen_polygons):
+    if p.erodible_depth is not None and np.any(p.erodible_depth > 0):
+        erodible = p.grid.to_dtm((p.erodible_depth > 0).astype(float))
+        ax.contour(x, y, erodible, levels=[0.5], colors="saddlebrown", linewidths=1.0)
+    for poly in p.screen_polygons:
         for ring in _rings(poly):
             ax.fill(*ring.T, color="cyan", alpha=0.6, lw=0.8, ec="blue")
     for cp in p.checkpoints:
