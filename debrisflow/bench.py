@@ -1,9 +1,11 @@
 """Throughput benchmark: ``debrisflow bench``.
 
 A square release, 2 m thick, spreading down a 30° plane (frictional, φ = 20°) with the hazard maps accumulated
-every step, at about 10⁴, 10⁵ and 10⁶ nodes, for the one-phase model and for ``1P+pwp`` (an 11-point
-pore-pressure column per node). Prints a table and writes ``bench.csv`` with the columns
-``model, nodes, steps, wall_s, node_steps_per_s, bytes_per_node, compile_s``.
+every step, at about 10⁴, 10⁵ and 10⁶ release nodes, for each model level: ``1P``, ``1P+pwp`` (a 10-point
+pore-pressure column per node), ``2P`` (a solid and a fluid node per release node) and ``2P+pwp`` (10-point
+columns on the solid nodes). Prints a table and writes ``bench.csv`` with the columns
+``model, nodes, steps, wall_s, node_steps_per_s, bytes_per_node, compile_s``; ``nodes`` counts solid and
+fluid nodes, ``bytes_per_node`` is per release (solid) node.
 
 - ``wall_s`` times the stepping only (setup and compilation excluded: the kernels are warmed up first).
 - ``bytes_per_node``: the solver's arrays per node (node rows, per-step work arrays and the cell list),
@@ -23,7 +25,7 @@ import time
 
 import numpy as np
 
-from .config import Material, Numerics, Output, Stopping
+from .config import Material, Numerics, Output, Stopping, TwoPhase
 from .nodes import NodeSet
 from .rheology import Rheology
 from .simulation import simulate
@@ -46,41 +48,60 @@ def spreading_scene(n_nodes: int, *, spacing: float = 1.0, slope_deg: float = 30
     return terrain, nodes
 
 
-def bytes_per_node() -> int:
-    """Solver memory per node from the array layout: node rows (NCOL float64), the step's work arrays
-    (summed heights, step sizes, cell index, order, terrain sample ×7, lost, flags, permutation scratch ×NCOL)."""
+def bytes_per_node(two_phase: bool = False) -> int:
+    """Solver memory per node row from the array layout: node rows (NCOL float64), the step's work arrays
+    (summed heights, number density, step sizes, cell index, order, terrain sample ×7, lost, flags, old porosity,
+    permutation scratch ×NCOL) and, in two-phase runs, the cross-set fields (4) and the bend scratch (2)."""
     rows = NCOL * 8
-    work = 8 + 8 + 8 + 8 + 7 * 8 + 8 + 8 + NCOL * 8
-    return rows + work
+    work = 8 * 5 + 7 * 8 + 8 + 8 + 8 + NCOL * 8
+    return rows + work + (6 * 8 if two_phase else 0)
 
 
 def bytes_per_column(points: int) -> int:
-    """Pore-pressure memory per node: the column, its modal work rows (2 x points), its copy for permutation,
-    the per-node coefficients and the step's per-node scratch (8 rows, plus the old height and flag)."""
-    return 8 * (points + 2 * points + points + 3 + 3 + 8 + 1) + 1
+    """Pore-pressure memory per node row: the column, its modal work rows (2 x points), its copy for permutation,
+    the per-node coefficients and the step's per-node scratch (8 rows, plus the old height, label and flag)."""
+    return 8 * (points + 2 * points + points + 3 + 3 + 8 + 2) + 1
+
+
+def bytes_per_release_node(model: str, points: int) -> int:
+    """Memory per release node of a level: one row (1P) or a solid and a fluid row (2P), each with a column
+    when the level carries pore pressure (the fluid rows' columns stay empty but allocated)."""
+    two = model.startswith("2P")
+    per_row = bytes_per_node(two) + (bytes_per_column(points) if model.endswith("+pwp") else 0)
+    return per_row * (2 if two else 1)
+
+
+BENCH_POINTS = 10
+
+
+def bench_setup(model: str, points: int = BENCH_POINTS):
+    """Material, pore-pressure and two-phase descriptions of the benchmark flow at ``model``."""
+    from .porepressure import PorePressure
+
+    pore = model != "1P"
+    material = Material(density=2000.0, porosity=0.4 if pore else None,
+                        rheology=Rheology(law="frictional", friction_angle=20.0))
+    pp = PorePressure(points=points, initial_ratio=0.5, terminal_velocity=1e-2, exponent=2.0,
+                      stiffness=1e6, poisson_ratio=0.3) if pore else None
+    two = TwoPhase(min_porosity=0.3) if model.startswith("2P") else None
+    return material, pp, two
 
 
 def run_bench(sizes=(10_000, 100_000, 1_000_000), steps=(200, 60, 20), csv_path: str | None = "bench.csv",
-              progress=print, models=("1P", "1P+pwp")) -> list[dict]:
-    """Rows per model and size. ``1P+pwp`` carries an 11-point pore-pressure column per node (Ru = 0.5)."""
-    from .porepressure import PorePressure
-
+              progress=print, models=("1P", "1P+pwp", "2P", "2P+pwp")) -> list[dict]:
+    """Rows per model and size (``bench_setup`` gives each level's description)."""
     numerics = Numerics()
     out = Output(maps=True)
     stop = Stopping(at_rest=False)
     rows = []
     for model in models:
-        pwp = model == "1P+pwp"
-        material = Material(density=2000.0, porosity=0.4 if pwp else None,
-                            rheology=Rheology(law="frictional", friction_angle=20.0))
-        pp = PorePressure(initial_ratio=0.5, consolidation_coefficient=1e-2, hydraulic_conductivity=1e-4) \
-            if pwp else None
+        material, pp, two = bench_setup(model)
         t0 = time.perf_counter()
         terrain, nodes = spreading_scene(400)
         simulate(terrain, nodes, material, end_time=1e6, numerics=numerics, output=out, stopping=stop,
-                 max_steps=2, pore_pressure=pp)
+                 max_steps=2, pore_pressure=pp, two_phase=two, model=model)
         compile_s = time.perf_counter() - t0
-        rows += _bench_model(model, material, pp, numerics, out, stop, sizes, steps, compile_s, progress)
+        rows += _bench_model(model, material, pp, two, numerics, out, stop, sizes, steps, compile_s, progress)
     if csv_path:
         with open(csv_path, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
@@ -90,26 +111,26 @@ def run_bench(sizes=(10_000, 100_000, 1_000_000), steps=(200, 60, 20), csv_path:
     return rows
 
 
-def _bench_model(model, material, pp, numerics, out, stop, sizes, steps, compile_s, progress):
+def _bench_model(model, material, pp, two, numerics, out, stop, sizes, steps, compile_s, progress):
     rows = []
     for n, k in zip(sizes, steps):
         terrain, nodes = spreading_scene(n)
         rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         res = simulate(terrain, nodes, material, end_time=1e6, numerics=numerics, output=out, stopping=stop,
-                       max_steps=k, pore_pressure=pp)
+                       max_steps=k, pore_pressure=pp, two_phase=two, model=model)
         rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        per_node = bytes_per_node() + (0 if pp is None else bytes_per_column(pp.points))
+        count = nodes.count * (2 if model.startswith("2P") else 1)
         row = {
-            "model": model, "nodes": nodes.count, "steps": res.steps, "wall_s": round(res.stepping_time, 3),
-            "node_steps_per_s": round(nodes.count * res.steps / res.stepping_time),
-            "bytes_per_node": per_node, "compile_s": round(compile_s, 2),
+            "model": model, "nodes": count, "steps": res.steps, "wall_s": round(res.stepping_time, 3),
+            "node_steps_per_s": round(count * res.steps / res.stepping_time),
+            "bytes_per_node": bytes_per_release_node(model, pp.points if pp else 0), "compile_s": round(compile_s, 2),
         }
         row["_rss_growth_per_node"] = (rss1 - rss0) * 1024 / nodes.count
         rows.append(row)
         if progress:
             progress(f"{row['model']:6s} {row['nodes']:9d} {row['steps']:6d} {row['wall_s']:9.2f} "
                      f"{row['node_steps_per_s']:12.3e} {row['bytes_per_node']:7d}   (peak RSS growth "
-                     f"{row['_rss_growth_per_node']:.0f} B/node)")
+                     f"{row['_rss_growth_per_node']:.0f} B/release node)")
     return rows
 
 

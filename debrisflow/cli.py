@@ -38,7 +38,8 @@ def _bench(args) -> int:
     if len(steps) != len(sizes):
         raise InputError("--steps needs one count per --sizes entry")
     print("model      nodes  steps    wall_s node-steps/s  B/node", flush=True)
-    rows = bench.run_bench(sizes=sizes, steps=steps, csv_path=args.csv, progress=print)
+    rows = bench.run_bench(sizes=sizes, steps=steps, csv_path=args.csv, progress=print,
+                           models=tuple(args.models.split(",")))
     print()
     print(bench.format_rows(rows))
     cost = {(r["model"], r["nodes"]): r["wall_s"] / (r["nodes"] * r["steps"]) for r in rows}
@@ -50,6 +51,8 @@ def _bench(args) -> int:
     for n in sorted({n for m, n in cost if m == "1P"}):
         if ("1P+pwp", n) in cost:
             print(f"1P+pwp / 1P cost per node-step at {n} nodes: {cost[('1P+pwp', n)] / cost[('1P', n)]:.2f}")
+    print(f"memory per release node with 20 column points: 1P+pwp {bench.bytes_per_release_node('1P+pwp', 20)} B, "
+          f"2P+pwp {bench.bytes_per_release_node('2P+pwp', 20)} B (solid + fluid rows)")
     print(f"import + first step (fresh interpreter, warm cache): {bench.first_step_time():.2f} s")
     print(f"table written to {args.csv}")
     return 0
@@ -68,6 +71,7 @@ def main(argv=None) -> int:
     b.add_argument("--sizes", default="10000,100000,1000000", help="node counts")
     b.add_argument("--steps", default="200,60,20", help="steps per size")
     b.add_argument("--csv", default="bench.csv", help="where to write the table")
+    b.add_argument("--models", default="1P,1P+pwp,2P,2P+pwp", help="comma-separated model levels")
     args = p.parse_args(argv)
     try:
         if args.command == "demo":

@@ -667,6 +667,44 @@ def case_seed_chapter4(level: int):
     ]
 
 
+LEVEL_CASES = (
+    ("locked (VT = 1e-7 m/s, Ru = 1)", dict(terminal_velocity=1e-7)),
+    ("drained (VT = 1 m/s, E = 1 GPa)", dict(terminal_velocity=1.0, stiffness=1e9)),
+    ("debris flow (VT = 1 m/s, E = 1 MPa)", dict(terminal_velocity=1.0, stiffness=1e6)),
+)
+
+
+def _timed_chapter4(**kw):
+    """``seed_chapter4_run`` three times: the last run and the least stepping time (the first may compile)."""
+    best = math.inf
+    for _ in range(3):
+        res, r = seed_chapter4_run(**kw)
+        best = min(best, res.stepping_time)
+    return res, r, best
+
+
+def case_model_levels(level: int):
+    """``model="auto"`` against the full ``2P+pwp`` on the chapter-4 dam break in three regimes (MODEL.md §2):
+    the level chosen, its runout and peak-height difference to the full model, and the speed-up."""
+    dx = (0.5, 0.25, 0.125)[level]
+    out = []
+    steps = 0
+    for label, kw in LEVEL_CASES:
+        full, r_full, t_full = _timed_chapter4(dx=dx, model="2P+pwp", **kw)
+        auto, r_auto, t_auto = _timed_chapter4(dx=dx, model="auto", **kw)
+        steps += full.steps + auto.steps
+        chosen = auto.attrs["model"]
+        h_full = float(full.final[:, H].max())
+        h_auto = float(auto.final[:, H].max())
+        out += [Measure(f"{label}: auto chose {chosen}; |runout - full 2P+pwp| / runout",
+                        abs(r_auto - r_full) / r_full, "<=", 0.02, 0.02),
+                Measure(f"{label}: |max height - full| / max height", abs(h_auto - h_full) / h_full, "<=", 0.05,
+                        0.05),
+                Measure(f"{label}: speed-up of {chosen} over 2P+pwp (stepping time)", t_full / max(t_auto, 1e-9),
+                        ">", 0.0)]
+    return _Cost(steps, full.node_count), f"dx={dx} m", out
+
+
 CASES = {
     "ritter": ("1P", case_ritter, 4),
     "lake_at_rest": ("1P", case_lake_at_rest, 3),
@@ -681,6 +719,7 @@ CASES = {
     "saturated_rest": ("2P", case_saturated_rest, 2),
     "stiff_drag": ("2P", case_stiff_drag, 3),
     "seed_chapter4": ("2P+pwp", case_seed_chapter4, 3),
+    "model_levels": ("auto", case_model_levels, 3),
 }
 
 
