@@ -24,8 +24,8 @@ from .neighbours import cell_at, far_from_cell
 from .sph import DPB, ELL, SPEED, VOL, X, Y, w_cubic, wrap
 
 # Layers of the running-maxima array, in order.
-MAX_HEIGHT, MAX_SPEED, MAX_PRESSURE, ARRIVAL, FINAL_HEIGHT, MAX_DPB = range(6)
-NLAYER = 6
+MAX_HEIGHT, MAX_SPEED, MAX_PRESSURE, ARRIVAL, FINAL_HEIGHT, MAX_DPB, EROSION_DEPTH = range(7)
+NLAYER = 7
 
 #: name -> (layer, units, long_name, scale from the solver's SI value to the stored unit)
 OUTPUTS = {
@@ -35,6 +35,7 @@ OUTPUTS = {
                             1e-3),
     "arrival_time": (ARRIVAL, "s", "first time the flow height exceeds the arrival threshold", 1.0),
     "deposit_height": (FINAL_HEIGHT, "m", "bed-normal flow height at the end of the run", 1.0),
+    "erosion_depth": (EROSION_DEPTH, "m", "depth of bed entrained by the flow (vertical; 0 without erosion)", 1.0),
     "max_basal_excess_pore_pressure": (MAX_DPB, "kPa", "maximum over time of the basal excess pore pressure "
                                        "(0 without pore pressure; negative values over drained screens are "
                                        "not kept)", 1e-3),

@@ -15,7 +15,7 @@ import numpy as np
 from . import stepper
 from .config import Material, Numerics, Output, Stopping, TwoPhase, config_hash, to_dict
 from .errors import InputError, SolverError, check_finite_positive
-from .maps import NLAYER, new_accumulator, to_dataset
+from .maps import EROSION_DEPTH, NLAYER, new_accumulator, to_dataset
 from .nodes import NodeSet
 from .sph import (ALIVE, DPB, DPM, ELL, FLUID, H, HV, ID, NCOL, PHASE, POR, SAT, SOLID, SPEED, VOL, VX, VY, X, X0,
                   Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY)
@@ -179,7 +179,7 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
              stopping: Stopping | None = None, max_steps: int = 50_000_000,
              pore_pressure=None, screens: np.ndarray | None = None, model: str | None = None,
              two_phase: TwoPhase | None = None, observer=None, observe_interval: float | None = None,
-             path_length: float | None = None) -> SimulationResult:
+             path_length: float | None = None, erosion=None) -> SimulationResult:
     """Run the flow (MODEL.md §2–§6) from ``nodes`` on ``terrain`` until ``end_time`` (s) or a stopping criterion.
 
     ``model`` picks the level (MODEL.md §2): ``"1P"``, ``"1P+pwp"``, ``"2P"``, ``"2P+pwp"``, ``"auto"`` (the
@@ -201,6 +201,8 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     ``t = 0``, every ``observe_interval`` s of simulated time and at the end, with ``state`` a dict of 1-D arrays
     of the live nodes (``id, phase, x, y, vx, vy, speed, height, volume``) — copies, between compiled chunks,
     never inside the time-step loop. ``max_steps`` bounds the steps taken (status "step limit").
+    ``erosion`` (an :class:`~debrisflow.erosion.Erosion`) entrains bed material by Hungr's law (MODEL.md §7):
+    ``volume["entrained"]`` and the ``erosion_depth`` map; the bed the flow sees is lowered as it erodes.
 
     Raises :class:`InputError` for invalid inputs before anything runs, :class:`SolverError` if the state turns
     non-finite (with the simulated time and the node position).
@@ -322,6 +324,25 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         scheme = 0
     screen_volume = np.zeros(n_labels)
     grids, gx0, gy0, gdx, gdy, pxf, pyf = terrain.kernel_args()
+    erosion_on = erosion is not None
+    if erosion_on:
+        from .erosion import Erosion
+
+        if not isinstance(erosion, Erosion):
+            raise InputError(f"erosion must be a debrisflow.Erosion, got {type(erosion).__name__}")
+        if erosion.depth.shape != terrain.shape:
+            raise InputError(f"erosion depth grid shape {erosion.depth.shape} differs from the terrain's "
+                             f"{terrain.shape}")
+        grids = grids.copy()  # the bed lowers in this run only; the Terrain keeps its own
+        bed = grids[..., 0].copy()
+        valid = grids[..., 6].copy()
+        erodible = erosion.depth
+        eroded = np.zeros(terrain.shape)
+        erosion_rate = erosion.rate
+    else:
+        erodible = eroded = np.zeros((1, 1))
+        erosion_rate = 0.0
+    entrained_seen = 0.0
     px, py = _periods(terrain)
     ext = terrain.extent
     acc = new_accumulator(terrain.shape) if output.maps else np.zeros((1, 1, NLAYER))
@@ -354,8 +375,13 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
             numerics.resort_interval, numerics.max_dt, numerics.artificial_viscosity,
             output.maps, acc, output.arrival_threshold, stopping.at_rest, stopping.kinetic_energy_fraction,
             counters, cells, reach,
-            pwp, dp, col, screen_grid, rho_w, scheme, basis, eig, tp_params, screen_volume)
+            pwp, dp, col, screen_grid, rho_w, scheme, basis, eig, tp_params, screen_volume,
+            erosion_on, erodible, eroded, erosion_rate)
         stepping += time.perf_counter() - t_chunk
+        if erosion_on and code != stepper.NOT_FINITE and counters[stepper.C_ENTRAINED] > entrained_seen:
+            # the bed the flow sees, lowered by what it eroded (slopes refreshed once per chunk)
+            terrain.fill_grids(bed - eroded, valid, grids)
+            entrained_seen = counters[stepper.C_ENTRAINED]
         if code == stepper.NOT_FINITE:
             live = rows[:n]
             bad = ~np.all(np.isfinite(live[:, :4]), axis=1)
@@ -398,12 +424,16 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         stepper.final_maps(final, final.shape[0], grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2],
                            px, py, material.density, t, output.arrival_threshold, True, numerics.dimension,
                            acc, cells, reach)
+    if output.maps and erosion_on:
+        acc[..., EROSION_DEPTH] = eroded
     volume = {
         "released": released,
         "final": float(final[:, VOL].sum()),
         "left_terrain": float(counters[stepper.C_VOLUME_LEFT]),
         "nodes_left_terrain": int(counters[stepper.C_NODES_LEFT]),
     }
+    if erosion_on:
+        volume["entrained"] = float(counters[stepper.C_ENTRAINED])
     if two:
         volume["final_solid"] = float(final[final[:, PHASE] == SOLID, VOL].sum())
         volume["final_fluid"] = float(final[final[:, PHASE] == FLUID, VOL].sum())

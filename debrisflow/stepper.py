@@ -40,6 +40,7 @@ import math
 import numpy as np
 
 from ._jit import kernel, parallel_kernel, prange
+from .erosion import erode
 from .maps import accumulate, mark_active_cells
 from .neighbours import build_cells, cell_grid, cell_reach, permute_rows
 from .rheology import implicit_speed
@@ -57,8 +58,8 @@ STATUS_NAMES = ("reached end time", "all nodes at rest", "kinetic energy below t
                 "all nodes left the terrain", "step limit", "non-finite state")
 
 # Layout of the ``counters`` array shared between Python and the loop.
-C_VOLUME_LEFT, C_PEAK_KE, C_KE, C_MOVING, C_NODES_LEFT, C_PREV_KE, C_DRAINED = range(7)
-NCOUNTER = 7
+C_VOLUME_LEFT, C_PEAK_KE, C_KE, C_MOVING, C_NODES_LEFT, C_PREV_KE, C_DRAINED, C_ENTRAINED = range(8)
+NCOUNTER = 8
 
 HV_FLOOR = 1e-9  # m: a node alone on the plan still has a finite height
 ELL_GROWTH = 1.05  # largest growth of a smoothing length in one evaluation
@@ -397,7 +398,8 @@ def advance(nodes, n, t, t_stop, step, max_steps,
             cfl, kappa, ell_min, ell_max, dim, normalise, resort_interval, max_dt, alpha,
             do_maps, acc, arrival_threshold, stop_at_rest, ke_fraction,
             counters, cells, reach,
-            pwp, dp, col, screens, rho_w, scheme, basis, eig, tp, screen_volume):
+            pwp, dp, col, screens, rho_w, scheme, basis, eig, tp, screen_volume,
+            erosion_on, erodible, eroded, erosion_rate):
     """Advance the live nodes ``nodes[:n]`` from ``t`` until ``t_stop``, a stopping criterion, or
     ``max_steps`` steps, by kick-drift-kick (velocity Verlet: second order, one force evaluation per step).
     Two-phase runs (``tp[TP_ON]``) hold both node sets in ``nodes`` and kick with ``kick_two_phase``.
@@ -464,6 +466,10 @@ def advance(nodes, n, t, t_stop, step, max_steps,
         if n_bad > 0:
             status = NOT_FINITE
             break
+        if erosion_on:
+            # over the distance just drifted, at the half-step speed
+            counters[C_ENTRAINED] += erode(nodes, n, dt, erodible, eroded, gx0, gy0, gdx, gdy, periodic_x,
+                                           periodic_y, erosion_rate)
         if pwp:
             for i in range(n):
                 h_old[i] = nodes[i, H] if nodes[i, PHASE] == SOLID else 0.0

@@ -123,17 +123,26 @@ class Terrain:
             z = self.elevation
             if self.nodata_mask is not None:
                 z = _fill_nodata(z, self.nodata_mask)
-            zx = _derivative(z, self.dx, axis=1, periodic=self.periodic[0]) + self.background_slope[0]
-            zy = _derivative(z, self.dy, axis=0, periodic=self.periodic[1]) + self.background_slope[1]
-            zxx = _derivative(zx, self.dx, axis=1, periodic=self.periodic[0])
-            zyy = _derivative(zy, self.dy, axis=0, periodic=self.periodic[1])
-            zxy = 0.5 * (
-                _derivative(zx, self.dy, axis=0, periodic=self.periodic[1])
-                + _derivative(zy, self.dx, axis=1, periodic=self.periodic[0])
-            )
             valid = np.ones_like(z) if self.nodata_mask is None else (~self.nodata_mask).astype(np.float64)
-            self._derived["grids"] = np.ascontiguousarray(np.stack([z, zx, zy, zxx, zxy, zyy, valid], axis=-1))
+            out = np.empty(z.shape + (7,))
+            self.fill_grids(z, valid, out)
+            self._derived["grids"] = out
         return self._derived["grids"]
+
+    def fill_grids(self, z: np.ndarray, valid: np.ndarray, out: np.ndarray) -> None:
+        """Write ``[z, zx, zy, zxx, zxy, zyy, valid]`` of the bed ``z`` (m, finite) into ``out`` (ny, nx, 7).
+        Used for the terrain itself and for a bed lowered by erosion (``z`` then the filled elevation minus the
+        eroded depth)."""
+        zx = _derivative(z, self.dx, axis=1, periodic=self.periodic[0]) + self.background_slope[0]
+        zy = _derivative(z, self.dy, axis=0, periodic=self.periodic[1]) + self.background_slope[1]
+        out[..., 0] = z
+        out[..., 1] = zx
+        out[..., 2] = zy
+        out[..., 3] = _derivative(zx, self.dx, axis=1, periodic=self.periodic[0])
+        out[..., 4] = 0.5 * (_derivative(zx, self.dy, axis=0, periodic=self.periodic[1])
+                             + _derivative(zy, self.dx, axis=1, periodic=self.periodic[0]))
+        out[..., 5] = _derivative(zy, self.dy, axis=0, periodic=self.periodic[1])
+        out[..., 6] = valid
 
     def kernel_args(self) -> tuple:
         """The plain values the kernels take: ``(grids, x0, y0, dx, dy, periodic_x, periodic_y)``."""

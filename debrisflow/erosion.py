@@ -1,0 +1,94 @@
+"""Entrainment of bed material by Hungr's law (MODEL.md §7, thesis §5.2).
+
+A moving node takes up bed material at the rate ``eR = Es h |v|`` (m/s of bed lowered) over its bed area
+``m / h``, i.e. its volume grows as ``dm/dt = Es |v| m`` — so along its path ``s``, ``m = m0 exp(Es s)`` while
+erodible depth remains (``Es = ln(Vf/V0) / l``, 1/m). The erodible depth is a raster (m, 0 outside the erosion
+areas); a node draws on the grid cell whose centre is nearest, and never takes more than the cell still holds.
+The entrained material joins at rest: the node's momentum is kept, ``v ← v m_old / m_new`` (the ``- v eR / h``
+term of MODEL.md §3). In the two-phase model every node (solid and fluid) grows by the same fraction, so the
+entrained material has the flow's porosity (the bed's porosity is taken equal to the flow's).
+
+The node loop runs serially: two nodes over one cell must not both take its last centimetre. The bed the flow
+sees is lowered by the eroded depth (``eroded`` raster, m, vertical); ``simulation`` refreshes the terrain's
+slope and curvature grids from it between compiled chunks (every few hundred steps), so the slopes lag the
+erosion by at most one chunk — a documented approximation that keeps the step loop free of grid-wide work.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._jit import kernel
+from .errors import InputError, check_finite_positive
+from .sph import ALIVE, SPEED, VOL, VX, VY, X, Y
+from .terrain import locate
+
+
+@dataclass(frozen=True, eq=False)
+class Erosion:
+    """Erodible bed (MODEL.md §7).
+
+    depth : erodible depth on the terrain grid (m, ≥ 0; NaN is read as 0), same shape and row order as
+        ``Terrain.elevation``.
+    rate : Hungr's entrainment rate ``Es`` (1/m, ≥ 0): a node's volume grows by the factor ``exp(Es s)`` over a
+        path ``s`` of erodible bed.
+    """
+
+    depth: np.ndarray
+    rate: float
+
+    def __post_init__(self):
+        d = np.asarray(self.depth, dtype=np.float64)
+        if d.ndim != 2:
+            raise InputError(f"erosion depth must be a 2-D grid, got shape {d.shape}")
+        d = np.where(np.isnan(d), 0.0, d)
+        if np.any(d < 0) or not np.all(np.isfinite(d)):
+            raise InputError("erosion depth must be finite and >= 0 (m)")
+        object.__setattr__(self, "depth", np.ascontiguousarray(d))
+        object.__setattr__(self, "rate", check_finite_positive("erosion rate (Es, 1/m)", self.rate, allow_zero=True))
+
+
+@kernel
+def erode(nodes, n, dt, depth, eroded, gx0, gy0, gdx, gdy, periodic_x, periodic_y, rate):
+    """Entrain over the drift of ``dt`` (s) at the half-step speed ``SPEED``: each live moving node grows by
+    ``m (exp(Es |v| dt) - 1)`` (capped by the erodible depth left in its cell), its velocity scaled by
+    ``m_old / m_new``; ``eroded`` (m) books the lowering per cell.
+    Returns the entrained volume (m³)."""
+    ny = depth.shape[0]
+    nx = depth.shape[1]
+    area = gdx * gdy
+    total = 0.0
+    for i in range(n):
+        s = nodes[i, SPEED]
+        if nodes[i, ALIVE] == 0.0 or s <= 0.0:
+            continue
+        ci, cj, fx, fy, inside = locate(nodes[i, X], nodes[i, Y], gx0, gy0, gdx, gdy, nx, ny, periodic_x,
+                                        periodic_y)
+        if not inside:
+            continue
+        if fx >= 0.5:
+            ci += 1
+        if fy >= 0.5:
+            cj += 1
+        if ci >= nx:
+            ci -= nx
+        if cj >= ny:
+            cj -= ny
+        left = depth[cj, ci] - eroded[cj, ci]
+        if left <= 0.0:
+            continue
+        m = nodes[i, VOL]
+        dv = m * math.expm1(rate * s * dt)  # exact growth over the distance s dt drifted
+        if dv > left * area:
+            dv = left * area
+        eroded[cj, ci] += dv / area
+        f = m / (m + dv)
+        nodes[i, VOL] = m + dv
+        nodes[i, VX] *= f
+        nodes[i, VY] *= f
+        nodes[i, SPEED] = s * f
+        total += dv
+    return total
