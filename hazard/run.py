@@ -29,7 +29,18 @@ def core_features() -> dict[str, bool]:
     """Which of the optional ``simulate`` features the installed core has."""
     params = inspect.signature(debrisflow.simulate).parameters
     return {"observer": "observer" in params, "model": "model" in params,
-            "erosion": "erosion" in params and hasattr(debrisflow, "Erosion")}
+            "erosion": "erosion" in params and _erosion_class() is not None}
+
+
+def _erosion_class():
+    """The core's ``Erosion`` (exported at the top level or only from ``debrisflow.erosion``), or None."""
+    if hasattr(debrisflow, "Erosion"):
+        return debrisflow.Erosion
+    try:
+        from debrisflow.erosion import Erosion
+    except ImportError:
+        return None
+    return Erosion
 
 
 class ProgressBar:
@@ -104,7 +115,7 @@ def _simulate(p: PreparedScene, progress: bool) -> HazardResult:
                                                       residual_saturation=scene.material.residual_saturation)
     if p.erodible_depth is not None and scene.erosion.rate > 0:
         if features["erosion"]:
-            kwargs["erosion"] = debrisflow.Erosion(depth=p.erodible_depth, rate=scene.erosion.rate)
+            kwargs["erosion"] = _erosion_class()(depth=p.erodible_depth, rate=scene.erosion.rate)
         else:
             notes.append("erosion not available in this core: entrained volume 0")
     if p.screen_labels is not None:

@@ -161,3 +161,20 @@ def test_in_memory_scene_with_snapshots(tmp_path):
         assert ds.rio.crs == result.maps.rio.crs
     assert not (tmp_path / "mem" / "quicklook.png").exists()
     assert result.summary["scene"] == "<scene>" and "checkpoints" not in result.summary
+
+
+def test_erosion_enters_the_mass_balance_and_the_map():
+    bed = hs.release_gdf()
+    bed["geometry"] = [hs.box(60.0, 200.0, 40.0, 110.0)]
+    scene = Scene.build(dtm=hs.plane_dtm(), release=hs.release_gdf(), release_thickness=2.0, friction_angle=18.0,
+                        turbulence=500.0, end_time=25.0, node_spacing=3.0, erosion=bed, erosion_depth=0.2,
+                        erosion_rate=0.01, output_quicklook=False)
+    result = run_scene(scene)
+    v = result.summary["volumes_m3"]
+    assert v["entrained"] > 0.2 * v["released"]
+    assert v["final"] + v["left_terrain"] == pytest.approx(v["released"] + v["entrained"], rel=1e-9)
+    depth = result.maps.erosion_depth
+    assert float(depth.max()) == pytest.approx(0.2)  # the erodible depth caps it
+    assert float(depth.sum()) * hs.CELL**2 == pytest.approx(v["entrained"], rel=1e-6)
+    assert float(depth.where(depth.x < hs.X0 + 55.0).max()) == 0.0  # nothing outside the erodible bed
+    assert not result.summary["notes"]
