@@ -9,12 +9,14 @@ The public API:
 - :func:`simulate` — run, returning a :class:`SimulationResult` with xarray maps and snapshots;
 - :class:`PorePressure` — the pore fluid: columns of excess pore pressure, drag law, skeleton stiffness;
 - :class:`TwoPhase` — the two-phase model's own parameters (n_min, Sr); ``simulate(model=...)`` picks the level
-  (``1P``, ``1P+pwp``, ``2P``, ``2P+pwp`` or ``auto``, MODEL.md §2).
+  (``1P``, ``1P+pwp``, ``2P``, ``2P+pwp`` or ``auto``, MODEL.md §2);
+- :class:`Erosion` — an erodible bed (Hungr's law, MODEL.md §7).
 
 See ``MODEL.md`` (shipped in the docs of the repository) for the equations each module implements.
 """
 
 from .config import Material, Numerics, Output, Stopping, TwoPhase
+from .erosion import Erosion
 from .errors import DebrisflowError, InputError, SolverError
 from .nodes import NodeSet
 from .porepressure import PorePressure
@@ -26,5 +28,5 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Terrain", "NodeSet", "Rheology", "Material", "Numerics", "Output", "Stopping", "simulate",
-    "SimulationResult", "fit_volumes", "PorePressure", "TwoPhase", "DebrisflowError", "InputError", "SolverError", "__version__",
+    "SimulationResult", "fit_volumes", "PorePressure", "TwoPhase", "Erosion", "DebrisflowError", "InputError", "SolverError", "__version__",
 ]

@@ -72,7 +72,19 @@ class TwoPhase:
         leaves the upper layer unsaturated (thesis eqs. 4.1–4.6). Default 0 (no bound).
     residual_saturation : ``Sr`` (-), 0 ≤ Sr < 1, of the unsaturated upper layer. Default 0 (dry).
     porosity_gradient : include the porosity-gradient terms ``(Fα/hα) ∇n`` of the full momentum equations
-        (thesis eq. 2.41). Default True.
+        (thesis eq. 2.41). Default False, and why: MODEL.md's equations assume small porosity gradients, but where
+        the fluid runs ahead of the solid ``n`` jumps from ``n0`` to 1 within one smoothing length, and there the
+        term ``(½ g h²/hw) ∇n`` drives the fluid nodes without bound — on the seed's chapter-4 dam break
+        (VT = 1 m/s) it sent the flow 380 m in 10 s at 47 m/s, past the 2 sqrt(g h) ≈ 20 m/s that bounds a dam
+        break, against 72 m without it. Available for smooth-porosity studies.
+    porosity_rate : include the porosity term ``-(Kv/α)(1/(1-n)) dn/dt`` of MODEL.md §5 in the columns.
+        Default False, and why: in the two-phase model ``n`` changes because fluid moves relative to the solid,
+        and that flux is already the consolidation term; read as "extra dilatancy" it makes pore pressure fall
+        where fluid gathers, which lowers ``Πw`` there and draws in more fluid — a positive feedback, stiff through
+        ``Kv`` (≈ 1 MPa per unit porosity). On the chapter-4 dam break with VT = 1e-5 m/s over a 10 m screen the
+        depth-mean excess ran away from +12 kPa to -362 kPa within 2 s and every node left the flume; without the
+        term the run is stable and reproduces the seed's findings (``debrisflow verify``, case
+        ``seed_chapter4``).
     """
 
     min_porosity: float = 0.0
