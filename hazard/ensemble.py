@@ -652,8 +652,9 @@ def rank(ds: xr.Dataset, objective: str = "volume_passed") -> xr.Dataset:
     Returns a Dataset with dim ``placement`` (sorted: baseline first, then by number of screens, best first),
     the mean of every metric, ``members_ok``/``members_failed``, ``margin`` (baseline minus placement, in the
     objective's units: positive is better than the baseline), ``relative_margin`` (margin over the baseline)
-    and ``rank`` (1 = best among placements with the same number of screens; 0 for the baseline). Placements
-    with no ok member get NaN metrics and rank -1.
+    and ``rank`` (1 = best among placements with the same number of screens; 0 for the baseline; ties on the
+    objective go to the shorter runout, then the smaller pressure area). Placements with no ok member get NaN
+    metrics and rank -1.
     """
     combos = list(dict.fromkeys(ds["screens"].values.tolist()))
     ok = ds["status"].values == "ok"
@@ -674,8 +675,11 @@ def rank(ds: xr.Dataset, objective: str = "volume_passed") -> xr.Dataset:
         r["margin"] = b - r[objective]
         r["relative_margin"] = r["margin"] / b if b and np.isfinite(b) and b != 0 else math.nan
     def order(r):
+        # Ties on the objective (e.g. several pairs that let nothing pass) go to the shorter runout, then the
+        # smaller area above the pressure threshold.
         v = r[objective]
-        return (r["n_screens"], 0 if np.isfinite(v) else 1, v if np.isfinite(v) else 0.0, r["placement"])
+        tie = tuple(r[m] if np.isfinite(r[m]) else math.inf for m in ("runout", "pressure_area"))
+        return (r["n_screens"], 0 if np.isfinite(v) else 1, v if np.isfinite(v) else 0.0) + tie + (r["placement"],)
     rows.sort(key=order)
     for n in {r["n_screens"] for r in rows}:
         k = 1
@@ -739,7 +743,7 @@ def format_table(ranking: xr.Dataset, objective: str | None = None) -> str:
             margin = "-"
         elif np.isfinite(r["margin"]):
             rel = f" ({100 * r['relative_margin']:+.1f} %)" if np.isfinite(r["relative_margin"]) else ""
-            margin = f"{r['margin']:+.4g} {units}{rel}"
+            margin = f"{_signed(r['margin'])} {units}{rel}"
         else:
             margin = "n/a"
         failed = f"  [{int(r['members_failed'])} failed]" if r["members_failed"] else ""
@@ -752,9 +756,13 @@ def format_table(ranking: xr.Dataset, objective: str | None = None) -> str:
         if b is not None:
             i = list(ranking["placement"].values).index(b)
             m, rel = ranking["margin"].values[i], ranking["relative_margin"].values[i]
-            tail = f"{m:+.4g} {units}" + (f" ({100 * rel:+.1f} %)" if np.isfinite(rel) else "")
+            tail = f"{_signed(m)} {units}" + (f" ({100 * rel:+.1f} %)" if np.isfinite(rel) else "")
             lines.append(f"best {label.get(n, f'{n} screens')}: {b}, {objective} {tail} against the baseline")
     return "\n".join(lines)
+
+
+def _signed(v: float) -> str:
+    return f"{v:+,.0f}" if abs(v) >= 1000 else f"{v:+.4g}"
 
 
 def _f(v, fmt: str) -> str:

@@ -244,3 +244,11 @@ def test_bench__prints_rows_for_each_configuration():
     assert [r["workers"] for r in rows] == [1, 2, 2] and len(lines) == 3
     assert all(r["failed"] == 0 and r["wall_s"] > 0 for r in rows)  # timings printed, never asserted
     assert "speed-up" in lines[1] and "overhead" in lines[2]
+
+
+def test_rank__ties_go_to_the_shorter_runout():
+    recs = [{"key": f"{c}#m000", "combination": c, "member": 0, "parameters": {}, "status": "ok",
+             "volume_passed": v, "runout": r}
+            for c, v, r in [("none", 100.0, 900.0), ("a+b", 0.0, 700.0), ("a+c", 0.0, 650.0), ("b+c", 5.0, 600.0)]]
+    r = ensemble.rank(ensemble.scenario_dataset(recs))
+    assert list(r["placement"].values) == ["none", "a+c", "a+b", "b+c"]
