@@ -828,6 +828,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--screen-conductivity", type=float, default=None,
                    help="hydraulic conductivity of generated screens (m/s; default: that of the scene's screens)")
     p.add_argument("--max-screens", type=int, default=1, help="combinations up to this size (default 1)")
+    p.add_argument("--placements", default=None, metavar="A,B+C,...",
+                   help="run only these placements (comma-separated; '+' joins screens, 'none' the baseline) "
+                   "instead of every combination up to --max-screens")
     p.add_argument("--members", type=int, default=1, help="samples of the uncertain parameters per placement")
     p.add_argument("--param", action="append", default=[], metavar="NAME=KIND:A:B",
                    help="uncertain parameter, e.g. friction_angle=normal:30:2 or pore_pressure_ratio=uniform:0.6:1 "
@@ -951,6 +954,7 @@ def main(args) -> int:
         res = run_ensemble(scene, cands, max_screens=args.max_screens, members=args.members, parameters=params,
                            seed=args.seed, objective=args.objective, checkpoint=args.checkpoint,
                            pressure_threshold=args.pressure_threshold, out_dir=args.out,
+                           combinations=args.placements.split(",") if args.placements else None,
                            scheduler=args.scheduler, n_workers=args.workers, processes=not args.threads,
                            resume=not args.no_resume)
     except HazardInputError as exc:

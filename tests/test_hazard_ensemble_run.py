@@ -73,8 +73,9 @@ def test_cli_ranks_generated_stations_and_reports_bad_input(scene_file, tmp_path
     parser = argparse.ArgumentParser(prog="debrisflow")
     ensemble.add_parser(parser.add_subparsers(dest="command"))
     out = tmp_path / "ens"
-    args = parser.parse_args(["ensemble", str(scene_file), "--stations", "150,190", "--screen-width", "100",
-                              "--checkpoint", "lower", "--threads", "--workers", "2", "--out", str(out)])
+    args_list = ["ensemble", str(scene_file), "--stations", "150,190", "--screen-width", "100",
+                 "--checkpoint", "lower", "--threads", "--workers", "2", "--out", str(out)]
+    args = parser.parse_args(args_list)
     assert ensemble.main(args) == 0
     text = capsys.readouterr().out
     assert "best single screen" in text and "s150" in text and "3 scenarios" in text
@@ -82,6 +83,9 @@ def test_cli_ranks_generated_stations_and_reports_bad_input(scene_file, tmp_path
     # Run again: everything is in the store already.
     assert ensemble.main(args) == 0
     assert "3 already done" in capsys.readouterr().out
+    picked = parser.parse_args([*args_list, "--placements", "none,s190"])
+    assert ensemble.main(picked) == 0
+    assert "2 scenarios (0 run, 2 already done)" in capsys.readouterr().out
     bad = parser.parse_args(["ensemble", str(scene_file), "--stations", "9999", "--out", str(tmp_path / "b")])
     assert ensemble.main(bad) == 2
     assert "outside the path line" in capsys.readouterr().err
