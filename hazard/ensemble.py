@@ -28,6 +28,7 @@ Metrics per scenario (all lower is better, so every objective is minimised):
 ``max_impact_pressure``   kPa    the map's maximum
 ``released_volume``       m³     volume released
 ``wall_time``             s      the scenario's run time on its worker
+``cpu_time``              s      CPU time of the worker thread that ran it
 ========================  =====  ===============================================================
 
 The scene is duck-typed on :class:`hazard.Scene`: ``scene.replace(screens=..., **parameters)`` gives the scenario's
@@ -73,6 +74,7 @@ METRICS = {
     "max_impact_pressure": ("kPa", "maximum of the max_impact_pressure map"),
     "released_volume": ("m3", "volume released"),
     "wall_time": ("s", "run time of the scenario on its worker"),
+    "cpu_time": ("s", "CPU time of the worker thread that ran the scenario (with one kernel thread: all of it)"),
 }
 OBJECTIVES = ("volume_passed", "passed_ratio", "checkpoint_peak_speed", "runout", "pressure_area")
 INDEX_VERSION = 1
@@ -288,6 +290,7 @@ def run_scenario(base, task: dict, runner: Callable | None = None, store: str | 
         # Per calling thread: scenarios side by side share the cores instead of each spreading over all.
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     t0 = time.perf_counter()
+    c0 = time.thread_time()
     record = {"key": task["key"], "combination": task["combination"], "member": task["member"],
               "parameters": dict(task["parameters"]), "scenario_hash": task["scenario_hash"],
               "scene_hash": "", "status": "ok", "error": "", "file": ""}
@@ -316,6 +319,7 @@ def run_scenario(base, task: dict, runner: Callable | None = None, store: str | 
         record["error"] = f"{type(exc).__name__}: {exc}"
         record["traceback"] = traceback.format_exc(limit=6)
     record["wall_time"] = time.perf_counter() - t0
+    record["cpu_time"] = time.thread_time() - c0
     return record
 
 

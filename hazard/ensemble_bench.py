@@ -3,7 +3,9 @@
 :func:`run_bench` runs ``n`` equally costly scenarios (members of the base scene under a friction angle that
 varies by a hundredth of a degree) through :func:`hazard.ensemble.run_ensemble` on LocalClusters of 1 and 2
 workers, as processes and as threads (the kernels release the GIL), after a warm-up run on the same cluster (so
-numba's cache load and the first compile are not counted). The overhead per scenario is measured twice: with a
+numba's cache load and the first compile are not counted). The CPU share of each row (CPU time of the scenarios
+over wall time × workers) tells how much of the cores the workers got: on a machine busy with other work the
+speed-up falls short of the worker count by that share. The overhead per scenario is measured twice: with a
 null runner (the engine's own cost: scheduling, the store, the index, the NetCDF of a tiny map) and on the real
 runs as ``(wall × workers − Σ scenario time) / n``.
 
@@ -51,7 +53,7 @@ def _timed_run(scene, n, client, runner, workers, out, numba_threads):
                                 out_dir=os.path.join(out, "run"), resume=False, progress=False, keep_maps=0,
                                 numba_threads=numba_threads)
     wall = time.perf_counter() - t0
-    return wall, float(res.scenarios["wall_time"].sum()), res.failed
+    return wall, float(res.scenarios["wall_time"].sum()), float(res.scenarios["cpu_time"].sum()), res.failed
 
 
 #: (workers, processes, kernel threads per scenario): the ensemble's scaling with one kernel thread per scenario,
@@ -70,9 +72,12 @@ def run_bench(scene, *, n: int = 8, runner=None, configs=CONFIGS, null_scenarios
             name = (f"{w} worker{'s' if w > 1 else ''} ({'processes' if proc else 'threads'}), "
                     f"{nt} kernel thread{'s' if nt > 1 else ''}")
             with ensemble.connect(n_workers=w, processes=proc) as c:
-                wall, busy, failed = _timed_run(scene, n, c, runner, w, os.path.join(tmp, f"c{k}"), nt)
+                wall, busy, cpu, failed = _timed_run(scene, n, c, runner, w, os.path.join(tmp, f"c{k}"), nt)
+            # The share of the worker slots' time that was CPU: 1 on an idle machine; below it when other
+            # processes take the cores (or, with several kernel threads, not counted: the other threads' CPU).
             row = {"config": name, "workers": w, "wall_s": wall, "per_scenario_s": wall / n,
-                   "overhead_s": max(wall * w - busy, 0.0) / n, "failed": failed}
+                   "overhead_s": max(wall * w - busy, 0.0) / n, "failed": failed,
+                   "cpu_share": cpu / (wall * w) if nt == 1 else float("nan")}
             row["speedup"] = rows[0]["wall_s"] / wall if rows else 1.0
             rows.append(row)
             if progress:
@@ -89,7 +94,7 @@ def run_bench(scene, *, n: int = 8, runner=None, configs=CONFIGS, null_scenarios
         kind = "processes" if null_processes else "threads"
         row = {"config": f"null runner, {null_scenarios} scenarios, 2 workers ({kind})", "workers": 2,
                "wall_s": wall, "per_scenario_s": wall / null_scenarios, "overhead_s": wall / null_scenarios,
-               "speedup": float("nan"), "failed": 0}
+               "speedup": float("nan"), "failed": 0, "cpu_share": float("nan")}
         rows.append(row)
         if progress:
             progress(_row_text(row))
@@ -98,8 +103,9 @@ def run_bench(scene, *, n: int = 8, runner=None, configs=CONFIGS, null_scenarios
 
 def _row_text(r: dict) -> str:
     sp = f"{r['speedup']:.2f}x" if np.isfinite(r["speedup"]) else "-"
+    share = f"{r['cpu_share']:.2f}" if np.isfinite(r["cpu_share"]) else "-"
     return (f"{r['config']:<50} {r['wall_s']:8.2f} s  {r['per_scenario_s']:7.3f} s/scenario  speed-up {sp:>6}  "
-            f"overhead {r['overhead_s']:.3f} s/scenario")
+            f"overhead {r['overhead_s']:.3f} s/scenario  CPU share {share:>4}")
 
 
 def main(argv=None) -> int:

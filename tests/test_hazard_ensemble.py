@@ -112,7 +112,7 @@ def test_run_ensemble__resume_skips_done_scenarios(client, tmp_path):
                                   client=client, progress=False)
     assert sorted(log.read_text().split("\n")[:-1]) == ["a+b 30.0", "c 30.0"]
     assert again.ran == 2 and again.skipped == 5
-    xr.testing.assert_identical(first.scenarios.drop_vars("wall_time"), again.scenarios.drop_vars("wall_time"))
+    xr.testing.assert_identical(first.scenarios.drop_vars(["wall_time", "cpu_time"]), again.scenarios.drop_vars(["wall_time", "cpu_time"]))
     # A changed base scene changes every scenario hash: nothing is reused.
     log.write_text("")
     ensemble.run_ensemble(FakeScene(friction_angle=31.0), _candidates(), max_screens=2, out_dir=out,
@@ -127,8 +127,8 @@ def test_run_ensemble__deterministic_whatever_the_worker_or_order(client, tmp_pa
     # Another order (candidates reversed) and another cluster (one worker).
     b = ensemble.run_ensemble(FakeScene(), _candidates().iloc[::-1], out_dir=tmp_path / "b", n_workers=1,
                               processes=False, **kw)
-    sa = a.scenarios.drop_vars("wall_time").sortby("scenario")
-    sb = b.scenarios.drop_vars("wall_time").sortby("scenario")
+    sa = a.scenarios.drop_vars(["wall_time", "cpu_time"]).sortby("scenario")
+    sb = b.scenarios.drop_vars(["wall_time", "cpu_time"]).sortby("scenario")
     xr.testing.assert_identical(sa, sb)
     for key in sa["scenario"].values:
         xr.testing.assert_identical(a.load_maps(str(key)), b.load_maps(str(key)))
