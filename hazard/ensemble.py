@@ -953,8 +953,9 @@ def main(args) -> int:
                                width=args.screen_width, conductivity=args.screen_conductivity,
                                offset=args.offset)
         params = dict(parse_distribution(t) for t in args.param)
-        print(f"ensemble: {len(cands)} candidate screens ({', '.join(cands['name'])}), up to {args.max_screens} "
-              f"at once, {args.members} member(s); store {args.out}", flush=True)
+        which = (f"placements {args.placements}" if args.placements else f"up to {args.max_screens} at once")
+        print(f"ensemble: {len(cands)} candidate screens ({', '.join(cands['name'])}), {which}, "
+              f"{args.members} member(s); store {args.out}", flush=True)
         res = run_ensemble(scene, cands, max_screens=args.max_screens, members=args.members, parameters=params,
                            seed=args.seed, objective=args.objective, checkpoint=args.checkpoint,
                            pressure_threshold=args.pressure_threshold, out_dir=args.out,
