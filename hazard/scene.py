@@ -293,18 +293,28 @@ class Scene:
     def build(cls, **keys) -> Scene:
         """A scene from flat keywords, as :meth:`replace` takes them: ``Scene.build(dtm=da, release=gdf,
         release_thickness=2.0, friction_angle=25.0)``."""
-        dtm = keys.pop("dtm", None)
-        release = keys.pop("release", None)
-        base = cls.__new__(cls)
-        for name, section in SECTIONS.items():
-            object.__setattr__(base, name, None if name in OPTIONAL_SECTIONS else section())
-        object.__setattr__(base, "dtm", DtmSection(path=dtm) if not isinstance(dtm, DtmSection) else dtm)
-        object.__setattr__(base, "release", ReleaseSection())
-        object.__setattr__(base, "title", "")
-        object.__setattr__(base, "source", keys.pop("source", "<scene>"))
-        if release is not None:
-            keys["release"] = release
-        return base._replaced(**keys)
+        sections: dict = {"dtm": {}, "release": {}}
+        top = {k: keys.pop(k) for k in ("title", "source") if k in keys}
+        source = top.get("source", "<scene>")
+        for key, value in keys.items():
+            if key in SECTIONS:
+                if isinstance(value, SECTIONS[key]) or value is None:
+                    sections[key] = value
+                elif isinstance(value, dict):
+                    sections.setdefault(key, {}).update(value)
+                else:
+                    sections.setdefault(key, {})["path"] = value
+                continue
+            section, name = _owner(key)
+            if section is None:
+                raise HazardInputError(source, key, "no such scene key",
+                                       "use a section name, <section>_<key> or a key listed in README.md")
+            current = sections.get(section)
+            if not isinstance(current, dict):
+                current = {} if current is None else {f.name: getattr(current, f.name) for f in fields(current)}
+                sections[section] = current
+            current[name] = value
+        return cls(**sections, **top)
 
     # ------------------------------------------------------------------ changes
     def replace(self, **changes) -> Scene:
