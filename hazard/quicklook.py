@@ -73,7 +73,7 @@ def quicklook(result, path) -> None:
     ax.set_xlim(view[0], view[1])
     ax.set_ylim(view[2], view[3])
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
 
 
