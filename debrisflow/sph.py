@@ -215,14 +215,16 @@ def pressure_acceleration(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy,
 
 @parallel_kernel
 def sum_other_phase(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, growth, periodic_x,
-                    periodic_y, period_x, period_y, dim, mode, normalise, density, out):
+                    periodic_y, period_x, period_y, dim, mode, normalise, density, out, own_out):
     """What a node of one phase sees of the other phase's node set (MODEL.md §8: heights interpolated across
     the sets). Shepard weights ``W_IJ / ν_J`` over the other set, ``ν`` its number density (``density``):
 
     - ``mode`` 0: ``out[I] = (h_other, Δp̄, Δpb, q)``: the other phase's vertical height (m; normalised as
       :func:`sum_heights` mode 2, or the plain sum ``Σ mJ WIJ`` without ``normalise``) and, seen from a fluid
       node, the solid columns' depth-mean and basal excess pressures (Pa) and basal Darcy flux (m/s) — zeros where
-      no node of the other set is in reach;
+      no node of the other set is in reach; and, in the same pass, ``own_out[I]`` the node's own-phase height
+      exactly as :func:`sum_heights` gives it (mode 2 with ``normalise``, else mode 0) — one neighbour pass for
+      both sets;
     - ``mode`` 1: ``OVX, OVY`` of the node := the relative velocity ``w = ṽs - ṽw`` at the node, both phases'
       plan velocities interpolated there with the same weights (``Σ mJ vJ WIJ / Σ mJ WIJ`` over each set;
       ``density`` unused); 0 where either set is out of reach. Interpolating *both* keeps the kernel's smoothing
@@ -261,8 +263,6 @@ def sum_other_phase(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, w
                 for k in range(start[cc], start[cc + 1]):
                     j = order[k]
                     same = nodes[j, PHASE] == phase
-                    if same and mode == 0:
-                        continue
                     rx = wrap(xi - nodes[j, X], period_x, periodic_x)
                     ry = wrap(yi - nodes[j, Y], period_y, periodic_y)
                     ell = 0.5 * (li + nodes[j, ELL])
@@ -270,7 +270,10 @@ def sum_other_phase(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, w
                     if r2 >= 4.0 * ell * ell:
                         continue
                     w = w_cubic(math.sqrt(r2), ell, dim)
-                    if same:
+                    if same and mode == 0:
+                        own_den += w / density[j]
+                        g1 += nodes[j, VOL] * w
+                    elif same:
                         wn = nodes[j, VOL] * w
                         own_den += wn
                         g1 += nodes[j, VX] * wn
@@ -288,6 +291,7 @@ def sum_other_phase(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, w
                         f1 += nodes[j, VX] * wn
                         f2 += nodes[j, VY] * wn
         if mode == 0:
+            own_out[i] = g1 / own_den if (normalise and own_den > 0.0) else g1
             if den > 0.0:
                 out[i, 0] = num / den if normalise else num
                 out[i, 1] = f1 / den

@@ -246,15 +246,17 @@ def evaluate(nodes, n, periodic_x, periodic_y, px0, py0, period_x, period_y, g, 
     if normalise or two_phase:
         sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
                     periodic_x, periodic_y, period_x, period_y, dim, 1, hv_new, nu)
-    if normalise:
+    if two_phase:
+        # own-phase heights and the other set's fields in one pass
+        sum_other_phase(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
+                        periodic_x, periodic_y, period_x, period_y, dim, 0, normalise, nu, other, hv_new)
+    elif normalise:
         sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
                     periodic_x, periodic_y, period_x, period_y, dim, 2, nu, hv_new)
     else:
         sum_heights(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
                     periodic_x, periodic_y, period_x, period_y, dim, 0, nu, hv_new)
     if two_phase:
-        sum_other_phase(nodes, n, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, ELL_GROWTH,
-                        periodic_x, periodic_y, period_x, period_y, dim, 0, normalise, nu, other)
         phase_state(nodes, n, hv_new, other, g, cfl, kappa, ell_min, ell_max, dim, ELL_GROWTH, HV_FLOOR, tp,
                     dt_node)
     else:
@@ -314,7 +316,7 @@ def kick_two_phase(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stres
     The cell list is the last evaluation's: positions have not moved since."""
     trial_all(nodes, n, dt, g, bend)
     sum_other_phase(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, ELL_GROWTH,
-                    periodic_x, periodic_y, period_x, period_y, dim, 1, True, nu, bend)
+                    periodic_x, periodic_y, period_x, period_y, dim, 1, True, nu, bend, nu)
     drag_and_basal(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, tp, bend)
 
 
