@@ -85,11 +85,11 @@ def main(argv=None) -> int:
 
 
 def _run(scene_file: Path, out, *, progress: bool, label: str = "run") -> int:
+    import logging
+
     from .outputs import format_table
     from .run import run_scene
     from .scene import Scene
-
-    import logging
 
     # the "reprojecting ... to the DTM's CRS" lines and other notes of the GIS layer
     handler = logging.StreamHandler(sys.stdout)

@@ -15,7 +15,8 @@ from hazard import cli
 
 
 def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "hazard.cli", *args], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "hazard.cli", *args], capture_output=True, text=True, cwd=cwd,
+                          check=False)
 
 
 def test_run_writes_outputs_and_prints_the_table(tmp_path):

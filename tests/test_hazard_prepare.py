@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import hazard_scenes as hs
 import numpy as np
 import pytest
 
-import hazard_scenes as hs
 from hazard import Scene
 from hazard.prepare import prepare
 
