@@ -155,7 +155,7 @@ class CrossingRecorder:
                 self._seen[k] = np.union1d(self._seen[k], new)
                 self.screen_crossed[k] += float(v[near][hit].sum())
 
-    def checkpoint_dataset(self, released_volume: float):
+    def checkpoint_dataset(self, released_volume: float, crs: str | None = None):
         """``xarray.Dataset`` dims ``(checkpoint, time)``: ``discharge`` (m³/s), ``passed_volume`` (m³); per
         checkpoint ``volume_passed`` (m³), ``ratio_to_released`` (-) and ``peak_speed`` (m/s)."""
         import xarray as xr
@@ -180,9 +180,15 @@ class CrossingRecorder:
                     "units": "m s-1", "long_name": "largest speed of a node crossing the line"}),
             },
             coords={"checkpoint": ("checkpoint", names, {"long_name": "checkpoint line"}),
-                    "time": ("time", times, {"units": "s", "long_name": "simulated time"})},
-            attrs={"Conventions": "CF-1.8"},
+                    "time": ("time", times, {"units": "s", "long_name": "simulated time"}),
+                    "geometry_wkt": ("checkpoint", [_wkt(cp.vertices) for cp in self.checkpoints],
+                                     {"long_name": "the checkpoint line (WKT, in crs)"})},
+            attrs={"Conventions": "CF-1.8", "crs": crs or ""},
         )
+
+
+def _wkt(vertices: np.ndarray) -> str:
+    return "LINESTRING (" + ", ".join(f"{x:.3f} {y:.3f}" for x, y in vertices) + ")"
 
 
 __all__ = ["Checkpoint", "CrossingRecorder", "crossings", "orient_checkpoint"]

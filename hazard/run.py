@@ -147,7 +147,7 @@ def _simulate(p: PreparedScene, progress: bool) -> HazardResult:
         if isinstance(choice, dict):
             reason = str(choice.get("reason", reason))
     maps = _maps(p, sim)
-    checkpoints = recorder.checkpoint_dataset(sim.volume["released"]) if p.checkpoints else None
+    checkpoints = recorder.checkpoint_dataset(sim.volume["released"], p.grid.info["crs"]) if p.checkpoints else None
     snapshots = _snapshot_rasters(p, sim, snapshot_times) if snapshot_times else None
     summary = _summary(p, sim, maps, checkpoints, recorder, level, reason, notes)
     return HazardResult(maps=maps, summary=summary, checkpoints=checkpoints, snapshots=snapshots, prepared=p,

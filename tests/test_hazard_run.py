@@ -83,6 +83,10 @@ def test_checkpoint_volume_matches_the_nodes_below_it(run):
     _, _, result = run
     cp = result.checkpoints
     assert list(cp.checkpoint.values) == ["upper", "lower"]
+    import shapely
+
+    line = shapely.from_wkt(str(cp.geometry_wkt.values[0]))
+    assert line.equals_exact(hs.checkpoint_gdf().geometry.values[0], 1e-3) and cp.attrs["crs"] == hs.CRS
     final = result.simulation.final
     below = float(final[final[:, X] > hs.X0 + 120.0, VOL].sum())
     passed = float(cp.volume_passed.sel(checkpoint="upper"))
