@@ -81,3 +81,18 @@ def test_esri_ascii_dtm_with_prj(tmp_path):
     assert p.grid.crs == dtm.rio.crs
     np.testing.assert_allclose(p.grid.dtm.values, dtm.values, rtol=1e-6)
     assert p.grid.transform == dtm.rio.transform()
+
+
+def test_dtm_with_ascending_y_gives_the_same_labels_and_maps():
+    down = hs.plane_dtm()
+    up = down.isel(y=slice(None, None, -1)).rio.write_transform()
+    kwargs = {"release": hs.release_gdf(), "release_thickness": 2.0, "porosity": 0.4,
+              "hydraulic_conductivity": 1e-5, "oedometer_modulus": 1e6, "screens": hs.screen_gdf(),
+              "node_spacing": 2.5}
+    a = prepare(Scene.build(dtm=down, **kwargs))
+    b = prepare(Scene.build(dtm=up, **kwargs))
+    np.testing.assert_array_equal(a.screen_labels, b.screen_labels)  # terrain order either way
+    assert a.release.nodes.total_volume == pytest.approx(b.release.nodes.total_volume, rel=1e-12)
+    da = b.grid.dataarray(b.screen_labels.astype(float), "labels", {"units": "1"})
+    np.testing.assert_array_equal(da.y.values, up.y.values)
+    assert float(da.sel(x=hs.X0 + 167.5, y=hs.Y0 + 77.5, method="nearest")) == 1.0
