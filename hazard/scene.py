@@ -562,7 +562,7 @@ def _check_consistency(scene: Scene) -> None:
     if r.pore_pressure_ratio_attribute is not None and scene.pore_pressure is None:
         raise HazardInputError(src, "[release] pore_pressure_ratio_attribute", "Ru needs the pore-pressure columns",
                                "add a [pore_pressure] section, or remove the key")
-    if m_porosity_bound(scene):
+    if min_porosity_not_below_porosity(scene):
         raise HazardInputError(src, "[material] min_porosity", f"{scene.material.min_porosity} is not below the "
                                f"porosity {scene.material.porosity}", "give n_min < porosity (e.g. 0.9 × porosity)")
     if r.pore_pressure_ratio > 0 and scene.pore_pressure is None:
@@ -605,7 +605,7 @@ def _check_consistency(scene: Scene) -> None:
                                    "write depth = <m> or depth_attribute = \"<field>\"")
 
 
-def m_porosity_bound(scene: Scene) -> bool:
+def min_porosity_not_below_porosity(scene: Scene) -> bool:
     """True when n_min is given and not below the porosity."""
     m = scene.material
     return m.min_porosity > 0 and (m.porosity is None or m.min_porosity >= m.porosity)
