@@ -5,6 +5,7 @@
 - ``hazard.nc`` — the maps of MODEL.md §9 on the DTM grid (CF-1.8, CRS and transform through rioxarray);
 - ``<map>.tif`` — one GeoTIFF per map, with the DTM's CRS and transform (float32, NaN as nodata);
 - ``checkpoints.nc`` — discharge and passed volume per checkpoint line over time (when there are checkpoints);
+- ``measures.gpkg`` — the checkpoint lines and screens with their results, as vector layers (when there are any);
 - ``summary.json`` — volumes, runout, peaks, model level, checkpoints, screens, timing, versions, scene hash;
 - ``quicklook.png`` — hillshade, maximum flow height, release, screens, checkpoints;
 - ``snapshots.nc`` — flow height and speed rasters at the scene's snapshot times (when asked for).
@@ -74,6 +75,9 @@ class HazardResult:
             if self.checkpoints is not None:
                 self.checkpoints.to_netcdf(tmp / "checkpoints.nc")
                 files.append("checkpoints.nc")
+            if self.prepared is not None and (self.prepared.checkpoints or self.prepared.screen_polygons):
+                _write_measures(self, tmp / "measures.gpkg")
+                files.append("measures.gpkg")
             if self.snapshots is not None:
                 self.snapshots.to_netcdf(tmp / "snapshots.nc", encoding=_compressed(self.snapshots, "float32"))
                 files.append("snapshots.nc")
@@ -91,6 +95,34 @@ class HazardResult:
             raise
         self.summary["files"] = files
         return out
+
+
+def _write_measures(result: HazardResult, path: Path) -> None:
+    """Checkpoint lines and screens with their results as vector layers (for QGIS): layer ``checkpoints``
+    (volume passed m³, ratio to released, peak speed m/s), layer ``screens`` (crossed and drained volume m³)."""
+    import geopandas as gpd
+    import shapely
+
+    p = result.prepared
+    crs = p.grid.crs
+    if p.checkpoints:
+        rows = {c["name"]: c for c in result.summary.get("checkpoints", [])}
+        gpd.GeoDataFrame(
+            {"name": [cp.name for cp in p.checkpoints],
+             "volume_passed_m3": [rows[cp.name]["volume_passed_m3"] for cp in p.checkpoints],
+             "ratio_to_released": [rows[cp.name]["ratio_to_released"] for cp in p.checkpoints],
+             "peak_speed_m_s": [rows[cp.name]["peak_speed_m_s"] for cp in p.checkpoints]},
+            geometry=[shapely.LineString(cp.vertices) for cp in p.checkpoints], crs=crs,
+        ).to_file(path, layer="checkpoints")
+    if p.screen_polygons:
+        screens = result.summary.get("screens", [])
+        gpd.GeoDataFrame(
+            {"name": [s["name"] for s in screens],
+             "crossed_volume_m3": [s["crossed_volume_m3"] for s in screens],
+             "drained_volume_m3": [np.nan if s["drained_volume_m3"] is None else s["drained_volume_m3"]
+                                   for s in screens]},
+            geometry=list(p.screen_polygons), crs=crs,
+        ).to_file(path, layer="screens")
 
 
 def _compressed(ds, dtype: str | None = None) -> dict:

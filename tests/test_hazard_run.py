@@ -76,6 +76,11 @@ def test_files_round_trip_through_rasterio_and_netcdf(run):
     assert "numpy" in summary["versions"]
     assert summary["scene_content"]["material"]["friction_angle"] == 18.0
     assert (out / "quicklook.png").stat().st_size > 10_000
+    import geopandas as gpd
+
+    measures = gpd.read_file(out / "measures.gpkg", layer="checkpoints")
+    assert list(measures.name) == ["upper", "lower"] and measures.crs == crs
+    assert measures.volume_passed_m3[0] == pytest.approx(result.summary["checkpoints"][0]["volume_passed_m3"])
     assert not list(folder.glob(".out.tmp-*"))
 
 
