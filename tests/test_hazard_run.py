@@ -76,6 +76,11 @@ def test_files_round_trip_through_rasterio_and_netcdf(run):
     assert "numpy" in summary["versions"]
     assert summary["scene_content"]["material"]["friction_angle"] == 18.0
     assert (out / "quicklook.png").stat().st_size > 10_000
+    import geopandas as gpd
+
+    measures = gpd.read_file(out / "measures.gpkg", layer="checkpoints")
+    assert list(measures.name) == ["upper", "lower"] and measures.crs == crs
+    assert measures.volume_passed_m3[0] == pytest.approx(result.summary["checkpoints"][0]["volume_passed_m3"])
     assert not list(folder.glob(".out.tmp-*"))
 
 
@@ -83,6 +88,10 @@ def test_checkpoint_volume_matches_the_nodes_below_it(run):
     _, _, result = run
     cp = result.checkpoints
     assert list(cp.checkpoint.values) == ["upper", "lower"]
+    import shapely
+
+    line = shapely.from_wkt(str(cp.geometry_wkt.values[0]))
+    assert line.equals_exact(hs.checkpoint_gdf().geometry.values[0], 1e-3) and cp.attrs["crs"] == hs.CRS
     final = result.simulation.final
     below = float(final[final[:, X] > hs.X0 + 120.0, VOL].sum())
     passed = float(cp.volume_passed.sel(checkpoint="upper"))
