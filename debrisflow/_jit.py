@@ -8,7 +8,15 @@ the kernels guard their divisions, and the Python layer checks the state for non
 
 from __future__ import annotations
 
-import numba
+import os
+
+# numba's OpenMP threads otherwise spin between parallel regions; a step has a dozen short regions, and on a
+# machine whose cores are shared (Dask workers running scenarios side by side, CI) the spinning threads starve
+# the ones with work: measured 18 s instead of 0.4 s for a small scene at load 6. Set before numba starts its
+# thread pool; a user's own setting wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numba  # noqa: E402
 
 _OPTIONS = dict(cache=True, nogil=True, error_model="numpy", fastmath=False)
 

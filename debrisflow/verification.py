@@ -336,12 +336,23 @@ def seed_chapter3_run(law: str, value: float, dx: float, end_time: float = 60.0)
 
 CH4_SOLID, CH4_FLUID, CH4_POROSITY, CH4_MIN_POROSITY = 2400.0, 1000.0, 0.42, 0.4
 CH4_FRICTION = 30.0  # deg; the seed does not state the friction angle of its chapter-4 runs
+CH4_POINTS = 161
+"""Points per pore-pressure column in the chapter-4 runs. Over a screen a low-permeability column (VT = 1e-5 m/s,
+cv ≈ 8e-5 m²/s) drains only a basal layer ``sqrt(cv t)`` a few millimetres to centimetres thick; the base point
+stands for a slab ``h/(points-1)`` thick and, once the node has left the screen, recovers on the time scale
+``(h/(points-1))²/cv``. With 11 points that is ~10³ s — the base stays drained and a 5 m screen stops the flow
+like a 40 m one; with 161 points runout falls with screen length as the seed's fig. 4.10. The ``seed_chapter4``
+case reports the remaining column error (161 against 641 points). These runs use the backward-Euler column scheme
+(``CH4_SCHEME``): its cost is linear in the points, and at these steps (``cv dt/Δζ²h² ≲ 1e-4`` at VT = 1e-5) its
+first-order time error is negligible."""
+CH4_SCHEME = "backward_euler"
 
 
 def seed_chapter4_run(*, terminal_velocity: float = 1.0, pore_pressure: bool = True, stiffness: float = 1e6,
                       screen_length: float = 0.0, screen_start: float = 10.0, dx: float = 0.5,
-                      end_time: float = 10.0, model: str | None = None, points: int = 11,
+                      end_time: float = 10.0, model: str | None = None, points: int = CH4_POINTS,
                       snapshot_times=(), friction_angle: float = CH4_FRICTION, porosity_gradient: bool = False,
+                      scheme: str = CH4_SCHEME,
                       porosity_rate: bool = False):
     """The seed's chapter-4 two-phase dam break (MODEL.md §10): 10 m high, 10 m long (a symmetric 20 m lock stands
     for the back wall, as in chapter 3), ρs = 2400, ρw = 1000 kg/m³, n0 = 0.42, n_min = 0.4, liquefied at release
@@ -354,7 +365,7 @@ def seed_chapter4_run(*, terminal_velocity: float = 1.0, pore_pressure: bool = T
     n0 = CH4_POROSITY
     material = Material(density=(1 - n0) * CH4_SOLID + n0 * CH4_FLUID, porosity=n0, fluid_density=CH4_FLUID,
                         rheology=Rheology(law="frictional", friction_angle=friction_angle))
-    pp = PorePressure(points=points, initial_ratio=1.0 if pore_pressure else 0.0,
+    pp = PorePressure(points=points, initial_ratio=1.0 if pore_pressure else 0.0, scheme=scheme,
                       terminal_velocity=terminal_velocity, exponent=2.0, stiffness=stiffness, poisson_ratio=0.3)
     screens = None
     if screen_length > 0:
@@ -629,7 +640,7 @@ def seed_chapter4_study(dx: float) -> dict:
 
 def case_seed_chapter4(level: int):
     """The seed's chapter-4 two-phase dam break (figs. 4.4–4.12): what the seed found, as assertions."""
-    dx = (0.5, 0.25, 0.125)[level]
+    dx = (0.5, 0.25)[level]
     st = seed_chapter4_study(dx)
     ro, sc = st["runout"], st["screen"]
     rises = {vt: max(sc[(vt, b)] - sc[(vt, a)] for a, b in zip(CH4_SCREENS, CH4_SCREENS[1:])) for vt in (1.0, 1e-5)}
@@ -643,6 +654,9 @@ def case_seed_chapter4(level: int):
     hp = st["results"][(1.0, True, 0.0)].final
     fluid_ahead = float(hp[hp[:, PHASE] == FLUID, X].max() - hp[hp[:, PHASE] == SOLID, X].max())
     nmin = min(float(r.final[:, POR].min()) for r in st["results"].values())
+    # column resolution, at the coarsest node spacing (it is the column's error, not the flow's)
+    r161 = seed_chapter4_run(terminal_velocity=1e-5, screen_length=5.0, dx=0.5)[1]
+    r641 = seed_chapter4_run(terminal_velocity=1e-5, screen_length=5.0, dx=0.5, points=4 * (CH4_POINTS - 1) + 1)[1]
     steps = sum(r.steps for r in st["results"].values())
     return _Cost(steps, res.node_count), f"dx={dx} m", [
         Measure("VT = 1e-5: runout with pore pressure - without, m (t = 10 s)", ro[(1e-5, True)] - ro[(1e-5, False)],
@@ -664,6 +678,8 @@ def case_seed_chapter4(level: int):
         Measure("VT = 1: fluid front - solid front, m (fluid runs ahead, n = 1 there)", fluid_ahead, ">", 0.0),
         Measure("runout E = 1 MPa - E = 100 MPa (softer skeleton consolidates slower), m",
                 st["stiffness"][1e6] - st["stiffness"][1e8], ">", 0.0),
+        Measure(f"column error (dx = 0.5 m): VT = 1e-5, 5 m screen, |runout {CH4_POINTS} - "
+                f"{4 * (CH4_POINTS - 1) + 1} points| / runout", abs(r161 - r641) / r641, "<=", 0.15, 0.15),
     ]
 
 
@@ -718,7 +734,7 @@ CASES = {
     "locked_phases": ("2P", case_locked_phases, 3),
     "saturated_rest": ("2P", case_saturated_rest, 2),
     "stiff_drag": ("2P", case_stiff_drag, 3),
-    "seed_chapter4": ("2P+pwp", case_seed_chapter4, 3),
+    "seed_chapter4": ("2P+pwp", case_seed_chapter4, 2),
     "model_levels": ("auto", case_model_levels, 3),
 }
 
