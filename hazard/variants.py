@@ -54,8 +54,13 @@ def prepare_variant(base, scene):
 
     if not reusable(base, scene):
         return prepare(scene)
-    return dataclasses.replace(base, scene=scene, material=material_of(scene),
-                               pore_pressure=pore_pressure_of(scene), **_screens(base.grid, scene))
+    changes = dict(scene=scene, material=material_of(scene), pore_pressure=pore_pressure_of(scene),
+                   **_screens(base.grid, scene))
+    # Every field of the base that names its scene follows the new one (scene_hash goes into the outputs).
+    names = {f.name for f in dataclasses.fields(base)}
+    if "scene_hash" in names:
+        changes["scene_hash"] = scene.hash()
+    return dataclasses.replace(base, **changes)
 
 
 def _screens(grid, scene) -> dict:

@@ -2,6 +2,7 @@
 equals a direct ``run_scene`` of the same scene bit for bit, and the command line works end to end."""
 
 import argparse
+import json
 
 import numpy as np
 import pytest
@@ -65,7 +66,11 @@ def test_a_screen_scenario_equals_run_scene_of_that_scene(scene, client, tmp_pat
     assert res.failed == 0
     phi = float(res.scenarios["param_friction_angle"].item())
     direct = hazard.run_scene(scene.replace(screens=cands, friction_angle=phi))
-    _assert_same_maps(res.load_maps("s150#m000"), direct.maps)
+    stored = res.load_maps("s150#m000")
+    _assert_same_maps(stored, direct.maps)
+    assert stored.attrs["scene_hash"] == direct.maps.attrs["scene_hash"] == res.scenarios["scene_hash"].item()
+    index = json.loads((tmp_path / "index.json").read_text())
+    assert index["scenarios"]["s150#m000"]["summary"]["scene_hash"] == direct.summary["scene_hash"]
     assert direct.summary["screens"][0]["name"] == "s150"
 
 
