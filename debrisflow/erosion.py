@@ -24,7 +24,7 @@ import numpy as np
 from ._jit import kernel
 from .errors import InputError, check_finite_positive
 from .sph import ALIVE, SPEED, VOL, VX, VY, X, Y
-from .terrain import locate
+from .terrain import nearest_cell
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,18 +65,9 @@ def erode(nodes, n, dt, depth, eroded, gx0, gy0, gdx, gdy, periodic_x, periodic_
         s = nodes[i, SPEED]
         if nodes[i, ALIVE] == 0.0 or s <= 0.0:
             continue
-        ci, cj, fx, fy, inside = locate(nodes[i, X], nodes[i, Y], gx0, gy0, gdx, gdy, nx, ny, periodic_x,
-                                        periodic_y)
+        ci, cj, inside = nearest_cell(nodes[i, X], nodes[i, Y], gx0, gy0, gdx, gdy, nx, ny, periodic_x, periodic_y)
         if not inside:
             continue
-        if fx >= 0.5:
-            ci += 1
-        if fy >= 0.5:
-            cj += 1
-        if ci >= nx:
-            ci -= nx
-        if cj >= ny:
-            cj -= ny
         left = depth[cj, ci] - eroded[cj, ci]
         if left <= 0.0:
             continue

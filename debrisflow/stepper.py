@@ -50,7 +50,7 @@ from .sph import (ALIVE, AX, AY, DPB, DPM, ELL, H, HS, HV, NCOL, PHASE, POR, PRE
                   w_cubic)
 from .twophase import TP_ON, TP_PGRAD, TP_RHO_S, TP_RHO_W, drain_fluid, phase_state, relax_drag, update_columns
 from .porepressure import step_columns
-from .terrain import locate, sample_point
+from .terrain import nearest_cell, sample_point
 
 # Status codes returned by ``advance``.
 REACHED_TIME, AT_REST, ENERGY_DECAYED, ALL_LEFT, STEP_LIMIT, NOT_FINITE = range(6)
@@ -321,23 +321,25 @@ def kick_two_phase(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stres
 
 
 @kernel
+def half_kick(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density, two_phase,
+              tp, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, periodic_x, periodic_y, period_x,
+              period_y, dim, nu, bend):
+    """The velocity update of either model over ``dt`` (:func:`kick` or :func:`kick_two_phase`)."""
+    if two_phase:
+        kick_two_phase(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, tp, order, start, cell_of,
+                       ncx, ncy, kc, ox, oy, wx, wy, reach, periodic_x, periodic_y, period_x, period_y, dim, nu,
+                       bend)
+    else:
+        kick(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density)
+
+
+@kernel
 def screen_label(x, y, screens, gx0, gy0, gdx, gdy, periodic_x, periodic_y):
     """The screen under a plan point: the label (> 0) of the terrain-grid cell whose centre is nearest, 0 if none
     (MODEL.md §6, the node's screen-boundary state)."""
-    ny = screens.shape[0]
-    nx = screens.shape[1]
-    i, j, fx, fy, inside = locate(x, y, gx0, gy0, gdx, gdy, nx, ny, periodic_x, periodic_y)
-    if not inside:
-        return 0
-    if fx >= 0.5:
-        i += 1
-    if fy >= 0.5:
-        j += 1
-    if i >= nx:
-        i -= nx
-    if j >= ny:
-        j -= ny
-    return int(screens[j, i])
+    i, j, inside = nearest_cell(x, y, gx0, gy0, gdx, gdy, screens.shape[1], screens.shape[0], periodic_x,
+                                periodic_y)
+    return int(screens[j, i]) if inside else 0
 
 
 @parallel_kernel
@@ -449,12 +451,9 @@ def advance(nodes, n, t, t_stop, step, max_steps,
             dt = t_stop - t
             last = True
         live = count
-        if two_phase:
-            kick_two_phase(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, tp, order,
-                           cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, periodic_x, periodic_y,
-                           period_x, period_y, dim, nu, bend)
-        else:
-            kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density)
+        half_kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density,
+                  two_phase, tp, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, periodic_x,
+                  periodic_y, period_x, period_y, dim, nu, bend)
         drift(nodes, n, dt, grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
               sample, lost, bad)
         n_bad = 0
@@ -484,12 +483,9 @@ def advance(nodes, n, t, t_stop, step, max_steps,
                                                       gdx, gdy, periodic_x, periodic_y, g, rho_w, scheme, basis,
                                                       eig, col_work, col_scratch, labels, drained, tp,
                                                       screen_volume)
-        if two_phase:
-            kick_two_phase(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, tp, order,
-                           cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, periodic_x, periodic_y,
-                           period_x, period_y, dim, nu, bend)
-        else:
-            kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density)
+        half_kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density,
+                  two_phase, tp, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, periodic_x,
+                  periodic_y, period_x, period_y, dim, nu, bend)
         t = t_stop if last else t + dt
         dt = dt_next
         step += 1

@@ -238,6 +238,22 @@ def locate(x, y, x0, y0, dx, dy, nx, ny, periodic_x, periodic_y):
 
 
 @kernel
+def nearest_cell(x, y, x0, y0, dx, dy, nx, ny, periodic_x, periodic_y):
+    """Return ``(i, j, inside)``: the grid point (cell centre) nearest to the plan point, for per-cell rasters
+    such as screen labels and erodible depth."""
+    i, j, fx, fy, inside = locate(x, y, x0, y0, dx, dy, nx, ny, periodic_x, periodic_y)
+    if fx >= 0.5:
+        i += 1
+    if fy >= 0.5:
+        j += 1
+    if i >= nx:
+        i -= nx
+    if j >= ny:
+        j -= ny
+    return i, j, inside
+
+
+@kernel
 def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, x, y, out):
     """Bilinear interpolation of every terrain grid at one point into ``out`` (7 values, see ``surface_grids``).
 
