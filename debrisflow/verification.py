@@ -93,15 +93,20 @@ def _line_nodes(x_lo: float, x_hi: float, dx: float, height, y: float, smoothing
 def case_ritter(level: int):
     """Ritter's dry-bed dam break, frictionless, h0 = 1 m, t = 3 s (1-D flume, 1-D kernel)."""
     dx = (0.2, 0.1, 0.05, 0.025)[level]
+    return _ritter_case(dx, Material(density=1000.0, rheology=Rheology(law="frictionless")))
+
+
+def _ritter_case(dx: float, material: Material, **model):
+    """Ritter's dam break at node spacing ``dx`` with ``material`` (and the model keywords of ``simulate``):
+    the result and its two measures."""
     h0, t_end = 1.0, 3.0
     c0 = math.sqrt(G * h0)
     # The reservoir is long enough (40 m) that its far end's rarefaction stays behind x = -2 c0 t.
     terrain = _flume(140.0, -90.0, 0.1)
     numerics = Numerics(dimension=1, smoothing=1.3, max_smoothing_growth=200.0)
     nodes = _line_nodes(-40.0, 0.0, dx, h0, terrain.dy)
-    material = Material(density=1000.0, rheology=Rheology(law="frictionless"))
     res = simulate(terrain, nodes, material, end_time=t_end, numerics=numerics, output=Output(maps=False),
-                   stopping=Stopping(at_rest=False))
+                   stopping=Stopping(at_rest=False), **model)
     x = np.linspace(-2 * c0 * t_end, 3 * c0 * t_end, 8001)
     h = res.field_at(x, np.full_like(x, terrain.dy))["height"]
     exact = ref.ritter_height(x, t_end, h0=h0)
@@ -501,27 +506,11 @@ def case_mixture_ritter(level: int):
     """Ritter's dam break run by the two-phase model: no excess pressure, locked phases (VT = 1e-7 m/s), no
     friction — the mixture must follow Ritter as the one-phase model does (same tolerances)."""
     dx = (0.1, 0.05, 0.025)[level]
-    h0, t_end = 1.0, 3.0
-    c0 = math.sqrt(G * h0)
-    terrain = _flume(140.0, -90.0, 0.1)
-    numerics = Numerics(dimension=1, smoothing=1.3, max_smoothing_growth=200.0)
-    nodes = _line_nodes(-40.0, 0.0, dx, h0, terrain.dy)
     n0 = CH4_POROSITY
     material = Material(density=(1 - n0) * CH4_SOLID + n0 * CH4_FLUID, porosity=n0,
                         rheology=Rheology(law="frictionless"))
     pp = PorePressure(terminal_velocity=1e-7, exponent=2.0, stiffness=1e6, poisson_ratio=0.3)
-    res = simulate(terrain, nodes, material, end_time=t_end, numerics=numerics, output=Output(maps=False),
-                   stopping=Stopping(at_rest=False), pore_pressure=pp, two_phase=TwoPhase(), model="2P")
-    x = np.linspace(-2 * c0 * t_end, 3 * c0 * t_end, 8001)
-    h = profile(res, x)
-    exact = ref.ritter_height(x, t_end, h0=h0)
-    l1 = float(np.trapezoid(np.abs(h - exact), x) / (h0 * 3 * c0 * t_end))
-    front = float(x[h >= 0.01 * h0].max())
-    front_err = abs(front - ref.ritter_threshold_front(t_end, h0=h0)) / (2 * c0 * t_end)
-    return res, f"dx={dx} m", [
-        Measure("L1 height error / (h0 3 c0 t)", l1, "<=", 0.01, 0.015),
-        Measure("front (h >= 0.01 h0) error / (2 c0 t)", front_err, "<=", 0.02, 0.1),
-    ]
+    return _ritter_case(dx, material, pore_pressure=pp, two_phase=TwoPhase(), model="2P")
 
 
 def case_locked_phases(level: int):
