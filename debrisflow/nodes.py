@@ -43,7 +43,8 @@ class NodeSet:
     x, y : plan positions (m). volume : fictitious volumes m (m³), > 0. height : bed-normal height at each
     node (m), > 0. vx, vy : plan velocities (m/s), zero by default. initial_ratio : optional per-node
     pore-pressure ratio ``Ru`` at release (-, 0..1.5; MODEL.md §5), overriding ``PorePressure.initial_ratio`` —
-    for releases whose areas start differently saturated.
+    for releases whose areas start differently saturated. rheology_index : optional per-node index (int ≥ 0)
+    into ``simulate(rheologies=[...])``, for release areas of different basal laws or parameters.
     """
 
     x: np.ndarray
@@ -53,6 +54,7 @@ class NodeSet:
     vx: np.ndarray | None = None
     vy: np.ndarray | None = None
     initial_ratio: np.ndarray | None = None
+    rheology_index: np.ndarray | None = None
 
     def __post_init__(self):
         arrays = {}
@@ -77,6 +79,11 @@ class NodeSet:
             raise InputError("node height must be > 0 (m); a release thickness <= 0 gives no flow")
         if "initial_ratio" in arrays and (np.any(arrays["initial_ratio"] < 0) or np.any(arrays["initial_ratio"] > 1.5)):
             raise InputError("node initial_ratio (Ru) must lie in [0, 1.5]")
+        if self.rheology_index is not None:
+            idx = np.asarray(self.rheology_index).ravel()
+            if idx.size != n or not np.all(np.isfinite(idx)) or np.any(idx < 0) or np.any(idx != np.round(idx)):
+                raise InputError(f"node rheology_index must hold {n} integers >= 0")
+            object.__setattr__(self, "rheology_index", idx.astype(np.int64))
         for name in ("vx", "vy"):
             if name not in arrays:
                 arrays[name] = np.zeros(n)

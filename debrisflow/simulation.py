@@ -17,8 +17,9 @@ from .config import Material, Numerics, Output, Stopping, TwoPhase, config_hash,
 from .errors import InputError, SolverError, check_finite_positive
 from .maps import EROSION_DEPTH, NLAYER, new_accumulator, to_dataset
 from .nodes import NodeSet
-from .sph import (ALIVE, DPB, DPM, ELL, FLUID, H, HV, ID, NCOL, PHASE, POR, SAT, SOLID, SPEED, VOL, VX, VY, X, X0,
-                  Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY)
+from .rheology import Rheology
+from .sph import (ALIVE, DPB, DPM, ELL, FLUID, H, HV, ID, NCOL, PHASE, POR, RH, SAT, SOLID, SPEED, VOL, VX, VY, X,
+                  X0, Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY)
 from .terrain import Terrain
 
 CHUNK_STEPS = 200
@@ -179,7 +180,7 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
              stopping: Stopping | None = None, max_steps: int = 50_000_000,
              pore_pressure=None, screens: np.ndarray | None = None, model: str | None = None,
              two_phase: TwoPhase | None = None, observer=None, observe_interval: float | None = None,
-             path_length: float | None = None, erosion=None) -> SimulationResult:
+             path_length: float | None = None, erosion=None, rheologies=None) -> SimulationResult:
     """Run the flow (MODEL.md §2–§6) from ``nodes`` on ``terrain`` until ``end_time`` (s) or a stopping criterion.
 
     ``model`` picks the level (MODEL.md §2): ``"1P"``, ``"1P+pwp"``, ``"2P"``, ``"2P+pwp"``, ``"auto"`` (the
@@ -201,6 +202,9 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     ``t = 0``, every ``observe_interval`` s of simulated time and at the end, with ``state`` a dict of 1-D arrays
     of the live nodes (``id, phase, x, y, vx, vy, speed, height, volume``) — copies, between compiled chunks,
     never inside the time-step loop. ``max_steps`` bounds the steps taken (status "step limit").
+    ``rheologies`` (a list of :class:`Rheology`) gives release areas their own basal laws: node ``i`` uses
+    ``rheologies[nodes.rheology_index[i]]`` (default: every node ``material.rheology``); the material's density
+    and porosity are shared.
     ``erosion`` (an :class:`~debrisflow.erosion.Erosion`) entrains bed material by Hungr's law (MODEL.md §7):
     ``volume["entrained"]`` and the ``erosion_depth`` map; the bed the flow sees is lowered as it erodes.
 
@@ -346,7 +350,19 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     px, py = _periods(terrain)
     ext = terrain.extent
     acc = new_accumulator(terrain.shape) if output.maps else np.zeros((1, 1, NLAYER))
-    law, tan_phi, inv_xi, mu, tau_y = material.rheology.kernel_args()
+    table = [material.rheology] if rheologies is None else list(rheologies)
+    if not table or not all(isinstance(r, Rheology) for r in table):
+        raise InputError("rheologies must be a non-empty list of debrisflow.Rheology")
+    rh = np.array([r.kernel_args() for r in table], dtype=np.float64)
+    if nodes.rheology_index is not None:
+        if int(nodes.rheology_index.max()) >= len(table):
+            raise InputError(f"node rheology_index goes up to {int(nodes.rheology_index.max())} but rheologies has "
+                             f"{len(table)} entries; give one Rheology per index")
+        rows[:n_mix, RH] = nodes.rheology_index
+        if two:
+            rows[n_mix:, RH] = nodes.rheology_index
+    elif rheologies is not None and len(table) > 1:
+        raise InputError("rheologies has several entries but the nodes carry no rheology_index")
     counters = np.zeros(stepper.NCOUNTER)
     cells = np.zeros((3, 1024), dtype=np.int64)
     reach = np.zeros(1024)
@@ -370,7 +386,7 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         t, step, n, code, cells, reach = stepper.advance(
             rows, n, t, t_stop, step, min(CHUNK_STEPS, max_steps - step),
             grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2], px, py,
-            law, tan_phi, inv_xi, mu, tau_y, material.density, loading_density, g,
+            rh, material.density, loading_density, g,
             numerics.cfl, numerics.smoothing, ell_min, ell_max, numerics.dimension, numerics.normalise_heights,
             numerics.resort_interval, numerics.max_dt, numerics.artificial_viscosity,
             output.maps, acc, output.arrival_threshold, stopping.at_rest, stopping.kinetic_energy_fraction,
@@ -444,8 +460,9 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         "model": level,
         "model_choice": choice.to_dict(),
         "status": stepper.STATUS_NAMES[status],
-        "config_hash": config_hash(material, numerics, output, stopping, pore_pressure, two_phase, level),
+        "config_hash": config_hash(material, numerics, output, stopping, pore_pressure, two_phase, level, table),
         "material": to_dict(material),
+        "rheologies": [to_dict(r) for r in table],
         "numerics": to_dict(numerics),
         "end_time_requested": end_time,
     }

@@ -32,8 +32,8 @@ SIGMA1D = 2.0 / 3.0
 
 # Node row layout (one row per node; columns documented in ``nodes.py``).
 (X, Y, VX, VY, VOL, HV, H, ELL, PRES, DPB, X0, Y0, Z, SPEED, ZX, ZY, ZXX, ZXY, ZYY, AX, AY, ALIVE, ID,
- PHASE, HS, HW, POR, SAT, DPM, OVX, OVY, QB) = range(32)
-NCOL = 32
+ PHASE, HS, HW, POR, SAT, DPM, OVX, OVY, QB, RH) = range(33)
+NCOL = 33
 SOLID, FLUID = 0.0, 1.0
 """``PHASE`` values: the one-phase mixture's nodes are ``SOLID`` rows (they carry the columns)."""
 

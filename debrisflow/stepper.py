@@ -45,9 +45,9 @@ from .maps import accumulate, mark_active_cells
 from .neighbours import build_cells, cell_grid, cell_reach, permute_rows
 from .rheology import implicit_speed
 from .rheology import FRICTIONLESS
-from .sph import (ALIVE, AX, AY, DPB, DPM, ELL, H, HS, HV, NCOL, PHASE, POR, PRES, QB, SAT, SOLID, SPEED, VOL, VX,
-                  VY, X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY, pressure_acceleration, sum_heights, sum_other_phase,
-                  w_cubic)
+from .sph import (ALIVE, AX, AY, DPB, DPM, ELL, H, HS, HV, NCOL, PHASE, POR, PRES, QB, RH, SAT, SOLID, SPEED,
+                  VOL, VX, VY, X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY, pressure_acceleration, sum_heights,
+                  sum_other_phase, w_cubic)
 from .twophase import TP_ON, TP_PGRAD, TP_RHO_S, TP_RHO_W, drain_fluid, phase_state, relax_drag, update_columns
 from .porepressure import step_columns
 from .terrain import nearest_cell, sample_point
@@ -143,15 +143,17 @@ def accelerate(nodes, i, dt, g):
 
 
 @parallel_kernel
-def kick(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density):
+def kick(nodes, n, dt, g, rh, density, loading_density):
     """One-phase velocity update over ``dt`` (a half step) with the pressure acceleration in ``AX, AY``, gravity
-    on the bed and, implicitly, the basal law (module docstring). Sets ``SPEED``."""
+    on the bed and, implicitly, the basal law (module docstring). ``rh`` is the rheology table, one row
+    ``(law, tan φ, 1/ξ, μ, τy)`` per basal law; a node's ``RH`` column picks its row. Sets ``SPEED``."""
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             continue
         vx, vy, curv, gg = accelerate(nodes, i, dt, g)
-        basal_step(nodes, i, vx, vy, dt, g, curv, gg, law, tan_phi, inv_xi, viscosity, yield_stress, density,
-                   loading_density, nodes[i, H])
+        r = int(nodes[i, RH])
+        basal_step(nodes, i, vx, vy, dt, g, curv, gg, int(rh[r, 0]), rh[r, 1], rh[r, 2], rh[r, 3], rh[r, 4],
+                   density, loading_density, nodes[i, H])
 
 
 @parallel_kernel
@@ -285,7 +287,7 @@ def trial_all(nodes, n, dt, g, bend):
 
 
 @parallel_kernel
-def drag_and_basal(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, tp, bend):
+def drag_and_basal(nodes, n, dt, g, rh, tp, bend):
     """Drag (``twophase.relax_drag``), then the basal law on the solid nodes (see :func:`kick_two_phase`)."""
     rho_s = tp[TP_RHO_S]
     rho_w = tp[TP_RHO_W]
@@ -298,15 +300,16 @@ def drag_and_basal(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stres
         if nodes[i, PHASE] == SOLID:
             loading = (1.0 - nodes[i, POR]) * (rho_s - nodes[i, SAT] * rho_w)
             hs_normal = max(nodes[i, HS], HV_FLOOR) / math.sqrt(gg)
-            basal_step(nodes, i, vx, vy, dt, g, curv, gg, law, tan_phi, inv_xi, viscosity, yield_stress, rho_s,
-                       loading, hs_normal)
+            r = int(nodes[i, RH])
+            basal_step(nodes, i, vx, vy, dt, g, curv, gg, int(rh[r, 0]), rh[r, 1], rh[r, 2], rh[r, 3], rh[r, 4],
+                       rho_s, loading, hs_normal)
         else:
             basal_step(nodes, i, vx, vy, dt, g, curv, gg, FRICTIONLESS, 0.0, 0.0, 0.0, 0.0, rho_w, 0.0,
                        nodes[i, H])
 
 
 @kernel
-def kick_two_phase(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, tp, order, start, cell_of,
+def kick_two_phase(nodes, n, dt, g, rh, tp, order, start, cell_of,
                    ncx, ncy, kc, ox, oy, wx, wy, reach, periodic_x, periodic_y, period_x, period_y, dim, nu,
                    bend):
     """Two-phase velocity update over ``dt`` (MODEL.md §3): every node's trial velocity from its pressure and
@@ -317,20 +320,20 @@ def kick_two_phase(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stres
     trial_all(nodes, n, dt, g, bend)
     sum_other_phase(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, ELL_GROWTH,
                     periodic_x, periodic_y, period_x, period_y, dim, 1, True, nu, bend, nu)
-    drag_and_basal(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, tp, bend)
+    drag_and_basal(nodes, n, dt, g, rh, tp, bend)
 
 
 @kernel
-def half_kick(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density, two_phase,
+def half_kick(nodes, n, dt, g, rh, density, loading_density, two_phase,
               tp, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, periodic_x, periodic_y, period_x,
               period_y, dim, nu, bend):
     """The velocity update of either model over ``dt`` (:func:`kick` or :func:`kick_two_phase`)."""
     if two_phase:
-        kick_two_phase(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, tp, order, start, cell_of,
+        kick_two_phase(nodes, n, dt, g, rh, tp, order, start, cell_of,
                        ncx, ncy, kc, ox, oy, wx, wy, reach, periodic_x, periodic_y, period_x, period_y, dim, nu,
                        bend)
     else:
-        kick(nodes, n, dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density)
+        kick(nodes, n, dt, g, rh, density, loading_density)
 
 
 @kernel
@@ -398,7 +401,7 @@ def pore_pressure_step(nodes, n, dt, h_old, por_old, dp, col, screens, gx0, gy0,
 @kernel
 def advance(nodes, n, t, t_stop, step, max_steps,
             grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
-            law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density, g,
+            rh, density, loading_density, g,
             cfl, kappa, ell_min, ell_max, dim, normalise, resort_interval, max_dt, alpha,
             do_maps, acc, arrival_threshold, stop_at_rest, ke_fraction,
             counters, cells, reach,
@@ -451,7 +454,7 @@ def advance(nodes, n, t, t_stop, step, max_steps,
             dt = t_stop - t
             last = True
         live = count
-        half_kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density,
+        half_kick(nodes, n, 0.5 * dt, g, rh, density, loading_density,
                   two_phase, tp, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, periodic_x,
                   periodic_y, period_x, period_y, dim, nu, bend)
         drift(nodes, n, dt, grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, px0, py0, period_x, period_y,
@@ -483,7 +486,7 @@ def advance(nodes, n, t, t_stop, step, max_steps,
                                                       gdx, gdy, periodic_x, periodic_y, g, rho_w, scheme, basis,
                                                       eig, col_work, col_scratch, labels, drained, tp,
                                                       screen_volume)
-        half_kick(nodes, n, 0.5 * dt, g, law, tan_phi, inv_xi, viscosity, yield_stress, density, loading_density,
+        half_kick(nodes, n, 0.5 * dt, g, rh, density, loading_density,
                   two_phase, tp, order, cells[0], cell_of, ncx, ncy, k, ox, oy, wx, wy, reach, periodic_x,
                   periodic_y, period_x, period_y, dim, nu, bend)
         t = t_stop if last else t + dt

@@ -218,3 +218,26 @@ def test_over_a_screen_total_basal_pore_pressure_vanishes_and_fluid_runs_ahead()
     np.testing.assert_allclose(total, 0.0, atol=1e-6)
     assert np.all(f[on, DPB] < 0)
     assert res.volume["drained"] > 0
+
+
+def test_release_areas_with_their_own_basal_law():
+    """Two blocks side by side on a 30° plane, one on φ = 10°, one on φ = 40° (it cannot move): per-node rheology."""
+    terrain = Terrain.inclined_plane(slope_deg=30.0, length=200.0, width=60.0, spacing=2.0, y0=-30.0)
+    base = NodeSet.from_thickness(terrain, lambda x, y: np.ones_like(x), spacing=1.0, bounds=(10, 20, -25, 25))
+    index = np.where(base.y < 0, 0, 1)
+    nodes = NodeSet(x=base.x, y=base.y, volume=base.volume, height=base.height, rheology_index=index)
+    laws = [Rheology(law="frictional", friction_angle=10.0), Rheology(law="frictional", friction_angle=40.0)]
+    res = simulate(terrain, nodes, Material(), end_time=3.0, output=Output(maps=False),
+                   stopping=Stopping(at_rest=False), rheologies=laws)
+    f = res.final
+    ids = f[:, ID].astype(int)
+    moved = f[:, X] - base.x[ids]
+    slow = index[ids] == 1
+    assert moved[~slow].mean() > 10.0  # (g sin30 - g cos30 tan10) t²/2 ≈ 15 m
+    # held by φ = 40° (only its free edges slump a little under their own pressure gradient)
+    assert np.median(moved[slow]) == 0.0 and moved[slow].mean() < 0.2
+    assert res.attrs["rheologies"][1]["friction_angle"] == 40.0
+    with pytest.raises(InputError, match="rheology_index goes up to 1"):
+        simulate(terrain, nodes, Material(), end_time=1.0, rheologies=laws[:1])
+    with pytest.raises(InputError, match="rheology_index"):
+        NodeSet(x=base.x, y=base.y, volume=base.volume, height=base.height, rheology_index=-index)
