@@ -48,6 +48,37 @@ class PreparedScene:
     scene_hash: str  # Scene.hash() when the inputs were read
 
 
+def _area_rheologies(scene: Scene, gdf, name: str, release: Release) -> Release:
+    """Per release polygon basal-law parameters from ``[release] friction_angle_attribute`` /
+    ``turbulence_attribute``: one core ``Rheology`` per distinct combination, and each node's index into them."""
+    import dataclasses
+
+    from .scene import rheology_of
+
+    rel = scene.release
+    overrides = {}
+    if rel.friction_angle_attribute is not None:
+        overrides["friction_angle"] = attribute_values(gdf, rel.friction_angle_attribute, name=name,
+                                                       what="release friction angle", unit="deg", upper=89.0)
+    if rel.turbulence_attribute is not None:
+        overrides["turbulence"] = attribute_values(gdf, rel.turbulence_attribute, name=name,
+                                                   what="release Voellmy turbulence", unit="m/s2")
+    if not overrides:
+        return release
+    table, per_polygon = [], []
+    for k in range(len(gdf)):
+        section = dataclasses.replace(scene.material, **{key: float(v[k]) for key, v in overrides.items()})
+        try:
+            law = rheology_of(section)
+        except debrisflow.InputError as exc:
+            raise HazardInputError(name, f"feature {k} basal law", str(exc),
+                                   "fix that polygon's friction_angle / turbulence attribute") from None
+        if law not in table:
+            table.append(law)
+        per_polygon.append(table.index(law))
+    return release.with_rheologies(table, np.asarray(per_polygon)[release.polygon_of_node])
+
+
 def prepare(scene: Scene) -> PreparedScene:
     """Read and check every input of ``scene`` against its DTM; seed the release nodes."""
     grid = DtmGrid.open(scene.dtm.path, _name(scene.dtm.path, "dtm"))
@@ -77,6 +108,7 @@ def prepare(scene: Scene) -> PreparedScene:
             ru = attribute_values(gdf, rel.pore_pressure_ratio_attribute, name=name, what="pore-pressure ratio Ru",
                                   unit="-", allow_zero=True, upper=1.5)
             release = release.with_initial_ratio(ru[release.polygon_of_node])
+        release = _area_rheologies(scene, gdf, name, release)
 
     labels = None
     screen_polygons: list = []

@@ -36,15 +36,22 @@ class Release:
     expected_volume_m3: float
     thickness_m: list
 
+    rheologies: list | None = None  # the core's Rheology per index of ``nodes.rheology_index``
+
     def with_initial_ratio(self, ratio: np.ndarray) -> Release:
         """The same release with a per-node initial pore-pressure ratio Ru (the core's ``NodeSet.initial_ratio``)."""
         n = self.nodes
-        try:
-            nodes = debrisflow.NodeSet(x=n.x, y=n.y, volume=n.volume, height=n.height, initial_ratio=ratio)
-        except TypeError:  # a core without per-node Ru
-            raise HazardInputError("<release>", "pore_pressure_ratio_attribute", "this core takes one Ru only",
-                                   "use [release] pore_pressure_ratio") from None
+        nodes = debrisflow.NodeSet(x=n.x, y=n.y, volume=n.volume, height=n.height, initial_ratio=ratio,
+                                   rheology_index=n.rheology_index)
         return dataclasses.replace(self, nodes=nodes)
+
+    def with_rheologies(self, rheologies: list, index: np.ndarray) -> Release:
+        """The same release with a basal law per node: node ``i`` uses ``rheologies[index[i]]`` (release areas of
+        their own material; the core's ``simulate(rheologies=...)``)."""
+        n = self.nodes
+        nodes = debrisflow.NodeSet(x=n.x, y=n.y, volume=n.volume, height=n.height, initial_ratio=n.initial_ratio,
+                                   rheology_index=index)
+        return dataclasses.replace(self, nodes=nodes, rheologies=list(rheologies))
 
     def summary(self) -> dict:
         return {"nodes": int(self.nodes.count), "volume_m3": float(self.nodes.total_volume),

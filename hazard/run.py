@@ -120,6 +120,8 @@ def _simulate(p: PreparedScene, progress: bool) -> HazardResult:
             notes.append("erosion not available in this core: entrained volume 0")
     if p.screen_labels is not None:
         kwargs["screens"] = p.screen_labels.astype(np.float64)
+    if p.release.rheologies is not None:
+        kwargs["rheologies"] = p.release.rheologies
     output = debrisflow.Output(snapshot_times=tuple(sorted(set(obs_times) | set(snapshot_times))), maps=True,
                                arrival_threshold=run.arrival_threshold,
                                progress=progress and not features["observer"])

@@ -75,6 +75,11 @@ class ReleaseSection:
                                       "§5), 0..1.5; > 0 needs a `[pore_pressure]` section", "nonneg")
     pore_pressure_ratio_attribute: str | None = _key(None, "-", "polygon attribute with each polygon's Ru "
                                                      "(overrides `pore_pressure_ratio` there)", "str")
+    friction_angle_attribute: str | None = _key(None, "-", "polygon attribute with each release area's basal "
+                                                "friction angle (degrees; overrides `[material] friction_angle` "
+                                                "for the nodes seeded there)", "str")
+    turbulence_attribute: str | None = _key(None, "-", "polygon attribute with each release area's Voellmy "
+                                            "turbulence ξ (m/s²; overrides `[material] turbulence` there)", "str")
 
 
 @dataclass(frozen=True, kw_only=True)

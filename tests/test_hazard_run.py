@@ -14,6 +14,7 @@ import xarray as xr
 from debrisflow.sph import VOL, X
 from hazard import MAPS, Scene, run_scene
 from hazard.checkpoints import Checkpoint, CrossingRecorder, crossings
+from hazard.errors import HazardInputError
 
 
 @pytest.fixture(scope="module")
@@ -187,3 +188,26 @@ def test_erosion_enters_the_mass_balance_and_the_map():
     assert float(depth.sum()) * hs.CELL**2 == pytest.approx(v["entrained"], rel=1e-6)
     assert float(depth.where(depth.x < hs.X0 + 55.0).max()) == 0.0  # nothing outside the erodible bed
     assert not result.summary["notes"]
+
+
+def test_release_areas_with_their_own_friction_angle():
+    """Two release polygons side by side, φ = 10° and φ = 45° from a polygon attribute: the second (steeper than
+    the 25° slope) stays put while the first runs out, and the run passes one basal law per area to the core."""
+    import geopandas as gpd
+
+    rel = gpd.GeoDataFrame({"phi": [10.0, 45.0]},
+                           geometry=[hs.box(20.0, 50.0, 20.0, 60.0), hs.box(20.0, 50.0, 90.0, 130.0)], crs=hs.CRS)
+    scene = Scene.build(dtm=hs.plane_dtm(), release=rel, release_thickness=1.0, law="frictional",
+                        friction_angle=20.0, release_friction_angle_attribute="phi", end_time=6.0, node_spacing=3.0,
+                        output_quicklook=False)
+    result = run_scene(scene)
+    h = result.maps.max_flow_height
+
+    def front(ylo, yhi):  # farthest x (from X0) where the area's flow exceeded 5 cm
+        band = h.where((h.y > hs.Y0 + ylo) & (h.y < hs.Y0 + yhi)).fillna(0.0).max("y")
+        return float(band.x.where(band > 0.05).max()) - hs.X0
+
+    assert front(0.0, 75.0) > 90.0  # φ = 10° on 25°: runs out
+    assert front(75.0, 150.0) < 60.0  # φ = 45°: held, only its edge slumps (released up to x = 50 m)
+    with pytest.raises(HazardInputError, match="phi2"):
+        run_scene(scene.replace(release_friction_angle_attribute="phi2"))
