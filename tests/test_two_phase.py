@@ -11,7 +11,7 @@ from debrisflow import verification as v
 from debrisflow.erosion import Erosion
 from debrisflow.levels import choose_level
 from debrisflow.simulation import split_phases
-from debrisflow.sph import (DPB, FLUID, H, HS, HV, HW, ID, NCOL, OVX, OVY, PHASE, POR, SOLID, VOL, VX, VY, X)
+from debrisflow.sph import (DPB, FLUID, H, HS, HV, HW, ID, NCOL, OVX, OVY, PHASE, POR, SOLID, VOL, VX, X)
 from debrisflow.twophase import drag_coefficient, pack_params, relax_drag
 
 N0 = 0.42
