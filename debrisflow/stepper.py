@@ -48,7 +48,8 @@ from .rheology import FRICTIONLESS
 from .sph import (ALIVE, AX, AY, DPB, DPM, ELL, H, HS, HV, NCOL, PHASE, POR, PRES, QB, RH, SAT, SOLID, SPEED,
                   VOL, VX, VY, X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY, pressure_acceleration, sum_heights,
                   sum_other_phase, w_cubic)
-from .twophase import TP_ON, TP_PGRAD, TP_RHO_S, TP_RHO_W, drain_fluid, phase_state, relax_drag, update_columns
+from .twophase import (TP_ON, TP_PGRAD, TP_RHO_S, TP_RHO_W, basal_inertia, drain_fluid, phase_state, relax_drag,
+                       update_columns)
 from .porepressure import step_columns
 from .terrain import nearest_cell, sample_point
 
@@ -288,7 +289,8 @@ def trial_all(nodes, n, dt, g, bend):
 
 @parallel_kernel
 def drag_and_basal(nodes, n, dt, g, rh, tp, bend):
-    """Drag (``twophase.relax_drag``), then the basal law on the solid nodes (see :func:`kick_two_phase`)."""
+    """Drag (``twophase.relax_drag``), then the basal law, with the basal stress shared between the phases as
+    far as the drag couples them (``twophase.basal_inertia``; see :func:`kick_two_phase`)."""
     rho_s = tp[TP_RHO_S]
     rho_w = tp[TP_RHO_W]
     for i in prange(n):
@@ -297,15 +299,20 @@ def drag_and_basal(nodes, n, dt, g, rh, tp, bend):
         vx, vy = relax_drag(nodes, i, nodes[i, VX], nodes[i, VY], dt, tp, g)
         curv = bend[i, 0]
         gg = bend[i, 1]
+        c, ms, mw = basal_inertia(nodes, i, dt, tp, g, 1.0 / math.sqrt(gg))
+        h = max(nodes[i, H], HV_FLOOR)
         if nodes[i, PHASE] == SOLID:
-            loading = (1.0 - nodes[i, POR]) * (rho_s - nodes[i, SAT] * rho_w)
-            hs_normal = max(nodes[i, HS], HV_FLOOR) / math.sqrt(gg)
-            r = int(nodes[i, RH])
-            basal_step(nodes, i, vx, vy, dt, g, curv, gg, int(rh[r, 0]), rh[r, 1], rh[r, 2], rh[r, 3], rh[r, 4],
-                       rho_s, loading, hs_normal)
+            inertia = 1.0 / ((1.0 - c) / max(ms, 1e-300) + c / (ms + mw))
+        elif c > 0.0:
+            inertia = (ms + mw) / c
         else:
-            basal_step(nodes, i, vx, vy, dt, g, curv, gg, FRICTIONLESS, 0.0, 0.0, 0.0, 0.0, rho_w, 0.0,
-                       nodes[i, H])
+            basal_step(nodes, i, vx, vy, dt, g, curv, gg, FRICTIONLESS, 0.0, 0.0, 0.0, 0.0, rho_w, 0.0, h)
+            continue
+        loading = (1.0 - nodes[i, POR]) * (rho_s - nodes[i, SAT] * rho_w)
+        r = int(nodes[i, RH])
+        # implicit_speed takes the inertia per bed area as density x height
+        basal_step(nodes, i, vx, vy, dt, g, curv, gg, int(rh[r, 0]), rh[r, 1], rh[r, 2], rh[r, 3], rh[r, 4],
+                   inertia / h, loading, h)
 
 
 @kernel
@@ -314,8 +321,9 @@ def kick_two_phase(nodes, n, dt, g, rh, tp, order, start, cell_of,
                    bend):
     """Two-phase velocity update over ``dt`` (MODEL.md §3): every node's trial velocity from its pressure and
     gravity; the other set's trial velocity interpolated at each node; the drag applied exactly
-    (``twophase.relax_drag``); then the basal law on the solid, implicitly, from the solid's effective stress
-    ``σ'b = (1-n) g_n h (ρs - a ρw) - Δpb`` and inertia ``ρs hs``. The fluid is inviscid. ``bend`` is scratch.
+    (``twophase.relax_drag``); then the basal law, implicitly, from the solid's effective stress
+    ``σ'b = (1-n) g_n h (ρs - a ρw) - Δpb``, acting on the solid and on the fluid the drag locks to it
+    (``twophase.basal_inertia``). The fluid has no basal stress of its own (inviscid). ``bend`` is scratch.
     The cell list is the last evaluation's: positions have not moved since."""
     trial_all(nodes, n, dt, g, bend)
     sum_other_phase(nodes, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, ELL_GROWTH,

@@ -174,6 +174,28 @@ def relax_drag(nodes, i, vx, vy, dt, tp, g):
     return vx - (ms / m) * change * wx, vy - (ms / m) * change * wy
 
 
+@kernel
+def basal_inertia(nodes, i, dt, tp, g, cos_theta):
+    """How a node shares the basal stress with the other phase over ``dt``: ``(c, ms, mw)`` with
+    ``c = 1 - e^(-β dt)`` the drag coupling of the step (0: free phases, 1: locked) and ``ms = ρs hs``,
+    ``mw = ρw hw`` the bed-normal phase masses per bed area at the node (kg/m²).
+
+    The basal shear stress ``τ`` acts on the solid, but the part of the fluid locked to it by drag decelerates
+    with it. Within one step the coupled fraction ``c`` of the impulse ``τ dt`` goes to the local mixture
+    (``τ c / (ms + mw)`` on both phases) and the rest to the solid (``τ (1-c) / ms``), so the impulse is
+    ``τ dt`` exactly and a locked mixture stops as the one-phase mixture does — instead of the solid stopping on
+    its own inertia and the fluid creeping after it."""
+    hs = nodes[i, HS]
+    hw = nodes[i, HW]
+    ms = tp[TP_RHO_S] * hs * cos_theta
+    mw = tp[TP_RHO_W] * hw * cos_theta
+    if hs <= PHASE_FLOOR or hw <= PHASE_FLOOR:
+        return 0.0, ms, mw
+    cd = drag_coefficient(nodes[i, POR], tp, g)
+    beta = (hs + hw) * cd * (1.0 / (tp[TP_RHO_S] * hs) + 1.0 / (tp[TP_RHO_W] * hw))
+    return -math.expm1(-beta * dt), ms, mw
+
+
 @parallel_kernel
 def update_columns(nodes, n, dt, tp, g, por_old, col, dndt_term, h_now, hsat):
     """Per solid node: the column's coefficients at the current porosity (``col`` rows cv, k, ρ'), the porosity
