@@ -1,13 +1,11 @@
 """Run a scene: :func:`run_scene` checks the inputs, runs the core and assembles the :class:`HazardResult`.
 
-The core (``debrisflow.simulate``) grows features over time; this module uses what the installed core offers
-(node observer, integer screen labels, erosion, model levels) and records in ``summary["notes"]`` what it had to
-leave out, so a run never fails for a feature the scene asks for but the core does not have yet.
+The scene's measures reach the core as ``simulate`` keywords: the node observer (checkpoints and screen
+crossings), integer screen labels, erosion, the model level with the path length, per-area basal laws.
 """
 
 from __future__ import annotations
 
-import inspect
 import platform
 import sys
 import time
@@ -23,24 +21,6 @@ from .prepare import PreparedScene, prepare
 from .scene import Scene
 
 __version__ = "0.1.0"
-
-
-def core_features() -> dict[str, bool]:
-    """Which of the optional ``simulate`` features the installed core has."""
-    params = inspect.signature(debrisflow.simulate).parameters
-    return {"observer": "observer" in params, "model": "model" in params,
-            "erosion": "erosion" in params and _erosion_class() is not None}
-
-
-def _erosion_class():
-    """The core's ``Erosion`` (exported at the top level or only from ``debrisflow.erosion``), or None."""
-    if hasattr(debrisflow, "Erosion"):
-        return debrisflow.Erosion
-    try:
-        from debrisflow.erosion import Erosion
-    except ImportError:
-        return None
-    return Erosion
 
 
 class ProgressBar:
@@ -84,7 +64,6 @@ def run_scene(scene: Scene, out_dir=None, progress: bool = False) -> HazardResul
 def _simulate(p: PreparedScene, progress: bool) -> HazardResult:
     scene = p.scene
     run = scene.run
-    features = core_features()
     notes: list[str] = []
     terrain = p.grid.terrain
     recorder = CrossingRecorder(checkpoints=p.checkpoints, screens=p.screen_polygons)
@@ -96,35 +75,21 @@ def _simulate(p: PreparedScene, progress: bool) -> HazardResult:
             bar.update(t, int(np.size(state["x"])))
 
     snapshot_times = tuple(float(t) for t in scene.output.snapshot_times)
-    obs_times: tuple = ()
-    kwargs: dict = {}
-    if features["observer"]:
-        kwargs.update(observer=observer, observe_interval=run.observe_interval)
-    else:
-        # Without the core's observer the node states come from its snapshots at the observation times.
-        obs_times = tuple(np.arange(0.0, run.end_time, run.observe_interval)) + (run.end_time,)
-        notes.append("core without observer: checkpoints from node snapshots")
-    level, reason = _model_level(p, features)
-    if features["model"]:
-        kwargs["model"] = run.model
-        if p.path_line is not None:
-            kwargs["path_length"] = float(p.path_line.length)  # sets the propagation time of the auto choice
-        if p.pore_pressure is not None and hasattr(debrisflow, "TwoPhase"):
-            # Describing the two-phase material lets "auto" pick 2P when the phases can separate (MODEL.md §2).
-            kwargs["two_phase"] = debrisflow.TwoPhase(min_porosity=scene.material.min_porosity,
-                                                      residual_saturation=scene.material.residual_saturation)
+    kwargs: dict = {"observer": observer, "observe_interval": run.observe_interval, "model": run.model}
+    if p.path_line is not None:
+        kwargs["path_length"] = float(p.path_line.length)  # sets the propagation time of the auto choice
+    if p.pore_pressure is not None:
+        # Describing the two-phase material lets "auto" pick 2P when the phases can separate (MODEL.md §2).
+        kwargs["two_phase"] = debrisflow.TwoPhase(min_porosity=scene.material.min_porosity,
+                                                  residual_saturation=scene.material.residual_saturation)
     if p.erodible_depth is not None and scene.erosion.rate > 0:
-        if features["erosion"]:
-            kwargs["erosion"] = _erosion_class()(depth=p.erodible_depth, rate=scene.erosion.rate)
-        else:
-            notes.append("erosion not available in this core: entrained volume 0")
+        kwargs["erosion"] = debrisflow.Erosion(depth=p.erodible_depth, rate=scene.erosion.rate)
     if p.screen_labels is not None:
         kwargs["screens"] = p.screen_labels.astype(np.float64)
     if p.release.rheologies is not None:
         kwargs["rheologies"] = p.release.rheologies
-    output = debrisflow.Output(snapshot_times=tuple(sorted(set(obs_times) | set(snapshot_times))), maps=True,
-                               arrival_threshold=run.arrival_threshold,
-                               progress=progress and not features["observer"])
+    output = debrisflow.Output(snapshot_times=snapshot_times, maps=True, arrival_threshold=run.arrival_threshold,
+                               progress=False)
     try:
         sim = debrisflow.simulate(
             terrain, p.release.nodes, p.material, end_time=run.end_time,
@@ -141,45 +106,14 @@ def _simulate(p: PreparedScene, progress: bool) -> HazardResult:
     if bar is not None:
         bar.update(sim.time, sim.node_count, force=True)
         bar.close()
-    if not features["observer"] and sim.snapshots is not None:
-        _replay_snapshots(recorder, sim.snapshots, set(obs_times), sim.time)
-    if features["model"]:
-        level = sim.attrs.get("model", level)
-        choice = sim.attrs.get("model_choice")
-        if isinstance(choice, dict):
-            reason = str(choice.get("reason", reason))
+    level = sim.attrs["model"]
+    reason = str(sim.attrs["model_choice"]["reason"])
     maps = _maps(p, sim)
     checkpoints = recorder.checkpoint_dataset(sim.volume["released"], p.grid.info["crs"]) if p.checkpoints else None
     snapshots = _snapshot_rasters(p, sim, snapshot_times) if snapshot_times else None
     summary = _summary(p, sim, maps, checkpoints, recorder, level, reason, notes)
     return HazardResult(maps=maps, summary=summary, checkpoints=checkpoints, snapshots=snapshots, prepared=p,
                         simulation=sim)
-
-
-def _model_level(p: PreparedScene, features: dict) -> tuple[str, str]:
-    """The level this run uses and why (the core decides when it knows how; MODEL.md §2)."""
-    requested = p.scene.run.model
-    have = "1P+pwp" if p.pore_pressure is not None else "1P"
-    if requested == "auto":
-        why = ("pore-pressure columns requested ([pore_pressure] given)" if p.pore_pressure is not None
-               else "no [pore_pressure] section: one-phase mixture")
-        return have, why
-    if not features["model"] and requested != have:
-        raise HazardInputError(p.scene.source, "[run] model", f"{requested!r} is not available with this core "
-                               f"and scene (it runs {have!r})", 'use model = "auto", or add/remove [pore_pressure]')
-    return requested, "forced by [run] model"
-
-
-def _replay_snapshots(recorder: CrossingRecorder, snaps, obs_times: set, end: float) -> None:
-    times = snaps["time"].values
-    ids = snaps["node"].values
-    for k, t in enumerate(times):
-        if float(t) not in obs_times and k != times.size - 1:
-            continue
-        if t > end + 1e-9:
-            break
-        recorder.observe(float(t), {"id": ids, "x": snaps["x"].values[k], "y": snaps["y"].values[k],
-                                    "speed": snaps["speed"].values[k], "volume": snaps["volume"].values[k]})
 
 
 def _maps(p: PreparedScene, sim):
@@ -378,4 +312,4 @@ def _versions() -> dict:
             "rioxarray": rioxarray.__version__, "geopandas": geopandas.__version__, "shapely": shapely.__version__}
 
 
-__all__ = ["ProgressBar", "core_features", "run_scene"]
+__all__ = ["ProgressBar", "run_scene"]
