@@ -81,7 +81,7 @@ def _area_rheologies(scene: Scene, gdf, name: str, release: Release) -> Release:
 
 def prepare(scene: Scene) -> PreparedScene:
     """Read and check every input of ``scene`` against its DTM; seed the release nodes."""
-    grid = DtmGrid.open(scene.dtm.path, _name(scene.dtm.path, "dtm"))
+    grid = DtmGrid.open(scene.dtm.path, source_name(scene.dtm.path, "dtm"))
     crs = grid.crs
     run = scene.run
     spacing = run.node_spacing if run.node_spacing is not None else grid.cell_size
@@ -89,11 +89,11 @@ def prepare(scene: Scene) -> PreparedScene:
     rel = scene.release
     polygons: list = []
     if rel.thickness_raster is not None:
-        name = _name(rel.thickness_raster, "release thickness_raster")
+        name = source_name(rel.thickness_raster, "release thickness_raster")
         release = seed_raster(grid.terrain, grid.match_raster(rel.thickness_raster, "release thickness", name),
                               spacing=spacing, name=name)
     else:
-        name = _name(rel.path, "release")
+        name = source_name(rel.path, "release")
         gdf = read_layer(rel.path, layer=rel.layer, name=name, dtm_crs=crs, kinds=POLYGONS,
                          what="release polygons")
         check_inside(gdf, grid, name=name, what="release polygon", data_required=True)
@@ -116,11 +116,11 @@ def prepare(scene: Scene) -> PreparedScene:
     permeability: list = []
     if scene.screens is not None:
         sc = scene.screens
-        name = _name(sc.path, "screens")
+        name = source_name(sc.path, "screens")
         gdf = read_layer(sc.path, layer=sc.layer, name=name, dtm_crs=crs, kinds=POLYGONS, what="screen polygons")
         check_inside(gdf, grid, name=name, what="screen polygon", data_required=True)
         screen_polygons = list(gdf.geometry.values)
-        screen_names = _names(gdf, "name", "screen")
+        screen_names = feature_names(gdf, "name", "screen")
         if sc.permeability_attribute is not None:
             permeability = [float(v) for v in attribute_values(gdf, sc.permeability_attribute, name=name,
                                                                  what="screen hydraulic conductivity", unit="m/s")]
@@ -136,14 +136,14 @@ def prepare(scene: Scene) -> PreparedScene:
     if scene.erosion is not None:
         er = scene.erosion
         if er.raster is not None:
-            name = _name(er.raster, "erosion raster")
+            name = source_name(er.raster, "erosion raster")
             depth = grid.match_raster(er.raster, "erodible depth", name)
             depth = np.where(np.isfinite(depth), depth, 0.0)
             if np.any(depth < 0):
                 raise HazardInputError(name, "values", f"erodible depth {depth.min():g} m is negative",
                                        "give depths >= 0 (m)")
         else:
-            name = _name(er.path, "erosion")
+            name = source_name(er.path, "erosion")
             gdf = read_layer(er.path, layer=er.layer, name=name, dtm_crs=crs, kinds=POLYGONS,
                              what="erosion polygons")
             check_inside(gdf, grid, name=name, what="erosion polygon", data_required=False)
@@ -158,7 +158,7 @@ def prepare(scene: Scene) -> PreparedScene:
 
     path_line = None
     if scene.path is not None:
-        name = _name(scene.path.path, "path")
+        name = source_name(scene.path.path, "path")
         gdf = read_layer(scene.path.path, layer=scene.path.layer, name=name, dtm_crs=crs, kinds=LINES,
                          what="path line")
         import shapely
@@ -174,10 +174,10 @@ def prepare(scene: Scene) -> PreparedScene:
     checkpoints: list[Checkpoint] = []
     if scene.checkpoints is not None:
         cp = scene.checkpoints
-        name = _name(cp.path, "checkpoints")
+        name = source_name(cp.path, "checkpoints")
         gdf = read_layer(cp.path, layer=cp.layer, name=name, dtm_crs=crs, kinds=LINES, what="checkpoint lines")
         check_inside(gdf, grid, name=name, what="checkpoint line", data_required=True)
-        names = _names(gdf, cp.name_attribute, "checkpoint", required=cp.name_attribute is not None, source=name)
+        names = feature_names(gdf, cp.name_attribute, "checkpoint", required=cp.name_attribute is not None, source=name)
         for label, geom in zip(names, gdf.geometry.values):
             parts = lines_of(geom)
             for j, part in enumerate(parts):
@@ -191,13 +191,13 @@ def prepare(scene: Scene) -> PreparedScene:
                          path_line=path_line, node_spacing=float(spacing), scene_hash=scene.hash())
 
 
-def _name(source, section: str) -> str:
+def source_name(source, section: str) -> str:
     import os
 
     return os.fspath(source) if isinstance(source, (str, os.PathLike)) else f"<{section} {type(source).__name__}>"
 
 
-def _names(gdf, attribute, prefix: str, *, required: bool = False, source: str = "") -> list[str]:
+def feature_names(gdf, attribute, prefix: str, *, required: bool = False, source: str = "") -> list[str]:
     if attribute is not None and attribute in gdf.columns:
         values = [str(v) for v in gdf[attribute].tolist()]
         if len(set(values)) == len(values) and all(v and v != "None" for v in values):

@@ -54,14 +54,16 @@ def run_scene(scene: Scene, out_dir=None, progress: bool = False) -> HazardResul
     """
     t_wall = time.perf_counter()
     prepared = prepare(scene)
-    result = _simulate(prepared, progress)
+    result = run_prepared(prepared, progress)
     result.summary["run"]["wall_time_s"] = time.perf_counter() - t_wall
     if out_dir is not None:
         result.write(out_dir)
     return result
 
 
-def _simulate(p: PreparedScene, progress: bool) -> HazardResult:
+def run_prepared(p: PreparedScene, progress: bool = False) -> HazardResult:
+    """Run an already prepared scene (``prepare.prepare``, or an ensemble's variant of one) through the core and
+    assemble its :class:`HazardResult` (nothing is written)."""
     scene = p.scene
     run = scene.run
     notes: list[str] = []
@@ -312,4 +314,4 @@ def _versions() -> dict:
             "rioxarray": rioxarray.__version__, "geopandas": geopandas.__version__, "shapely": shapely.__version__}
 
 
-__all__ = ["ProgressBar", "run_scene"]
+__all__ = ["ProgressBar", "run_prepared", "run_scene"]

@@ -65,14 +65,14 @@ def prepare_variant(base, scene):
 
 def _screens(grid, scene) -> dict:
     """Screen masks and attributes on ``grid``, checked as :func:`hazard.prepare.prepare` checks them."""
-    from .prepare import _name, _names
+    from .prepare import feature_names, source_name
     from .vectors import POLYGONS, attribute_values, check_inside, read_layer
 
     out = {"screen_labels": None, "screen_polygons": [], "screen_names": [], "screen_permeability": []}
     sc = scene.screens
     if sc is None:
         return out
-    name = _name(sc.path, "screens")
+    name = source_name(sc.path, "screens")
     gdf = read_layer(sc.path, layer=sc.layer, name=name, dtm_crs=grid.crs, kinds=POLYGONS, what="screen polygons")
     check_inside(gdf, grid, name=name, what="screen polygon", data_required=True)
     polygons = list(gdf.geometry.values)
@@ -86,7 +86,7 @@ def _screens(grid, scene) -> dict:
         if not np.any(labels == k + 1):
             raise HazardInputError(name, f"feature {k} geometry", "screen covers no DTM cell",
                                    "draw it at least one cell wide")
-    out.update(screen_labels=labels, screen_polygons=polygons, screen_names=_names(gdf, "name", "screen"),
+    out.update(screen_labels=labels, screen_polygons=polygons, screen_names=feature_names(gdf, "name", "screen"),
                screen_permeability=permeability)
     return out
 
@@ -94,11 +94,11 @@ def _screens(grid, scene) -> dict:
 def run_variant(base, scene, progress: bool = False):
     """Run ``scene`` from the prepared ``base`` (what :func:`hazard.run_scene` does, without preparing again);
     returns its :class:`~hazard.outputs.HazardResult`."""
-    from .run import _simulate
+    from .run import run_prepared
 
     t0 = time.perf_counter()
     prepared = prepare_variant(base, scene)
-    result = _simulate(prepared, progress)
+    result = run_prepared(prepared, progress)
     result.summary["run"]["wall_time_s"] = time.perf_counter() - t0
     return result
 
