@@ -192,12 +192,14 @@ def prepare(scene: Scene) -> PreparedScene:
 
 
 def source_name(source, section: str) -> str:
+    """How error messages name an input: its path, or ``<section TypeName>`` for an in-memory object."""
     import os
 
     return os.fspath(source) if isinstance(source, (str, os.PathLike)) else f"<{section} {type(source).__name__}>"
 
 
 def feature_names(gdf, attribute, prefix: str, *, required: bool = False, source: str = "") -> list[str]:
+    """Names of a layer's features: the ``attribute`` values if present and unique, else ``prefix_<k>``."""
     if attribute is not None and attribute in gdf.columns:
         values = [str(v) for v in gdf[attribute].tolist()]
         if len(set(values)) == len(values) and all(v and v != "None" for v in values):
