@@ -43,9 +43,8 @@ from ._jit import kernel, parallel_kernel, prange
 from .erosion import erode
 from .maps import accumulate, mark_active_cells
 from .neighbours import build_cells, cell_grid, cell_reach, permute_rows
-from .rheology import implicit_speed
-from .rheology import FRICTIONLESS
-from .sph import (ALIVE, AX, AY, DPB, DPM, ELL, H, HS, HV, NCOL, PHASE, POR, PRES, QB, RH, SAT, SOLID, SPEED,
+from .rheology import FRICTIONLESS, implicit_speed
+from .sph import (ALIVE, AX, AY, DPB, DPM, ELL, H, HV, NCOL, PHASE, POR, PRES, QB, RH, SAT, SOLID, SPEED,
                   VOL, VX, VY, X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY, pressure_acceleration, sum_heights,
                   sum_other_phase, w_cubic)
 from .twophase import (TP_ON, TP_PGRAD, TP_RHO_S, TP_RHO_W, basal_inertia, drain_fluid, phase_state, relax_drag,

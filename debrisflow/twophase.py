@@ -151,6 +151,16 @@ def phase_state(nodes, n, hv_own, other, g, cfl, kappa, ell_min, ell_max, dim, g
 
 
 @kernel
+def relaxation_rate(nodes, i, tp, g):
+    """``β = h Cd (1/(ρs hs) + 1/(ρw hw))`` (1/s) at node ``i``, the rate at which drag relaxes the relative
+    velocity (module docstring); both phase heights must be present."""
+    hs = nodes[i, HS]
+    hw = nodes[i, HW]
+    cd = drag_coefficient(nodes[i, POR], tp, g)
+    return (hs + hw) * cd * (1.0 / (tp[TP_RHO_S] * hs) + 1.0 / (tp[TP_RHO_W] * hw))
+
+
+@kernel
 def relax_drag(nodes, i, vx, vy, dt, tp, g):
     """Node ``i``'s plan velocity ``(vx, vy)`` after the drag has acted exactly over ``dt`` on the relative
     velocity ``w = vs - vw`` interpolated at the node (``OVX, OVY``; module docstring). Returns the new
@@ -159,14 +169,10 @@ def relax_drag(nodes, i, vx, vy, dt, tp, g):
     hw = nodes[i, HW]
     if hs <= PHASE_FLOOR or hw <= PHASE_FLOOR:
         return vx, vy
-    rho_s = tp[TP_RHO_S]
-    rho_w = tp[TP_RHO_W]
-    ms = rho_s * hs
-    mw = rho_w * hw
+    ms = tp[TP_RHO_S] * hs
+    mw = tp[TP_RHO_W] * hw
     m = ms + mw
-    cd = drag_coefficient(nodes[i, POR], tp, g)
-    beta = (hs + hw) * cd * (1.0 / ms + 1.0 / mw)
-    change = math.expm1(-beta * dt)  # e^(-β dt) - 1, in (-1, 0]
+    change = math.expm1(-relaxation_rate(nodes, i, tp, g) * dt)  # e^(-β dt) - 1, in (-1, 0]
     wx = nodes[i, OVX]
     wy = nodes[i, OVY]
     if nodes[i, PHASE] == SOLID:
@@ -191,9 +197,7 @@ def basal_inertia(nodes, i, dt, tp, g, cos_theta):
     mw = tp[TP_RHO_W] * hw * cos_theta
     if hs <= PHASE_FLOOR or hw <= PHASE_FLOOR:
         return 0.0, ms, mw
-    cd = drag_coefficient(nodes[i, POR], tp, g)
-    beta = (hs + hw) * cd * (1.0 / (tp[TP_RHO_S] * hs) + 1.0 / (tp[TP_RHO_W] * hw))
-    return -math.expm1(-beta * dt), ms, mw
+    return -math.expm1(-relaxation_rate(nodes, i, tp, g) * dt), ms, mw
 
 
 @parallel_kernel

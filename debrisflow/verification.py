@@ -358,12 +358,12 @@ def seed_chapter4_run(*, terminal_velocity: float = 1.0, pore_pressure: bool = T
                       end_time: float = 10.0, model: str | None = None, points: int = CH4_POINTS,
                       snapshot_times=(), friction_angle: float = CH4_FRICTION, porosity_gradient: bool = False,
                       scheme: str = CH4_SCHEME,
-                      porosity_rate: bool = False):
+                      porosity_rate: bool = False, observer=None, observe_interval: float | None = None):
     """The seed's chapter-4 two-phase dam break (MODEL.md §10): 10 m high, 10 m long (a symmetric 20 m lock stands
     for the back wall, as in chapter 3), ρs = 2400, ρw = 1000 kg/m³, n0 = 0.42, n_min = 0.4, liquefied at release
     (Ru = 1), Anderson–Jackson drag with ``terminal_velocity`` (m/s, exponent 2), Young's modulus ``stiffness``
     (Pa, ν = 0.3), frictional base. A screen of ``screen_length`` m starts ``screen_start`` m past the dam.
-    Returns ``(result, runout past the dam in m)``; the runout is the farthest solid node past the dam."""
+    ``observer``, ``observe_interval`` go to ``simulate``. Returns ``(result, runout past the dam in m)``; the runout is the farthest solid node past the dam."""
     terrain = _flume(700.0, -300.0, 0.25)
     numerics = Numerics(dimension=1, smoothing=1.3, max_smoothing_growth=100.0)
     nodes = _line_nodes(-10.0, 10.0, dx, 10.0, terrain.dy)
@@ -384,7 +384,8 @@ def seed_chapter4_run(*, terminal_velocity: float = 1.0, pore_pressure: bool = T
                    output=Output(maps=False, snapshot_times=tuple(snapshot_times)),
                    stopping=Stopping(at_rest=False), pore_pressure=pp,
                    two_phase=TwoPhase(min_porosity=CH4_MIN_POROSITY, porosity_gradient=porosity_gradient,
-                                                porosity_rate=porosity_rate), screens=screens, model=level)
+                                                porosity_rate=porosity_rate), screens=screens, model=level,
+                   observer=observer, observe_interval=observe_interval)
     return res, front_past_dam(res)
 
 
@@ -574,7 +575,8 @@ def case_stiff_drag(level: int):
     dx = (0.5, 0.25, 0.125)[level]
     x = np.linspace(-60.0, 300.0, 7201)
     energies: list = []
-    stiff, r_stiff = _ch4_observed(1e-5, dx, energies)
+    stiff, r_stiff = seed_chapter4_run(terminal_velocity=1e-5, pore_pressure=False, dx=dx,
+                                       observer=_energy_observer(energies), observe_interval=0.1)
     loose, _ = seed_chapter4_run(terminal_velocity=1.0, pore_pressure=False, dx=dx)
     locked, r_locked = seed_chapter4_run(terminal_velocity=1e-7, pore_pressure=False, dx=dx)
     e = np.array([v for _, v in energies])
@@ -587,22 +589,6 @@ def case_stiff_drag(level: int):
         Measure("L1 height difference to the locked case / L1 height",
                 relative_l1(profile(stiff, x), profile(locked, x), x), "<=", 0.05, 0.05),
     ]
-
-
-def _ch4_observed(vt, dx, store):
-    """``seed_chapter4_run`` without pore pressure and with an energy observer (2P)."""
-    terrain = _flume(700.0, -300.0, 0.25)
-    numerics = Numerics(dimension=1, smoothing=1.3, max_smoothing_growth=100.0)
-    nodes = _line_nodes(-10.0, 10.0, dx, 10.0, terrain.dy)
-    n0 = CH4_POROSITY
-    material = Material(density=(1 - n0) * CH4_SOLID + n0 * CH4_FLUID, porosity=n0, fluid_density=CH4_FLUID,
-                        rheology=Rheology(law="frictional", friction_angle=CH4_FRICTION))
-    pp = PorePressure(terminal_velocity=vt, exponent=2.0, stiffness=1e6, poisson_ratio=0.3)
-    res = simulate(terrain, nodes, material, end_time=10.0, numerics=numerics, output=Output(maps=False),
-                   stopping=Stopping(at_rest=False), pore_pressure=pp,
-                   two_phase=TwoPhase(min_porosity=CH4_MIN_POROSITY), model="2P",
-                   observer=_energy_observer(store), observe_interval=0.1)
-    return res, front_past_dam(res)
 
 
 CH4_SCREENS = (0.0, 5.0, 10.0, 20.0, 40.0)

@@ -93,10 +93,7 @@ def prepare(scene: Scene) -> PreparedScene:
         release = seed_raster(grid.terrain, grid.match_raster(rel.thickness_raster, "release thickness", name),
                               spacing=spacing, name=name)
     else:
-        name = source_name(rel.path, "release")
-        gdf = read_layer(rel.path, layer=rel.layer, name=name, dtm_crs=crs, kinds=POLYGONS,
-                         what="release polygons")
-        check_inside(gdf, grid, name=name, what="release polygon", data_required=True)
+        name, gdf = _polygons(rel, "release", "release", grid, crs, data_required=True)
         if rel.thickness_attribute is not None:
             thickness = attribute_values(gdf, rel.thickness_attribute, name=name, what="release thickness",
                                          unit="m")
@@ -116,9 +113,7 @@ def prepare(scene: Scene) -> PreparedScene:
     permeability: list = []
     if scene.screens is not None:
         sc = scene.screens
-        name = source_name(sc.path, "screens")
-        gdf = read_layer(sc.path, layer=sc.layer, name=name, dtm_crs=crs, kinds=POLYGONS, what="screen polygons")
-        check_inside(gdf, grid, name=name, what="screen polygon", data_required=True)
+        name, gdf = _polygons(sc, "screens", "screen", grid, crs, data_required=True)
         screen_polygons = list(gdf.geometry.values)
         screen_names = feature_names(gdf, "name", "screen")
         if sc.permeability_attribute is not None:
@@ -143,10 +138,7 @@ def prepare(scene: Scene) -> PreparedScene:
                 raise HazardInputError(name, "values", f"erodible depth {depth.min():g} m is negative",
                                        "give depths >= 0 (m)")
         else:
-            name = source_name(er.path, "erosion")
-            gdf = read_layer(er.path, layer=er.layer, name=name, dtm_crs=crs, kinds=POLYGONS,
-                             what="erosion polygons")
-            check_inside(gdf, grid, name=name, what="erosion polygon", data_required=False)
+            name, gdf = _polygons(er, "erosion", "erosion", grid, crs, data_required=False)
             if er.depth_attribute is not None:
                 values = attribute_values(gdf, er.depth_attribute, name=name, what="erodible depth", unit="m")
             else:
@@ -189,6 +181,16 @@ def prepare(scene: Scene) -> PreparedScene:
                          screen_labels=labels, screen_polygons=screen_polygons, screen_names=screen_names,
                          screen_permeability=permeability, erodible_depth=erodible, checkpoints=checkpoints,
                          path_line=path_line, node_spacing=float(spacing), scene_hash=scene.hash())
+
+
+def _polygons(section, label: str, what: str, grid: DtmGrid, crs, *, data_required: bool):
+    """The polygon layer of a scene section (its ``path``, ``layer``), read in the DTM's CRS and checked to lie on
+    the DTM (over data where ``data_required``); returns ``(name for messages, GeoDataFrame)``."""
+    name = source_name(section.path, label)
+    gdf = read_layer(section.path, layer=section.layer, name=name, dtm_crs=crs, kinds=POLYGONS,
+                     what=f"{what} polygons")
+    check_inside(gdf, grid, name=name, what=f"{what} polygon", data_required=data_required)
+    return name, gdf
 
 
 def source_name(source, section: str) -> str:

@@ -66,7 +66,6 @@ def run_prepared(p: PreparedScene, progress: bool = False) -> HazardResult:
     assemble its :class:`HazardResult` (nothing is written)."""
     scene = p.scene
     run = scene.run
-    notes: list[str] = []
     terrain = p.grid.terrain
     recorder = CrossingRecorder(checkpoints=p.checkpoints, screens=p.screen_polygons)
     bar = ProgressBar(run.end_time) if progress else None
@@ -113,7 +112,7 @@ def run_prepared(p: PreparedScene, progress: bool = False) -> HazardResult:
     maps = _maps(p, sim)
     checkpoints = recorder.checkpoint_dataset(sim.volume["released"], p.grid.info["crs"]) if p.checkpoints else None
     snapshots = _snapshot_rasters(p, sim, snapshot_times) if snapshot_times else None
-    summary = _summary(p, sim, maps, checkpoints, recorder, level, reason, notes)
+    summary = _summary(p, sim, maps, checkpoints, recorder, level, reason)
     return HazardResult(maps=maps, summary=summary, checkpoints=checkpoints, snapshots=snapshots, prepared=p,
                         simulation=sim)
 
@@ -192,7 +191,7 @@ def _snapshot_rasters(p: PreparedScene, sim, times):
     return p.grid.georeference(ds)
 
 
-def _summary(p: PreparedScene, sim, maps, checkpoints, recorder, level, reason, notes) -> dict:
+def _summary(p: PreparedScene, sim, maps, checkpoints, recorder, level, reason) -> dict:
     import shapely
 
     vol = sim.volume
@@ -233,7 +232,7 @@ def _summary(p: PreparedScene, sim, maps, checkpoints, recorder, level, reason, 
         "grid": {"crs": p.grid.info["crs"], "shape": list(p.grid.shape),
                  "resolution_m": list(p.grid.info["resolution"]), "nodata_cells": p.grid.info["nodata_cells"]},
         "versions": _versions(),
-        "notes": notes,
+        "notes": [],  # what a run had to leave out of the scene; every measure reaches the core today
     }
     v = summary["volumes_m3"]
     v["balance_error"] = (v["released"] + v["entrained"] - v["final"] - v["left_terrain"]
@@ -267,15 +266,10 @@ def _summary(p: PreparedScene, sim, maps, checkpoints, recorder, level, reason, 
              "peak_speed_m_s": float(checkpoints["peak_speed"].values[k])}
             for k, n in enumerate(checkpoints["checkpoint"].values)]
     if p.screen_polygons:
-        by_screen = vol.get("drained_by_screen")
+        by_screen = vol["drained_by_screen"]  # screens always run with pore pressure (the core insists)
         screens = []
         for k, name in enumerate(p.screen_names):
-            if isinstance(by_screen, dict):
-                drained = float(by_screen.get(k + 1, 0.0))
-            elif len(p.screen_names) == 1:
-                drained = float(vol.get("drained", 0.0))
-            else:
-                drained = None
+            drained = float(by_screen.get(k + 1, 0.0))
             screens.append({
                 "name": name, "area_m2": float(p.screen_polygons[k].area),
                 "cells": int(np.sum(p.screen_labels == k + 1)),
@@ -283,8 +277,6 @@ def _summary(p: PreparedScene, sim, maps, checkpoints, recorder, level, reason, 
                 "drained_volume_m3": drained,
                 "hydraulic_conductivity_m_s": p.screen_permeability[k] if p.screen_permeability else None,
             })
-        if not isinstance(by_screen, dict) and len(screens) > 1:
-            notes.append("core without per-screen drainage: drained volume reported in total only")
         summary["screens"] = screens
     return summary
 

@@ -305,15 +305,10 @@ class Scene:
             if key in SECTIONS:
                 if isinstance(value, SECTIONS[key]) or value is None:
                     sections[key] = value
-                elif isinstance(value, dict):
-                    sections.setdefault(key, {}).update(value)
                 else:
-                    sections.setdefault(key, {})["path"] = value
+                    _section_update(sections, key, value)
                 continue
-            section, name = _owner(key)
-            if section is None:
-                raise HazardInputError(source, key, "no such scene key",
-                                       "use a section name, <section>_<key> or a key listed in README.md")
+            section, name = _owner_or_error(key, source)
             current = sections.get(section)
             if not isinstance(current, dict):
                 current = {} if current is None else {f.name: getattr(current, f.name) for f in fields(current)}
@@ -351,15 +346,10 @@ class Scene:
                     updates.pop(key, None)
                 elif isinstance(value, cls):
                     sections[key] = value
-                elif isinstance(value, dict):
-                    updates.setdefault(key, {}).update(value)
                 else:
-                    updates.setdefault(key, {})["path"] = value
+                    _section_update(updates, key, value)
                 continue
-            section, name = _owner(key)
-            if section is None:
-                raise HazardInputError(self.source, key, "no such scene key",
-                                       "use a section name, <section>_<key> or a key listed in README.md")
+            section, name = _owner_or_error(key, self.source)
             updates.setdefault(section, {})[name] = value
         for section, values in updates.items():
             # One value replaces a per-feature attribute (and the other way round): an ensemble's
@@ -428,6 +418,23 @@ def _owner(key: str) -> tuple[str | None, str]:
         if key.startswith(prefix) and key[len(prefix):] in {f.name for f in fields(SECTIONS[section])}:
             return section, key[len(prefix):]
     return None, key
+
+
+def _owner_or_error(key: str, source) -> tuple[str, str]:
+    """The section and key a flat keyword names (:func:`_owner`), or the error naming it."""
+    section, name = _owner(key)
+    if section is None:
+        raise HazardInputError(source, key, "no such scene key",
+                               "use a section name, <section>_<key> or a key listed in README.md")
+    return section, name
+
+
+def _section_update(target: dict, key: str, value) -> None:
+    """A section keyword's value into ``target[key]``: a dict updates keys, anything else is the section's path."""
+    if isinstance(value, dict):
+        target.setdefault(key, {}).update(value)
+    else:
+        target.setdefault(key, {})["path"] = value
 
 
 def _section_from_mapping(section: str, values: dict, source: str, base: Path | None):
