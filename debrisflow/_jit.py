@@ -36,7 +36,7 @@ def sources_digest(package: Path) -> str:
     h = hashlib.sha256()
     for path in sorted(package.glob("*.py")):
         text = path.read_bytes()
-        if path.name == "_jit.py" or b"from ._jit import" in text or path.name == "fields.py":
+        if path.name in ("_jit.py", "fields.py", "records.py") or b"from ._jit import" in text:
             h.update(path.name.encode())
             h.update(text)
     return h.hexdigest()

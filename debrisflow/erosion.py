@@ -52,11 +52,21 @@ class Erosion:
 
 
 @kernel
-def erode(nodes, n, dt, depth, eroded, gx0, gy0, gdx, gdy, periodic_x, periodic_y, rate):
+def erode(nodes, n, dt, ero, bed):
     """Entrain over the drift of ``dt`` (s) at the half-step speed ``SPEED``: each live moving node grows by
     ``m (exp(Es |v| dt) - 1)`` (capped by the erodible depth left in its cell), its velocity scaled by
-    ``m_old / m_new``; ``eroded`` (m) books the lowering per cell.
+    ``m_old / m_new``; ``ero.eroded`` (m) books the lowering per cell. ``ero`` the erodible bed
+    (``records.Entrainment``: depth, eroded, Hungr's rate Es), ``bed`` the terrain grid (``records.Bed``).
     Returns the entrained volume (m³)."""
+    depth = ero.erodible
+    eroded = ero.eroded
+    rate = ero.rate
+    gx0 = bed.x0
+    gy0 = bed.y0
+    gdx = bed.dx
+    gdy = bed.dy
+    periodic_x = bed.periodic_x
+    periodic_y = bed.periodic_y
     ny = depth.shape[0]
     nx = depth.shape[1]
     area = gdx * gdy

@@ -305,4 +305,22 @@ def markdown() -> str:
                 "| " + " | ".join(table.columns) + " |", "|" + "---|" * len(table.columns)]
         for f in table:
             out.append("| " + " | ".join(_cell(getattr(f, c)) for c in table.columns) + " |")
+    out += _records_markdown()
     return "\n".join(out) + "\n"
+
+
+def _records_markdown() -> list[str]:
+    """The kernel records of ``debrisflow.records``: each with its fields, in order, and its docstring."""
+    import inspect
+
+    from . import records
+
+    out = ["", "## Kernel records", "", " ".join(inspect.getdoc(records).split("\n\n")[0].split()), "",
+           "| record | fields | what it holds |", "|---|---|---|"]
+    for name in records.__all__:
+        record = getattr(records, name)
+        if not isinstance(record, type):
+            continue
+        doc = " ".join(inspect.getdoc(record).split())
+        out.append(f"| `{name}` | " + ", ".join(f"`{f}`" for f in record._fields) + f" | {_cell(doc)} |")
+    return out

@@ -352,12 +352,18 @@ class Inflow:
 
 
 @kernel
-def enter_rows(nodes, n, t, entry, first, counters, grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, pwp, dp,
-               col, sample):
+def enter_rows(nodes, n, t, feed, counters, bed, cols, sample):
     """Move the waiting inflow rows whose entry time is ``<= t`` into the live block ``nodes[:n]``: row ``p``
     (``p >= n``, the next waiting one, ``first + counters[C_INFLOW_NODES]``) is copied to row ``n`` with its pore
     column and column coefficients, and placed ``(t - entry[p]) v`` downstream of its entry point (terrain
-    resampled there; it stays on the line if that point is off the terrain). Returns the new ``n``."""
+    resampled there; it stays on the line if that point is off the terrain). ``feed`` the rows' entry times and
+    first row, ``bed`` the terrain, ``cols`` the pore-pressure columns (``records.Feed``, ``records.Bed``,
+    ``records.Columns``). Returns the new ``n``."""
+    entry = feed.entry
+    first = feed.first
+    pwp = cols.on
+    dp = cols.dp
+    col = cols.col
     total = nodes.shape[0]
     p = first + int(counters[C_INFLOW_NODES])
     while p < total and entry[p] <= t:
@@ -373,7 +379,7 @@ def enter_rows(nodes, n, t, entry, first, counters, grids, gx0, gy0, gdx, gdy, p
         if lag > 0.0:
             x = nodes[n, X] + lag * nodes[n, VX]
             y = nodes[n, Y] + lag * nodes[n, VY]
-            sample_point(grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, x, y, sample)
+            sample_point(bed.grids, bed.x0, bed.y0, bed.dx, bed.dy, bed.periodic_x, bed.periodic_y, x, y, sample)
             if sample[6] >= 0.5:
                 nodes[n, X] = x
                 nodes[n, Y] = y

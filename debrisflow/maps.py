@@ -63,10 +63,20 @@ def new_accumulator(shape: tuple[int, int]) -> np.ndarray:
 
 
 @kernel
-def mark_active_cells(cell_of, n, alive, ells, ncx, ncy, kc, wx, wy, periodic_x, periodic_y, wide, active):
-    """Flag the cells that hold a node, and those within ``kc`` cells of one (their grid points may be in
-    reach); around a wide node (``wide``, ``stepper.build_cell_list``) as many cells as its support spans."""
-    flag = wide[0]
+def mark_active_cells(n, alive, ells, cl, dom):
+    """Flag (in the cell list ``cl``'s third row, ``records.CellList``) the cells that hold a node, and those
+    within ``k`` cells of one (their grid points may be in reach); around a wide node (``wide``,
+    ``stepper.build_cell_list``) as many cells as its support spans."""
+    cell_of = cl.cell_of
+    ncx = cl.ncx
+    ncy = cl.ncy
+    kc = cl.k
+    wx = cl.wx
+    wy = cl.wy
+    periodic_x = dom.periodic_x
+    periodic_y = dom.periodic_y
+    active = cl.cells[2]
+    flag = cl.wide[0]
     for c in range(ncx * ncy):
         active[c] = 0
     for i in range(n):
@@ -86,19 +96,21 @@ def mark_active_cells(cell_of, n, alive, ells, ncx, ncy, kc, wx, wy, periodic_x,
 
 
 @kernel
-def _add_node(nodes, j, xc, yc, period_x, period_y, periodic_x, periodic_y, dim, num0, fill0, ms0, mp0, num1, fill1,
-              ms1, mp1):
-    """Node ``j``'s terms in the sums at the grid point ``(xc, yc)`` (:func:`accumulate`), per phase."""
+def _add_node(nodes, j, xc, yc, dom, sums):
+    """Node ``j``'s terms in the sums at the grid point ``(xc, yc)`` (:func:`accumulate`), per phase: ``sums`` is
+    ``(Σ mW, Σ (m/hv) W, Σ m s W, Σ m Δpb W)`` of the solid (or only) phase then the same of the fluid; returns
+    them updated."""
     hvj = nodes[j, HV]
     if hvj <= 0.0:
-        return num0, fill0, ms0, mp0, num1, fill1, ms1, mp1
-    rx = wrap(xc - nodes[j, X], period_x, periodic_x)
-    ry = wrap(yc - nodes[j, Y], period_y, periodic_y) if dim == 2 else 0.0
+        return sums
+    num0, fill0, ms0, mp0, num1, fill1, ms1, mp1 = sums
+    rx = wrap(xc - nodes[j, X], dom.period_x, dom.periodic_x)
+    ry = wrap(yc - nodes[j, Y], dom.period_y, dom.periodic_y) if dom.dim == 2 else 0.0
     lj = nodes[j, ELL]
     r2 = rx * rx + ry * ry
     if r2 >= 4.0 * lj * lj:
-        return num0, fill0, ms0, mp0, num1, fill1, ms1, mp1
-    w = w_cubic(math.sqrt(r2), lj, dim)
+        return sums
+    w = w_cubic(math.sqrt(r2), lj, dom.dim)
     mw = nodes[j, VOL] * w
     if nodes[j, PHASE] == FLUID:
         return num0, fill0, ms0, mp0, num1 + mw, fill1 + mw / hvj, ms1 + mw * nodes[j, SPEED], mp1 + mw * nodes[j, DPB]
@@ -106,14 +118,33 @@ def _add_node(nodes, j, xc, yc, period_x, period_y, periodic_x, periodic_y, dim,
 
 
 @parallel_kernel
-def accumulate(nodes, order, start, active, ncx, ncy, kc, ox, oy, wx, wy, reach, wide, growth, periodic_x,
-               periodic_y, period_x, period_y, grids, gx0, gy0, gdx, gdy, density, t, arrival_threshold, final, dim,
-               acc):
+def accumulate(nodes, cl, dom, bed, density, t, arrival_threshold, final, acc):
     """Update the running maxima in ``acc`` with the state at time ``t`` (or, with ``final``, write the
     current height into the deposit layer) at the grid points inside the footprint (``φ >= COVERED``, module
     docstring); points outside are left as they are. ``grids`` are the terrain grids (slope for cos θ). The
     wide nodes (``wide``, ``stepper.build_cell_list``) are taken from their coarse grid, not from the ``kc``
-    cells around a point: once per cell, those whose support reaches it."""
+    cells around a point: once per cell, those whose support reaches it. ``cl`` the cell list
+    (``records.CellList``, its active flags set by :func:`mark_active_cells`), ``dom`` the plan, ``bed`` the
+    terrain (``records.Domain``, ``records.Bed``)."""
+    order = cl.order
+    start = cl.cells[0]
+    active = cl.cells[2]
+    ncx = cl.ncx
+    ncy = cl.ncy
+    kc = cl.k
+    ox = cl.ox
+    oy = cl.oy
+    wx = cl.wx
+    wy = cl.wy
+    reach = cl.reach
+    wide = cl.wide
+    periodic_x = dom.periodic_x
+    periodic_y = dom.periodic_y
+    grids = bed.grids
+    gx0 = bed.x0
+    gy0 = bed.y0
+    gdx = bed.dx
+    gdy = bed.dy
     flag = wide[0]
     worder = wide[1]
     wstart = wide[2]
@@ -160,14 +191,7 @@ def accumulate(nodes, order, start, active, ncx, ncy, kc, ox, oy, wx, wy, reach,
                 xc = gx0 + gi * gdx
                 # per phase (a one-phase run has only SOLID rows): Σ mJ WJ, Σ (mJ/hvJ) WJ and the weighted
                 # speed and pore pressure
-                num0 = 0.0
-                num1 = 0.0
-                fill0 = 0.0
-                fill1 = 0.0
-                ms0 = 0.0
-                ms1 = 0.0
-                mp0 = 0.0
-                mp1 = 0.0
+                sums = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
                 for oyy in range(-kc, kc + 1):
                     for oxx in range(-kc, kc + 1):
                         cc = cell_at(cx, cy, oxx, oyy, ncx, ncy, periodic_x, periodic_y)
@@ -181,13 +205,10 @@ def accumulate(nodes, order, start, active, ncx, ncy, kc, ox, oy, wx, wy, reach,
                             j = order[k]
                             if flag[j] != 0:
                                 continue
-                            num0, fill0, ms0, mp0, num1, fill1, ms1, mp1 = _add_node(
-                                nodes, j, xc, yc, period_x, period_y, periodic_x, periodic_y, dim,
-                                num0, fill0, ms0, mp0, num1, fill1, ms1, mp1)
+                            sums = _add_node(nodes, j, xc, yc, dom, sums)
                 for q in range(m):
-                    num0, fill0, ms0, mp0, num1, fill1, ms1, mp1 = _add_node(
-                        nodes, near[q], xc, yc, period_x, period_y, periodic_x, periodic_y, dim,
-                        num0, fill0, ms0, mp0, num1, fill1, ms1, mp1)
+                    sums = _add_node(nodes, near[q], xc, yc, dom, sums)
+                num0, fill0, ms0, mp0, num1, fill1, ms1, mp1 = sums
                 # inside the footprint of a phase its height is the Shepard-normalised one; outside, nothing
                 hv = 0.0
                 mv = 0.0

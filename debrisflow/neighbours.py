@@ -31,6 +31,7 @@ import math
 import numpy as np
 
 from ._jit import kernel, parallel_kernel, prange
+from .records import Lists
 
 
 @kernel
@@ -213,8 +214,7 @@ def _listed(nbr, i, j, a, b, width, same):
 
 
 @parallel_kernel
-def fill_pairs(xs, ys, ells, phase, alive, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach,
-               growth, periodic_x, periodic_y, period_x, period_y, nbr, nown, noth, wide):
+def fill_pairs(xs, ys, ells, phase, alive, n, cl, growth, dom, lists):
     """The one walk over the cells: per live node ``i`` the nodes ``j`` (itself included) with
     ``r_IJ < G (ℓI + ℓJ)``, ``G = growth``, in cell-walk order, own phase from the front of ``nbr[i]``, the other
     phase from its back (module docstring). ``nown[i] + noth[i]`` may exceed the row's width: then only the
@@ -224,7 +224,27 @@ def fill_pairs(xs, ys, ells, phase, alive, n, order, start, cell_of, ncx, ncy, k
     cells around its own, or as many as a wide node's own support needs with the widest of those (``ℓ <=
     WIDE ℓ_mean``); the wide nodes there are skipped. A wide node then takes the other wide ones from their coarse
     grid (3 x 3 of its cells, each two of the widest supports wide); the others get their wide neighbours from
-    :func:`add_wide_pairs`."""
+    :func:`add_wide_pairs`. ``cl`` the cell list (``records.CellList``), ``dom`` the plan (``records.Domain``),
+    ``lists`` the list to fill (``records.Lists``)."""
+    order = cl.order
+    start = cl.cells[0]
+    cell_of = cl.cell_of
+    ncx = cl.ncx
+    ncy = cl.ncy
+    kc = cl.k
+    ox = cl.ox
+    oy = cl.oy
+    wx = cl.wx
+    wy = cl.wy
+    reach = cl.reach
+    periodic_x = dom.periodic_x
+    periodic_y = dom.periodic_y
+    period_x = dom.period_x
+    period_y = dom.period_y
+    nbr = lists.nbr
+    nown = lists.nown
+    noth = lists.noth
+    wide = cl.wide
     wide_flag = wide[0]
     worder = wide[1]
     wstart = wide[2]
@@ -308,15 +328,18 @@ def add_wide_pairs(phase, n, nbr, nown, noth, wide_flag, extra, write):
 
 
 @kernel
-def neighbour_list(xs, ys, ells, phase, alive, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach,
-                   growth, periodic_x, periodic_y, period_x, period_y, nbr, nown, noth, wide):
-    """Fill the neighbour list of the current cell list (:func:`fill_pairs`, then :func:`add_wide_pairs` when
-    ``nwide`` nodes are wide); returns ``nbr``, widened (and walked again) when a node has more neighbours than
-    its row holds. Sized by the walk's own counts, with an eighth to spare, so a chunk reallocates it rarely."""
+def neighbour_list(xs, ys, ells, phase, alive, n, cl, growth, dom, lists):
+    """Fill the neighbour list ``lists`` (``records.Lists``) of the cell list ``cl`` (:func:`fill_pairs`, then
+    :func:`add_wide_pairs` when nodes are wide); returns the list, its rows widened (and walked again) when a
+    node has more neighbours than its row holds. Sized by the walk's own counts, with an eighth to spare, so a
+    chunk reallocates it rarely."""
+    wide = cl.wide
     wide_flag = wide[0]
     nwide = int(wide[3][5])
-    fill_pairs(xs, ys, ells, phase, alive, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach, growth,
-               periodic_x, periodic_y, period_x, period_y, nbr, nown, noth, wide)
+    nbr = lists.nbr
+    nown = lists.nown
+    noth = lists.noth
+    fill_pairs(xs, ys, ells, phase, alive, n, cl, growth, dom, lists)
     need = 0
     for i in range(n):
         m = nown[i] + noth[i]
@@ -326,8 +349,8 @@ def neighbour_list(xs, ys, ells, phase, alive, n, order, start, cell_of, ncx, nc
         # as many rows as given (at least n): a run with inflow sizes them for the nodes still to enter, and the
         # first walk writes rows up to n before it can widen them
         nbr = np.empty((max(n, nbr.shape[0]), need + need // 8 + 4), dtype=np.int32)
-        fill_pairs(xs, ys, ells, phase, alive, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach,
-                   growth, periodic_x, periodic_y, period_x, period_y, nbr, nown, noth, wide)
+        lists = Lists(nbr, nown, noth)
+        fill_pairs(xs, ys, ells, phase, alive, n, cl, growth, dom, lists)
     if nwide > 0:
         extra = wide[6]
         add_wide_pairs(phase, n, nbr, nown, noth, wide_flag, extra, False)
@@ -338,10 +361,10 @@ def neighbour_list(xs, ys, ells, phase, alive, n, order, start, cell_of, ncx, nc
                 need = m
         if need > nbr.shape[1]:
             nbr = np.empty((n, need + need // 8 + 4), dtype=np.int32)
-            fill_pairs(xs, ys, ells, phase, alive, n, order, start, cell_of, ncx, ncy, kc, ox, oy, wx, wy, reach,
-                       growth, periodic_x, periodic_y, period_x, period_y, nbr, nown, noth, wide)
+            lists = Lists(nbr, nown, noth)
+            fill_pairs(xs, ys, ells, phase, alive, n, cl, growth, dom, lists)
         add_wide_pairs(phase, n, nbr, nown, noth, wide_flag, extra, True)
-    return nbr
+    return lists
 
 
 @kernel

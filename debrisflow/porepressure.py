@@ -67,6 +67,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -485,15 +486,35 @@ def _advance_backward_euler(u, diff, dt, src_load, src_const, drained, base_valu
     return (-3.0 * u[0] + 4.0 * u[1] - u[2]) / (2.0 * dz)
 
 
+class ColumnLoad(NamedTuple):
+    """What loads and drains each column over a step (:func:`step_columns`); per-node arrays, at least ``n``
+    long. Fields as :func:`step_columns` describes them."""
+
+    h: np.ndarray
+    dhdt: np.ndarray
+    cv: np.ndarray
+    rho_sub: np.ndarray
+    hsat: np.ndarray
+    k: np.ndarray
+    dndt_term: np.ndarray
+    drained: np.ndarray
+
+
 @parallel_kernel
-def step_columns(dp, n, h, dhdt, cv, dt, rho_sub, g, drained, rho_w, hsat, k, dndt_term,
-                 out_base, out_mean, out_flux, work, basis, eig, scheme):
+def step_columns(dp, n, dt, g, rho_w, load, out, work, ops):
     """Advance the columns of nodes ``0..n-1`` over ``dt`` (s), in parallel over nodes (docs/model.md §5, §6).
 
     Parameters (per-node arrays are indexed by node, at least ``n`` long)
     ----------
     dp : ``(n_nodes, nz)`` float64, excess pore pressure Δp (Pa), index 0 the base; updated in place.
     n : number of active nodes (rows) to advance.
+    dt, g, rho_w : as below.
+    load : a :class:`ColumnLoad` ``(h, dhdt, cv, rho_sub, hsat, k, dndt_term, drained)``.
+    out : ``(out_base, out_mean, out_flux)``.
+    work : as below.
+    ops : ``(basis, eig, scheme)``.
+
+    The fields:
     h : column height at the end of the step (m); columns below ``DRY_HEIGHT`` are emptied.
     dhdt : rate of height change over the step (m/s); loads the column undrained, ``ρ' g (dh/dt)(1 - ζ)``.
     cv : consolidation coefficient (m²/s), per node.
@@ -515,6 +536,22 @@ def step_columns(dp, n, h, dhdt, cv, dt, rho_sub, g, drained, rho_w, hsat, k, dn
     basis, eig : from :func:`column_operators` (same ``nz``).
     scheme : ``EXPONENTIAL`` (0) or ``BACKWARD_EULER`` (1).
     """
+    # by name and index, not by unpacking the tuples: unpacked here, the parallel loop advanced the columns wrongly
+    # (the Terzaghi case 75 % off, numba 0.68.1; a small kernel unpacking a record of arrays did not reproduce it)
+    h = load.h
+    dhdt = load.dhdt
+    cv = load.cv
+    rho_sub = load.rho_sub
+    hsat = load.hsat
+    k = load.k
+    dndt_term = load.dndt_term
+    drained = load.drained
+    out_base = out[0]
+    out_mean = out[1]
+    out_flux = out[2]
+    basis = ops[0]
+    eig = ops[1]
+    scheme = ops[2]
     nz = dp.shape[1]
     dz = 1.0 / (nz - 1)
     for i in prange(n):

@@ -17,7 +17,9 @@ from .config import Material, Numerics, Output, Stopping, TwoPhase, config_hash,
 from .errors import InputError, SolverError, check_finite_positive
 from .fields import NODE_KEYS, SNAPSHOT_FIELDS
 from .maps import EROSION_DEPTH, NLAYER, new_accumulator, to_dataset
+from .neighbours import new_wide
 from .nodes import NodeSet
+from .records import Basal, Bed, Clock, Columns, Domain, Entrainment, Feed, Lists, Maps, Params, empty_cell_list
 from .rheology import Rheology
 from .sph import (ALIVE, DPB, DPM, ELL, FLUID, H, HV, ID, NCOL, PHASE, POR, RH, SAT, SOLID, SPEED, VOL, VX, VY, X,
                   X0, Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY)
@@ -106,6 +108,15 @@ def _periods(terrain: Terrain) -> tuple[float, float]:
     return nx * terrain.dx, ny * terrain.dy
 
 
+def domain_of(terrain: Terrain, numerics: Numerics) -> Domain:
+    """The plan the kernels move nodes on (``records.Domain``): the terrain's periodic directions, its lower
+    extent and size, and the run's dimension."""
+    px, py = _periods(terrain)
+    ext = terrain.extent
+    return Domain(bool(terrain.periodic[0]), bool(terrain.periodic[1]), float(ext[0]), float(ext[2]), float(px),
+                  float(py), int(numerics.dimension))
+
+
 def prepare_rows(terrain: Terrain, nodes: NodeSet, numerics: Numerics) -> tuple[np.ndarray, float, float]:
     """Node rows for the kernels, and the smoothing-length bounds ``(ell_min, ell_max)``.
 
@@ -181,19 +192,16 @@ def fit_volumes(terrain: Terrain, nodes: NodeSet, numerics: Numerics | None = No
 
 
 def _summed(rows, terrain, numerics, px, py):
-    from .neighbours import new_wide
     from .sph import sum_heights as _sum
 
     n = rows.shape[0]
-    cell_of = np.empty(n, dtype=np.int64)
-    order = np.empty(n, dtype=np.int64)
-    nown = np.zeros(n, dtype=np.int32)
-    *_, nbr = stepper.build_lists(
-        rows, n, terrain.periodic[0], terrain.periodic[1], terrain.extent[0], terrain.extent[2], px, py,
-        numerics.dimension, np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), cell_of, order,
-        new_wide(n), np.empty((n, 0), dtype=np.int32), nown, np.empty(n, dtype=np.int32))
+    dom = domain_of(terrain, numerics)
+    cl = empty_cell_list(np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), np.empty(n, dtype=np.int64),
+                         np.empty(n, dtype=np.int64), new_wide(n))
+    lists = Lists(np.empty((n, 0), dtype=np.int32), np.zeros(n, dtype=np.int32), np.empty(n, dtype=np.int32))
+    *_, nbr, nown, _ = stepper.neighbour_rows(rows, n, dom, cl, lists)
     out = np.empty(n)
-    args = (rows, n, nbr, nown, terrain.periodic[0], terrain.periodic[1], px, py, numerics.dimension)
+    args = (rows, n, nbr, nown, dom)
     if numerics.normalise_heights:
         density = np.empty(n)
         _sum(*args, 1, out, density)
@@ -396,8 +404,6 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         erosion_rate = 0.0
     entrained_seen = 0.0
     res = _resistance_args(resistance, terrain.shape)
-    px, py = _periods(terrain)
-    ext = terrain.extent
     acc = new_accumulator(terrain.shape) if output.maps else np.zeros((1, 1, NLAYER))
     table = [material.rheology] if rheologies is None else list(rheologies)
     if not table or not all(isinstance(r, Rheology) for r in table):
@@ -418,8 +424,21 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     if block_index is None and inflow_index is None and rheologies is not None and len(table) > 1:
         raise InputError("rheologies has several entries but the nodes carry no rheology_index")
     counters = np.zeros(stepper.NCOUNTER)
-    cells = np.zeros((3, 1024), dtype=np.int64)
-    reach = np.zeros(1024)
+    # the run's records (debrisflow.records), built once: the loop's chunks take them as they are
+    dom = domain_of(terrain, numerics)
+    bed_rec = Bed(grids, float(gx0), float(gy0), float(gdx), float(gdy), bool(pxf), bool(pyf), float(cell))
+    par = Params(float(g), float(numerics.cfl), float(numerics.cell_crossing), float(numerics.smoothing),
+                 float(ell_min), float(ell_max), bool(numerics.normalise_heights), int(numerics.resort_interval),
+                 float(numerics.max_dt), float(numerics.artificial_viscosity), bool(stopping.at_rest),
+                 float(stopping.kinetic_energy_fraction))
+    basal = Basal(rh, float(material.density), float(loading_density), res)
+    maps_rec = Maps(bool(output.maps), acc, float(output.arrival_threshold))
+    cols = Columns(bool(pwp), dp, col, screen_grid, float(rho_w), int(scheme), basis, eig, screen_volume)
+    ero = Entrainment(bool(erosion_on), erodible, eroded, float(erosion_rate))
+    feed = Feed(entry, int(first))
+    cell_of = np.empty(n_total, dtype=np.int64)
+    order = np.empty(n_total, dtype=np.int64)
+    cells, reach, wide = np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), new_wide(n_total)
     t = 0.0
     step = 0
     status = stepper.REACHED_TIME
@@ -437,16 +456,10 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     while True:
         t_stop = min(targets[0] if targets else end_time, next_obs, end_time)
         t_chunk = time.perf_counter()
-        t, step, n, code, cells, reach = stepper.advance(
-            rows, n, t, t_stop, step, min(CHUNK_STEPS, max_steps - step),
-            grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2], px, py,
-            rh, material.density, loading_density, g,
-            numerics.cfl, numerics.cell_crossing, cell, numerics.smoothing, ell_min, ell_max, numerics.dimension,
-            numerics.normalise_heights, numerics.resort_interval, numerics.max_dt, numerics.artificial_viscosity,
-            output.maps, acc, output.arrival_threshold, stopping.at_rest, stopping.kinetic_energy_fraction,
-            counters, cells, reach,
-            pwp, dp, col, screen_grid, rho_w, scheme, basis, eig, tp_params, screen_volume,
-            erosion_on, erodible, eroded, erosion_rate, res, entry, first)
+        clock = Clock(float(t), float(t_stop), int(step), int(min(CHUNK_STEPS, max_steps - step)))
+        t, step, n, code, cells, reach, wide = stepper.advance(
+            rows, n, clock, dom, bed_rec, par, basal, maps_rec, cols, tp_params, ero, feed, counters,
+            empty_cell_list(cells, reach, cell_of, order, wide))
         stepping += time.perf_counter() - t_chunk
         if erosion_on and code != stepper.NOT_FINITE and counters[stepper.C_ENTRAINED] > entrained_seen:
             # the bed the flow sees, lowered by what it eroded (slopes refreshed once per chunk)
@@ -488,12 +501,10 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         observer(t, node_state_dict(rows[:n]))
     final = rows[:n][rows[:n, ALIVE] != 0.0].copy()
     if output.maps:
-        cells, reach = stepper.final_maps(final, final.shape[0], grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0],
-                                          ext[2], px, py, material.density, t, output.arrival_threshold, False,
-                                          numerics.dimension, acc, cells, reach)
-        stepper.final_maps(final, final.shape[0], grids, gx0, gy0, gdx, gdy, pxf, pyf, ext[0], ext[2],
-                           px, py, material.density, t, output.arrival_threshold, True, numerics.dimension,
-                           acc, cells, reach)
+        cl = empty_cell_list(cells, reach, cell_of, order, wide)
+        cells, reach = stepper.final_maps(final, final.shape[0], dom, bed_rec, basal, maps_rec, float(t), False, cl)
+        stepper.final_maps(final, final.shape[0], dom, bed_rec, basal, maps_rec, float(t), True,
+                           empty_cell_list(cells, reach, cell_of, order, wide))
     if output.maps and erosion_on:
         acc[..., EROSION_DEPTH] = eroded
     entered = float(counters[stepper.C_INFLOW_VOLUME])
@@ -546,7 +557,7 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
 
 
 def _resistance_args(resistance, shape: tuple[int, int]) -> tuple:
-    """``(on, h_eff, coefficient grid)`` for the kernels (``stepper.resistance_drag``); off: a (1, 1) grid of 0,
+    """``(on, h_eff, coefficient grid)`` for the kernels (``onephase.resistance_drag``); off: a (1, 1) grid of 0,
     so the kernels see one tuple type either way."""
     if resistance is None:
         return (False, np.inf, np.zeros((1, 1)))

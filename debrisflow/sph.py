@@ -105,7 +105,7 @@ def pair(nodes, xi, yi, li, j, period_x, period_y, periodic_x, periodic_y):
 
 
 @pair_kernel
-def sum_heights(nodes, n, nbr, nown, periodic_x, periodic_y, period_x, period_y, dim, mode, density, out):
+def sum_heights(nodes, n, nbr, nown, dom, mode, density, out):
     """Kernel sums over the neighbours *of the node's own phase* (two-phase runs keep two node sets in one
     array, docs/model.md §8; a one-phase run has one), by ``mode``:
 
@@ -113,7 +113,14 @@ def sum_heights(nodes, n, nbr, nown, periodic_x, periodic_y, period_x, period_y,
     - 1: ``out[I] = ν_I = Σ_J W_IJ``, the node number density (1/m²), whose inverse is the node's plan area;
     - 2: ``out[I] = Σ_J mJ W_IJ / Σ_J W_IJ / ν_J``, the summation normalised near edges (thesis 2.67) with
       ``mJ / hJ`` taken as the node's plan area ``1/ν_J`` from ``density`` (a mode-1 pass).
+
+    ``dom`` the plan (``records.Domain``).
     """
+    periodic_x = dom.periodic_x
+    periodic_y = dom.periodic_y
+    period_x = dom.period_x
+    period_y = dom.period_y
+    dim = dom.dim
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             out[i] = 0.0
@@ -137,8 +144,7 @@ def sum_heights(nodes, n, nbr, nown, periodic_x, periodic_y, period_x, period_y,
 
 
 @pair_kernel
-def pressure_acceleration(nodes, n, nbr, nown, periodic_x, periodic_y, period_x, period_y, dim, g, alpha,
-                          porosity_terms, rho_s, rho_w, density, approach):
+def pressure_acceleration(nodes, n, nbr, nown, dom, g, alpha, porosity_terms, rho_s, rho_w, density, approach):
     """Plan acceleration (m/s²) from the depth-integrated pressure into ``nodes[:, AX:AY+1]``:
     ``-Σ_J mJ (P_I/hv_I² + P_J/hv_J² + Π_IJ) ∇I W_IJ``; and into ``approach[I]`` the fastest approach speed of
     a neighbour, ``max_J max(0, -v_IJ · r_IJ / |r_IJ|) ℓ_I / ℓ_IJ`` (m/s): with ``sqrt(g h)`` the node's signal
@@ -156,7 +162,13 @@ def pressure_acceleration(nodes, n, nbr, nown, periodic_x, periodic_y, period_x,
     the full form (thesis eqs. 2.38–2.41): ``-(Fs/hs) ∇n`` on the solid, ``+(Fw/hw) ∇n`` on the fluid, with
     ``Fs = ½ (ρw/ρs) g h² + h Δp̄/ρs`` and ``Fw = ½ g h² + h Δp̄/ρw`` (h the bed-normal mixture height, Δp̄ in
     ``DPM``); they cancel in the mixture sum. ``∇n_I = Σ_J (n_J - n_I) ∇I W_IJ / ν_J`` over the node's own set,
-    ``ν`` the set's number density (``density``), which vanishes for a uniform porosity."""
+    ``ν`` the set's number density (``density``), which vanishes for a uniform porosity. ``dom`` the plan
+    (``records.Domain``)."""
+    periodic_x = dom.periodic_x
+    periodic_y = dom.periodic_y
+    period_x = dom.period_x
+    period_y = dom.period_y
+    dim = dom.dim
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             nodes[i, AX] = 0.0
@@ -217,9 +229,14 @@ def pressure_acceleration(nodes, n, nbr, nown, periodic_x, periodic_y, period_x,
 
 
 @pair_function
-def set_sums(nodes, i, nbr, lo, hi, period_x, period_y, periodic_x, periodic_y, dim, density, c1, c2, c3):
+def set_sums(nodes, i, nbr, lo, hi, dom, density, c1, c2, c3):
     """Sums over ``nbr[i, lo:hi]`` for :func:`sum_other_phase`: ``(Σ wn, Σ mJ WIJ, Σ wn fJ)`` for the columns
     ``c1, c2, c3`` (``f``), with ``wn = WIJ / ν_J`` (``density`` given) or ``mJ WIJ`` (``density`` of length 0)."""
+    periodic_x = dom.periodic_x
+    periodic_y = dom.periodic_y
+    period_x = dom.period_x
+    period_y = dom.period_y
+    dim = dom.dim
     xi = nodes[i, X]
     yi = nodes[i, Y]
     li = nodes[i, ELL]
@@ -244,8 +261,7 @@ def set_sums(nodes, i, nbr, lo, hi, period_x, period_y, periodic_x, periodic_y, 
 
 
 @pair_kernel
-def sum_other_phase(nodes, n, nbr, nown, noth, periodic_x, periodic_y, period_x, period_y, dim, mode, normalise,
-                    density, out, own_out):
+def sum_other_phase(nodes, n, nbr, nown, noth, dom, mode, normalise, density, out, own_out):
     """What a node of one phase sees of the other phase's node set (docs/model.md §8: heights interpolated across
     the sets). Shepard weights ``W_IJ / ν_J`` over the other set, ``ν`` its number density (``density``):
 
@@ -270,15 +286,11 @@ def sum_other_phase(nodes, n, nbr, nown, noth, periodic_x, periodic_y, period_x,
         phase = nodes[i, PHASE]
         lo = width - noth[i]
         if mode == 0:
-            own_den, g1, _, _, _ = set_sums(nodes, i, nbr, 0, nown[i], period_x, period_y, periodic_x, periodic_y,
-                                            dim, density, VOL, VOL, VOL)
-            den, num, f1, f2, f3 = set_sums(nodes, i, nbr, lo, width, period_x, period_y, periodic_x, periodic_y,
-                                            dim, density, DPM, DPB, QB)
+            own_den, g1, _, _, _ = set_sums(nodes, i, nbr, 0, nown[i], dom, density, VOL, VOL, VOL)
+            den, num, f1, f2, f3 = set_sums(nodes, i, nbr, lo, width, dom, density, DPM, DPB, QB)
         else:
-            own_den, _, g1, g2, _ = set_sums(nodes, i, nbr, 0, nown[i], period_x, period_y, periodic_x,
-                                             periodic_y, dim, density[:0], VX, VY, VX)
-            den, _, f1, f2, _ = set_sums(nodes, i, nbr, lo, width, period_x, period_y, periodic_x, periodic_y, dim,
-                                         density[:0], VX, VY, VX)
+            own_den, _, g1, g2, _ = set_sums(nodes, i, nbr, 0, nown[i], dom, density[:0], VX, VY, VX)
+            den, _, f1, f2, _ = set_sums(nodes, i, nbr, lo, width, dom, density[:0], VX, VY, VX)
         if mode == 0:
             own_out[i] = g1 / own_den if (normalise and own_den > 0.0) else g1
             if den > 0.0:

@@ -43,8 +43,10 @@ import numpy as np
 
 from ._jit import kernel, parallel_kernel, prange
 from .fields import TWO_PHASE_PARAMETERS
+from .onephase import HV_FLOOR, accelerate, basal_step, law_of, resistance_drag
+from .rheology import FRICTIONLESS
 from .sph import (ALIVE, DPB, DPM, ELL, FLUID, H, HS, HV, HW, OVX, OVY, PHASE, POR, PRES, QB, SAT, SOLID, SPEED,
-                  VOL, ZX, ZY)
+                  VOL, VX, VY, ZX, ZY, sum_other_phase)
 
 # Layout of the two-phase parameter vector ``tp`` (float64) the kernels take: ``fields.TWO_PHASE_PARAMETERS``.
 (TP_ON, TP_RHO_S, TP_RHO_W, TP_NMIN, TP_SR, TP_DRAG, TP_K, TP_VT, TP_M, TP_KV, TP_PGRAD,
@@ -243,3 +245,59 @@ def drain_fluid(nodes, n, dt, labels, screen_volume, min_volume):
         screen_volume[lab] += dv
         total += dv
     return total
+
+
+@parallel_kernel
+def trial_all(nodes, n, dt, g, bend):
+    """Every node's trial velocity (``accelerate``) into ``VX, VY``; its ``(κ, 1 + |∇Z|²)`` into ``bend``."""
+    for i in prange(n):
+        if nodes[i, ALIVE] == 0.0:
+            continue
+        vx, vy, curv, gg = accelerate(nodes, i, dt, g)
+        nodes[i, VX] = vx
+        nodes[i, VY] = vy
+        bend[i, 0] = curv
+        bend[i, 1] = gg
+
+
+@parallel_kernel
+def drag_and_basal(nodes, n, dt, g, basal, tp, bend, bed):
+    """Drag (``twophase.relax_drag``), then the basal law, with the basal stress shared between the phases as
+    far as the drag couples them (``twophase.basal_inertia``; see :func:`kick_two_phase`), and the resistance
+    areas' drag, a deceleration that takes both phases alike (:func:`resistance_drag`, with the bulk height)."""
+    rho_s = tp[TP_RHO_S]
+    rho_w = tp[TP_RHO_W]
+    rh = basal.rh
+    res = basal.res
+    for i in prange(n):
+        if nodes[i, ALIVE] == 0.0:
+            continue
+        vx, vy = relax_drag(nodes, i, nodes[i, VX], nodes[i, VY], dt, tp, g)
+        curv = bend[i, 0]
+        gg = bend[i, 1]
+        c, ms, mw = basal_inertia(nodes, i, dt, tp, g, 1.0 / math.sqrt(gg))
+        h = max(nodes[i, H], HV_FLOOR)
+        drag = resistance_drag(nodes, i, res, bed)
+        if nodes[i, PHASE] == SOLID:
+            inertia = 1.0 / ((1.0 - c) / max(ms, 1e-300) + c / (ms + mw))
+        elif c > 0.0:
+            inertia = (ms + mw) / c
+        else:
+            basal_step(nodes, i, vx, vy, dt, g, curv, gg, (FRICTIONLESS, 0.0, 0.0, 0.0, 0.0), rho_w, 0.0, h, drag)
+            continue
+        loading = (1.0 - nodes[i, POR]) * (rho_s - nodes[i, SAT] * rho_w)
+        # implicit_speed takes the inertia per bed area as density x height
+        basal_step(nodes, i, vx, vy, dt, g, curv, gg, law_of(nodes, i, rh), inertia / h, loading, h, drag)
+
+
+@kernel
+def kick_two_phase(nodes, n, dt, g, basal, tp, lists, dom, bed, work):
+    """Two-phase velocity update over ``dt`` (docs/model.md §3): every node's trial velocity from its pressure and
+    gravity; the other set's trial velocity interpolated at each node; the drag applied exactly
+    (``twophase.relax_drag``); then the basal law, implicitly, from the solid's effective stress
+    ``σ'b = (1-n) g_n h (ρs - a ρw) - Δpb``, acting on the solid and on the fluid the drag locks to it
+    (``twophase.basal_inertia``). The fluid has no basal stress of its own (inviscid). ``work.bend`` is scratch.
+    The neighbour list is the last evaluation's: positions have not moved since."""
+    trial_all(nodes, n, dt, g, work.bend)
+    sum_other_phase(nodes, n, lists.nbr, lists.nown, lists.noth, dom, 1, True, work.nu, work.bend, work.nu)
+    drag_and_basal(nodes, n, dt, g, basal, tp, work.bend, bed)

@@ -542,9 +542,9 @@ def _column_run(points, mult, targets, *, drained=False, h=2.0, cv=1e-3, scheme=
         t_end = tv * h * h / cv
         while t < t_end * (1 - 1e-12):
             step = min(dt, t_end - t)
-            pp.step_columns(dp, 1, hh, arrays["dhdt"], arrays["cv"], step, arrays["rho_sub"], g,
-                            arrays["drained"], rho_w, arrays["hsat"], arrays["k"], arrays["dndt"], base, mean,
-                            flux, work, basis, eig, scheme)
+            load = pp.ColumnLoad(hh, arrays["dhdt"], arrays["cv"], arrays["rho_sub"], arrays["hsat"], arrays["k"],
+                                 arrays["dndt"], arrays["drained"])
+            pp.step_columns(dp, 1, step, g, rho_w, load, (base, mean, flux), work, (basis, eig, scheme))
             t += step
             steps += 1
         if drained:

@@ -7,6 +7,7 @@ import pytest
 
 from debrisflow import stepper
 from debrisflow.neighbours import new_wide
+from debrisflow.records import Domain, Lists, empty_cell_list
 from debrisflow.sph import ALIVE, ELL, FLUID, NCOL, PHASE, SOLID, X, Y, dw_cubic, dw_pair, w_cubic, w_pair
 
 
@@ -24,18 +25,16 @@ def _rows(n, seed, *, two_phase, box=12.0):
 
 def _lists(rows, *, periodic=False, box=12.0):
     n = rows.shape[0]
-    nown = np.zeros(n, np.int32)
-    noth = np.zeros(n, np.int32)
+    dom = Domain(periodic, periodic, 0.0, 0.0, box, box, 2)
     cell_of = np.empty(n, np.int64)
     order = np.empty(n, np.int64)
-    out = stepper.build_lists(rows, n, periodic, periodic, 0.0, 0.0, box, box, 2, np.zeros((3, 16), np.int64),
-                              np.zeros(16), cell_of, order, new_wide(n), np.empty((n, 0), np.int32), nown, noth)
-    nbr = out[-1]
+    cl = empty_cell_list(np.zeros((3, 16), np.int64), np.zeros(16), cell_of, order, new_wide(n))
+    lists = Lists(np.empty((n, 0), np.int32), np.zeros(n, np.int32), np.zeros(n, np.int32))
+    count, ncx, ncy, nbr, nown, noth = stepper.neighbour_rows(rows, n, dom, cl, lists)
     width = nbr.shape[1]
     own = [[int(j) for j in nbr[i, :nown[i]]] for i in range(n)]
     other = [[int(j) for j in nbr[i, width - 1 - np.arange(noth[i])]] for i in range(n)]  # from the row's end back
-    ncx, ncy = out[5], out[6]
-    return own, other, order[:out[0]], cell_of, ncx, ncy
+    return own, other, order[:count], cell_of, ncx, ncy
 
 
 def _walk_key(ci, cj, rank, ncx, ncy, periodic):

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from debrisflow import InputError
-from debrisflow.porepressure import (BACKWARD_EULER, EXPONENTIAL, PorePressure, basal_darcy_flux, column_operators,
-                                     column_work, explicit_limit, initial_columns, step_columns, zeta_nodes)
+from debrisflow.porepressure import (BACKWARD_EULER, EXPONENTIAL, ColumnLoad, PorePressure, basal_darcy_flux,
+                                     column_operators, column_work, explicit_limit, initial_columns, step_columns,
+                                     zeta_nodes)
 from debrisflow.references import terzaghi_basal_ratio, terzaghi_profile
 
 G = 9.81
@@ -41,9 +42,9 @@ class Column:
         self.t = 0.0
 
     def step(self, dt):
-        step_columns(self.dp, self.n, self.h, self.dhdt, self.cv, dt, self.rho_sub, G, self.drained, RHO_W,
-                     self.hsat, self.k, self.dndt, self.base, self.mean, self.flux, self.work, self.basis,
-                     self.eig, self.scheme)
+        load = ColumnLoad(self.h, self.dhdt, self.cv, self.rho_sub, self.hsat, self.k, self.dndt, self.drained)
+        step_columns(self.dp, self.n, dt, G, RHO_W, load, (self.base, self.mean, self.flux), self.work,
+                     (self.basis, self.eig, self.scheme))
         self.t += dt
 
     def advance_to(self, t_end, dt):

@@ -1,0 +1,229 @@
+"""The records the kernels pass each other: the run's state and settings, grouped by what they describe.
+
+Each is a ``typing.NamedTuple`` of arrays and scalars, which numba compiles as a struct (under ``cache``,
+``parallel`` and ``nogil`` alike), so a kernel takes a few records instead of dozens of loose values, and adding a
+field means editing its record and the code that reads it — not every signature on the way down. Records are
+immutable; a kernel that reallocates one of their arrays (a cell list outgrowing its buffers, a neighbour list
+widened for a crowded node) returns a new record, which its caller keeps.
+
+The node rows themselves stay one ``(n, NCOL)`` array (``fields.NODE_COLUMNS``, docs/fields.md): the records hold
+what travels beside them. :func:`simulate <debrisflow.simulation.simulate>` builds the run's records once
+(validate → build state → chunk driver → result); ``stepper.advance`` and everything below it take them.
+Kernels return records only to other kernels: what goes back to Python is plain tuples (boxing a record runs
+its Python constructor, where a pending signal handler may raise — measured: a segfault on Ctrl-C).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Domain(NamedTuple):
+    """The plan the nodes move on: periodic directions and their periods, and the dimension.
+
+    periodic_x, periodic_y : whether x / y wrap. x0, y0 : the periodic box's origin (m; the terrain's lower
+    extent). period_x, period_y : its size (m; read only along a periodic direction). dim : 1 (a flume along x)
+    or 2."""
+
+    periodic_x: bool
+    periodic_y: bool
+    x0: float
+    y0: float
+    period_x: float
+    period_y: float
+    dim: int
+
+
+class Bed(NamedTuple):
+    """The terrain's grids as the kernels sample them (``terrain.sample_point``).
+
+    grids : ``(ny, nx, 7)`` elevation, slopes, curvatures and validity (``Terrain.surface_grids``). x0, y0 :
+    the first grid point (m). dx, dy : the spacing (m). periodic_x, periodic_y : whether the grid wraps. cell :
+    the DTM cell the bed-crossing limit of the time step counts in (m; ``stepper.stable_step``)."""
+
+    grids: np.ndarray
+    x0: float
+    y0: float
+    dx: float
+    dy: float
+    periodic_x: bool
+    periodic_y: bool
+    cell: float
+
+
+class Params(NamedTuple):
+    """The numerical settings of a run (``config.Numerics``, ``config.Stopping``), as the loop reads them.
+
+    g : gravity (m/s²). cfl : the signal-speed Courant number. crossing : the fraction of a cell a node may
+    cross per step. kappa : ℓ / node spacing. ell_min, ell_max : bounds of the smoothing length (m).
+    normalise : heights by the normalised summation. resort_interval : steps between re-sorts of the rows.
+    max_dt : the longest step (s). alpha : artificial viscosity. stop_at_rest : end the run when no node moves.
+    ke_fraction : end it when the kinetic energy falls below this fraction of its peak (0: never)."""
+
+    g: float
+    cfl: float
+    crossing: float
+    kappa: float
+    ell_min: float
+    ell_max: float
+    normalise: bool
+    resort_interval: int
+    max_dt: float
+    alpha: float
+    stop_at_rest: bool
+    ke_fraction: float
+
+
+class Basal(NamedTuple):
+    """What resists the flow at its base (docs/model.md §4, §4.5).
+
+    rh : the rheology table, one row ``(law, tan φ, 1/ξ, μ, τy)`` per basal law (a node's ``RH`` column picks
+    its row; ``rheology.Rheology.kernel_args``). density : the mixture density (kg/m³). loading_density : the
+    density that loads the base (kg/m³). res : the resistance areas, ``(on, h_eff, coefficient grid)``
+    (``onephase.resistance_drag``)."""
+
+    rh: np.ndarray
+    density: float
+    loading_density: float
+    res: tuple
+
+
+class Maps(NamedTuple):
+    """The running hazard maps (``maps.accumulate``).
+
+    on : whether the run keeps them. acc : the ``(ny, nx, NLAYER)`` accumulator (``maps.new_accumulator``).
+    arrival_threshold : the height (m) at and above which a grid point counts as reached (arrival time)."""
+
+    on: bool
+    acc: np.ndarray
+    arrival_threshold: float
+
+
+class Columns(NamedTuple):
+    """The pore-pressure columns (docs/model.md §5, §6; ``porepressure``).
+
+    on : whether the run carries them. dp : ``(rows, nz)`` excess pore pressure (Pa). col : ``(3, rows)`` per
+    node cv (m²/s), k (m/s), ρ' (kg/m³). screens : the int64 screen-label grid on the terrain. rho_w : fluid
+    density (kg/m³). scheme : the time scheme's code. basis, eig : the column operators
+    (``porepressure.column_operators``). screen_volume : the volume drained per screen label (m³), updated."""
+
+    on: bool
+    dp: np.ndarray
+    col: np.ndarray
+    screens: np.ndarray
+    rho_w: float
+    scheme: int
+    basis: np.ndarray
+    eig: np.ndarray
+    screen_volume: np.ndarray
+
+
+class Entrainment(NamedTuple):
+    """The erodible bed (docs/model.md §7; ``erosion.erode``).
+
+    on : whether the bed erodes. erodible : the erodible depth (m, terrain grid). eroded : the depth eroded so
+    far (m, terrain grid), updated. rate : Hungr's entrainment rate Es (1/m)."""
+
+    on: bool
+    erodible: np.ndarray
+    eroded: np.ndarray
+    rate: float
+
+
+class Feed(NamedTuple):
+    """The inflow rows (docs/model.md §4.6; ``inflow.enter_rows``).
+
+    entry : the entry time per row (s). first : the first inflow row (the rows from it on wait for their
+    times)."""
+
+    entry: np.ndarray
+    first: int
+
+
+class Clock(NamedTuple):
+    """Where a chunk of the loop starts and when it ends.
+
+    t : the time it starts at (s). t_stop : the time it ends at, at the latest (s). step : the steps the run
+    took so far. max_steps : the most this chunk may take."""
+
+    t: float
+    t_stop: float
+    step: int
+    max_steps: int
+
+
+class CellList(NamedTuple):
+    """A cell list of the live nodes (``neighbours``; built by ``stepper.build_cell_list``).
+
+    count : the live nodes placed. ox, oy : the grid's origin (m). wx, wy : the cells' widths (m). ncx, ncy :
+    their counts. k : the cells a node looks around its own. cells : ``(3, ≥ ncx ncy + 1)`` int64 rows start,
+    cursor, active flags. reach : per cell the largest ``G ℓ`` in it (m). cell_of : per node its cell (-1 for a
+    removed one). order : the live nodes in cell order (``order[:count]``). wide : the wide nodes' work arrays
+    (``neighbours.new_wide``). cells, reach and wide's coarse starts are reallocated when the flow outgrows them;
+    cell_of and order hold a row per node row."""
+
+    count: int
+    ox: float
+    oy: float
+    wx: float
+    wy: float
+    ncx: int
+    ncy: int
+    k: int
+    cells: np.ndarray
+    reach: np.ndarray
+    cell_of: np.ndarray
+    order: np.ndarray
+    wide: tuple
+
+
+class Lists(NamedTuple):
+    """The neighbour list of an evaluation (``neighbours.neighbour_list``).
+
+    nbr : int32 rows, one per node: its own phase's neighbours from the front, the other phase's from the back.
+    nown, noth : their counts per node (int32)."""
+
+    nbr: np.ndarray
+    nown: np.ndarray
+    noth: np.ndarray
+
+
+class Scratch(NamedTuple):
+    """Per-node work arrays of a force evaluation (``stepper.evaluate``) and of the two-phase kick.
+
+    hv_new : the summed vertical heights (m). approach : the approach speeds (m/s). nu : the number densities
+    (1/m²). other : the other set's fields, ``(rows, 4)`` (two-phase; ``sph.sum_other_phase``). bend : the
+    curvature terms of the two-phase kick, ``(rows, 2)``."""
+
+    hv_new: np.ndarray
+    approach: np.ndarray
+    nu: np.ndarray
+    other: np.ndarray
+    bend: np.ndarray
+
+
+class ColumnWork(NamedTuple):
+    """Work arrays of the pore-pressure step (``columns.pore_pressure_step``).
+
+    work : the columns' scratch ``(rows, 2, nz)``. scratch : per-node rows ``(8, rows)``: h, dh/dt, hsat,
+    dn/dt term, Δpb, Δp̄, flux. labels : the screen label under each node (int64). drained : whether it drains.
+    h_old, por_old : the heights (m) and porosities at the step's start."""
+
+    work: np.ndarray
+    scratch: np.ndarray
+    labels: np.ndarray
+    drained: np.ndarray
+    h_old: np.ndarray
+    por_old: np.ndarray
+
+
+def empty_cell_list(cells: np.ndarray, reach: np.ndarray, cell_of: np.ndarray, order: np.ndarray,
+                    wide: tuple) -> CellList:
+    """A cell list with no node placed yet, on the given buffers (Python side)."""
+    return CellList(0, 0.0, 0.0, 1.0, 1.0, 1, 1, 1, cells, reach, cell_of, order, wide)
+
+
+__all__ = ["Domain", "Bed", "Params", "Basal", "Maps", "Columns", "Entrainment", "Feed", "Clock", "CellList",
+           "Lists", "Scratch", "ColumnWork", "empty_cell_list"]
