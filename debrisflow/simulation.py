@@ -256,15 +256,25 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     Raises :class:`InputError` for invalid inputs before anything runs, :class:`SolverError` if the state turns
     non-finite (with the simulated time and the node position).
     """
-    from .levels import choose_level
-    from .porepressure import PorePressure, column_operators, initial_columns
-    from .twophase import NTP, pack_params
-
     t_wall = time.perf_counter()
+    end_time, observe_interval, path_length = _check_inputs(terrain, nodes, material, pore_pressure, two_phase,
+                                                            inflow, observer, end_time, observe_interval,
+                                                            path_length)
+    run = _build(terrain, nodes, material, end_time, numerics or Numerics(), output or Output(),
+                 stopping or Stopping(), pore_pressure, screens, model, two_phase, path_length, erosion,
+                 rheologies, resistance, inflow)
+    loop = _drive(run, max_steps, observer, observe_interval, t_wall)
+    return _result(run, loop, t_wall)
+
+
+def _check_inputs(terrain, nodes, material, pore_pressure, two_phase, inflow, observer, end_time,
+                  observe_interval, path_length):
+    """The argument types and the run's times (validate); returns ``(end_time, observe_interval, path_length)``."""
+    from .inflow import Inflow
+    from .porepressure import PorePressure
+
     if not isinstance(terrain, Terrain):
         raise InputError(f"terrain must be a debrisflow.Terrain, got {type(terrain).__name__}")
-    from .inflow import Inflow
-
     if inflow is not None and not isinstance(inflow, Inflow):
         raise InputError(f"inflow must be a debrisflow.inflow.Inflow, got {type(inflow).__name__}")
     if not isinstance(nodes, NodeSet) and not (nodes is None and inflow is not None):
@@ -282,13 +292,69 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         observe_interval = check_finite_positive("observe_interval (s)", observe_interval or end_time)
     if path_length is not None:
         path_length = check_finite_positive("path_length (m)", path_length)
-    numerics = numerics or Numerics()
-    output = output or Output()
-    stopping = stopping or Stopping()
+    return end_time, observe_interval, path_length
+
+
+@dataclass
+class _Run:
+    """A run's state as :func:`simulate` builds it (build state) and its chunk driver advances it: the node rows
+    (the live block ``rows[:n]``, then the inflow rows waiting), the records the kernels take
+    (``debrisflow.records``), the cell list's buffers, and what the result needs of the inputs."""
+
+    terrain: Terrain
+    material: Material
+    numerics: Numerics
+    output: Output
+    stopping: Stopping
+    pore_pressure: object
+    two_phase: object
+    resistance: object
+    inflow: object
+    end_time: float
+    choice: object
+    table: list
+    rows: np.ndarray
+    n: int
+    first: int
+    released: float
+    n_labels: int
+    dom: Domain
+    bed: Bed
+    par: Params
+    basal: Basal
+    maps: Maps
+    cols: Columns
+    tp: np.ndarray
+    ero: Entrainment
+    feed: Feed
+    counters: np.ndarray
+    erosion_bed: tuple | None  # (bed elevation, validity) of an eroding run: the grids are refilled from them
+    buffers: list = field(default_factory=list)  # cells, reach, cell_of, order, wide
+
+    @property
+    def level(self) -> str:
+        return self.choice.level
+
+    @property
+    def pwp(self) -> bool:
+        return self.cols.on
+
+    @property
+    def two(self) -> bool:
+        return self.level.startswith("2P")
+
+    def cell_list(self):
+        return empty_cell_list(*self.buffers)
+
+
+def _build(terrain, nodes, material, end_time, numerics, output, stopping, pore_pressure, screens, model,
+           two_phase, path_length, erosion, rheologies, resistance, inflow) -> _Run:
+    """The node rows, the model level, the pore-pressure columns, the two-phase parameters, the erodible bed,
+    the basal laws and the records of a run (build state); raises :class:`InputError` for what does not fit."""
+    from .levels import choose_level
+
     g = numerics.gravity
-
     screen_grid, n_labels = screen_labels(screens, terrain.shape)
-
     n_block = nodes.count if nodes is not None else 0
     rows, ell_min, ell_max = prepare_rows(terrain, _with_inflow(nodes, inflow), numerics)
     spacing = float(np.median(np.sqrt(rows[:, VOL] / rows[:, HV]))) if numerics.dimension == 2 else \
@@ -309,7 +375,7 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         raise InputError("screens act through the pore pressure: give pore_pressure=PorePressure(...) and a "
                          "model with pore pressure (1P+pwp or 2P+pwp)")
     n0 = material.porosity
-    rho_s = material.solid_density
+    rho_sub = None
     if pwp or two:
         if material.density <= rho_w:
             raise InputError(f"density {material.density} kg/m3 must exceed fluid_density {rho_w} kg/m3 for a "
@@ -319,29 +385,10 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     elif (pore_pressure is not None and n0 is not None and material.basal_density is None
           and material.density > rho_w):
         loading_density = material.density - rho_w  # a saturated mixture, drained (docs/model.md §4)
-    tp_params = np.zeros(NTP)
+    tp_params = _two_phase_params(material, pore_pressure, two_phase, g) if two else _no_two_phase()
     if two:
-        if pore_pressure.drag_law is None:
-            raise InputError("the two-phase model needs a drag law: PorePressure(hydraulic_conductivity=...) or "
-                             "PorePressure(terminal_velocity=..., exponent=...)")
-        tpc = two_phase or TwoPhase()
-        if tpc.min_porosity >= n0:
-            raise InputError(f"TwoPhase.min_porosity {tpc.min_porosity} must be below the porosity {n0}")
-        cd0 = float(pore_pressure.drag_coefficient(n0, rho_s, rho_w, g))
-        kv = pore_pressure.modulus
-        if kv is None or pore_pressure.consolidation_coefficient is not None:
-            # cv given: the modulus that gives it with this drag law (cv = Kv n² / Cd)
-            kv = float(pore_pressure.cv(n0, rho_s, rho_w, g)) * cd0 / (n0 * n0)
-        tp_params = pack_params(two_phase=True, solid_density=rho_s, fluid_density=rho_w,
-                                min_porosity=tpc.min_porosity, residual_saturation=tpc.residual_saturation,
-                                drag_law=pore_pressure.drag_law,
-                                hydraulic_conductivity=pore_pressure.hydraulic_conductivity,
-                                terminal_velocity=pore_pressure.terminal_velocity, exponent=pore_pressure.exponent,
-                                bulk_modulus=kv, porosity_gradient=tpc.porosity_gradient,
-                                porosity_rate=tpc.porosity_rate)
         rows = np.concatenate([split_phases(rows[:n_block], n0),
                                _split_inflow(rows[n_block:], inflow, n0, 2 * n_block)])
-    n_mix = n_block
     per_node = 2 if two else 1  # rows per release or inflow node
     first = per_node * n_block  # the first inflow row; the rows from it on wait for their entry times
     entry = np.zeros(rows.shape[0])
@@ -352,40 +399,12 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         rows[first:, POR] = 1.0 - np.repeat(_solid_fraction(inflow, n0), per_node)
     rows[:, SAT] = 1.0
     n_total = rows.shape[0]
-    n = first
-    if pwp:
-        nz = pore_pressure.points
-        dp = np.zeros((n_total, nz))
-        ru_rows = np.zeros(n_total)
-        if n_block:
-            ru_rows[:n_block] = (nodes.initial_ratio if nodes.initial_ratio is not None
-                                 else np.full(n_block, pore_pressure.initial_ratio))
-        if inflow is not None:
-            ru_in = (np.full(inflow.count, pore_pressure.initial_ratio) if inflow.initial_ratio is None else
-                     np.where(np.isnan(inflow.initial_ratio), pore_pressure.initial_ratio, inflow.initial_ratio))
-            ru_rows[first:] = np.repeat(ru_in, per_node)
-        h_col = rows[:, H].copy()
-        if two:
-            h_col[rows[:, PHASE] == FLUID] = 0.0
-        initial_columns(dp, h_col, rho_sub, g, ru_rows)
-        rows[:, DPB] = dp[:, 0]
-        rows[:, DPM] = 0.5 * dp[:, 0]
-        col = np.empty((3, n_total))
-        col[0] = float(pore_pressure.cv(n0, rho_s, rho_w, g))
-        col[1] = float(pore_pressure.permeability_k(n0, rho_s, rho_w, g))
-        col[2] = rho_sub
-        basis, eig = column_operators(nz)
-        scheme = pore_pressure.scheme_code
-    else:
-        dp = np.zeros((1, 3))
-        col = np.zeros((3, 1))
-        basis, eig = column_operators(3)
-        scheme = 0
-    screen_volume = np.zeros(n_labels)
+    dp, col, basis, eig, scheme = _columns(rows, nodes, inflow, pore_pressure, material, rho_sub, g, first,
+                                           per_node, two) if pwp else _no_columns()
     grids, gx0, gy0, gdx, gdy, pxf, pyf = terrain.kernel_args()
     cell = gdx if numerics.dimension == 1 else min(gdx, gdy)  # a flume's nodes move along x only
-    erosion_on = erosion is not None
-    if erosion_on:
+    erosion_bed = None
+    if erosion is not None:
         from .erosion import Erosion
 
         if not isinstance(erosion, Erosion):
@@ -394,17 +413,107 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
             raise InputError(f"erosion depth grid shape {erosion.depth.shape} differs from the terrain's "
                              f"{terrain.shape}")
         grids = grids.copy()  # the bed lowers in this run only; the Terrain keeps its own
-        bed = grids[..., 0].copy()
-        valid = grids[..., 6].copy()
-        erodible = erosion.depth
-        eroded = np.zeros(terrain.shape)
-        erosion_rate = erosion.rate
+        erosion_bed = (grids[..., 0].copy(), grids[..., 6].copy())
+        ero = Entrainment(True, erosion.depth, np.zeros(terrain.shape), float(erosion.rate))
     else:
-        erodible = eroded = np.zeros((1, 1))
-        erosion_rate = 0.0
-    entrained_seen = 0.0
-    res = _resistance_args(resistance, terrain.shape)
+        ero = Entrainment(False, np.zeros((1, 1)), np.zeros((1, 1)), 0.0)
+    table, rh = _rheology_table(rows, nodes, inflow, material, rheologies, n_block, first, per_node, two)
     acc = new_accumulator(terrain.shape) if output.maps else np.zeros((1, 1, NLAYER))
+    par = Params(float(g), float(numerics.cfl), float(numerics.cell_crossing), float(numerics.smoothing),
+                 float(ell_min), float(ell_max), bool(numerics.normalise_heights), int(numerics.resort_interval),
+                 float(numerics.max_dt), float(numerics.artificial_viscosity), bool(stopping.at_rest),
+                 float(stopping.kinetic_energy_fraction))
+    run = _Run(terrain=terrain, material=material, numerics=numerics, output=output, stopping=stopping,
+               pore_pressure=pore_pressure, two_phase=two_phase, resistance=resistance, inflow=inflow,
+               end_time=end_time, choice=choice, table=table, rows=rows, n=first, first=first, released=released,
+               n_labels=n_labels, dom=domain_of(terrain, numerics),
+               bed=Bed(grids, float(gx0), float(gy0), float(gdx), float(gdy), bool(pxf), bool(pyf), float(cell)),
+               par=par, basal=Basal(rh, float(material.density), float(loading_density),
+                                    _resistance_args(resistance, terrain.shape)),
+               maps=Maps(bool(output.maps), acc, float(output.arrival_threshold)),
+               cols=Columns(bool(pwp), dp, col, screen_grid, float(rho_w), int(scheme), basis, eig,
+                            np.zeros(n_labels)),
+               tp=tp_params, ero=ero, feed=Feed(entry, int(first)), counters=np.zeros(stepper.NCOUNTER),
+               erosion_bed=erosion_bed)
+    run.buffers = [np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), np.empty(n_total, dtype=np.int64),
+                   np.empty(n_total, dtype=np.int64), new_wide(n_total)]
+    return run
+
+
+def _no_two_phase() -> np.ndarray:
+    from .twophase import NTP
+
+    return np.zeros(NTP)
+
+
+def _two_phase_params(material, pore_pressure, two_phase, g) -> np.ndarray:
+    """The two-phase parameter vector (``twophase.pack_params``) of the material and the drag law."""
+    from .twophase import pack_params
+
+    n0 = material.porosity
+    rho_s = material.solid_density
+    rho_w = material.fluid_density
+    if pore_pressure.drag_law is None:
+        raise InputError("the two-phase model needs a drag law: PorePressure(hydraulic_conductivity=...) or "
+                         "PorePressure(terminal_velocity=..., exponent=...)")
+    tpc = two_phase or TwoPhase()
+    if tpc.min_porosity >= n0:
+        raise InputError(f"TwoPhase.min_porosity {tpc.min_porosity} must be below the porosity {n0}")
+    cd0 = float(pore_pressure.drag_coefficient(n0, rho_s, rho_w, g))
+    kv = pore_pressure.modulus
+    if kv is None or pore_pressure.consolidation_coefficient is not None:
+        # cv given: the modulus that gives it with this drag law (cv = Kv n² / Cd)
+        kv = float(pore_pressure.cv(n0, rho_s, rho_w, g)) * cd0 / (n0 * n0)
+    return pack_params(two_phase=True, solid_density=rho_s, fluid_density=rho_w,
+                       min_porosity=tpc.min_porosity, residual_saturation=tpc.residual_saturation,
+                       drag_law=pore_pressure.drag_law, hydraulic_conductivity=pore_pressure.hydraulic_conductivity,
+                       terminal_velocity=pore_pressure.terminal_velocity, exponent=pore_pressure.exponent,
+                       bulk_modulus=kv, porosity_gradient=tpc.porosity_gradient, porosity_rate=tpc.porosity_rate)
+
+
+def _no_columns():
+    from .porepressure import column_operators
+
+    basis, eig = column_operators(3)
+    return np.zeros((1, 3)), np.zeros((3, 1)), basis, eig, 0
+
+
+def _columns(rows, nodes, inflow, pore_pressure, material, rho_sub, g, first, per_node, two):
+    """The pore-pressure columns of the rows (docs/model.md §5) at their initial ratios, and their coefficients:
+    ``(dp, col, basis, eig, scheme)``; sets the rows' ``DPB``, ``DPM``."""
+    from .porepressure import column_operators, initial_columns
+
+    n0 = material.porosity
+    rho_s = material.solid_density
+    rho_w = material.fluid_density
+    n_total = rows.shape[0]
+    n_block = nodes.count if nodes is not None else 0
+    nz = pore_pressure.points
+    dp = np.zeros((n_total, nz))
+    ru_rows = np.zeros(n_total)
+    if n_block:
+        ru_rows[:n_block] = (nodes.initial_ratio if nodes.initial_ratio is not None
+                             else np.full(n_block, pore_pressure.initial_ratio))
+    if inflow is not None:
+        ru_in = (np.full(inflow.count, pore_pressure.initial_ratio) if inflow.initial_ratio is None else
+                 np.where(np.isnan(inflow.initial_ratio), pore_pressure.initial_ratio, inflow.initial_ratio))
+        ru_rows[first:] = np.repeat(ru_in, per_node)
+    h_col = rows[:, H].copy()
+    if two:
+        h_col[rows[:, PHASE] == FLUID] = 0.0
+    initial_columns(dp, h_col, rho_sub, g, ru_rows)
+    rows[:, DPB] = dp[:, 0]
+    rows[:, DPM] = 0.5 * dp[:, 0]
+    col = np.empty((3, n_total))
+    col[0] = float(pore_pressure.cv(n0, rho_s, rho_w, g))
+    col[1] = float(pore_pressure.permeability_k(n0, rho_s, rho_w, g))
+    col[2] = rho_sub
+    basis, eig = column_operators(nz)
+    return dp, col, basis, eig, pore_pressure.scheme_code
+
+
+def _rheology_table(rows, nodes, inflow, material, rheologies, n_block, first, per_node, two):
+    """The basal laws (``Rheology`` list and its kernel table ``rh``); sets each row's ``RH``."""
     table = [material.rheology] if rheologies is None else list(rheologies)
     if not table or not all(isinstance(r, Rheology) for r in table):
         raise InputError("rheologies must be a non-empty list of debrisflow.Rheology")
@@ -416,31 +525,37 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
             raise InputError(f"{label} rheology_index goes up to {int(index.max())} but rheologies has "
                              f"{len(table)} entries; give one Rheology per index")
     if block_index is not None:
-        rows[:n_mix, RH] = block_index
+        rows[:n_block, RH] = block_index
         if two:
-            rows[n_mix:first, RH] = block_index
+            rows[n_block:first, RH] = block_index
     if inflow_index is not None:
         rows[first:, RH] = np.repeat(inflow_index, per_node)
     if block_index is None and inflow_index is None and rheologies is not None and len(table) > 1:
         raise InputError("rheologies has several entries but the nodes carry no rheology_index")
-    counters = np.zeros(stepper.NCOUNTER)
-    # the run's records (debrisflow.records), built once: the loop's chunks take them as they are
-    dom = domain_of(terrain, numerics)
-    bed_rec = Bed(grids, float(gx0), float(gy0), float(gdx), float(gdy), bool(pxf), bool(pyf), float(cell))
-    par = Params(float(g), float(numerics.cfl), float(numerics.cell_crossing), float(numerics.smoothing),
-                 float(ell_min), float(ell_max), bool(numerics.normalise_heights), int(numerics.resort_interval),
-                 float(numerics.max_dt), float(numerics.artificial_viscosity), bool(stopping.at_rest),
-                 float(stopping.kinetic_energy_fraction))
-    basal = Basal(rh, float(material.density), float(loading_density), res)
-    maps_rec = Maps(bool(output.maps), acc, float(output.arrival_threshold))
-    cols = Columns(bool(pwp), dp, col, screen_grid, float(rho_w), int(scheme), basis, eig, screen_volume)
-    ero = Entrainment(bool(erosion_on), erodible, eroded, float(erosion_rate))
-    feed = Feed(entry, int(first))
-    cell_of = np.empty(n_total, dtype=np.int64)
-    order = np.empty(n_total, dtype=np.int64)
-    cells, reach, wide = np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), new_wide(n_total)
+    return table, rh
+
+
+@dataclass
+class _Loop:
+    """What the chunk driver ends with: time (s), steps, status code, snapshots, stepping time (s)."""
+
+    t: float
+    step: int
+    status: int
+    snaps: list
+    stepping: float
+
+
+def _drive(run: _Run, max_steps, observer, observe_interval, t_wall) -> _Loop:
+    """The chunk driver: compiled chunks of at most ``CHUNK_STEPS`` steps, each up to the next snapshot or
+    observation time; between them the snapshots, the observer, the progress line and the eroded bed (Python,
+    never inside the time-step loop)."""
+    rows, counters, output, end_time = run.rows, run.counters, run.output, run.end_time
+    dp = run.cols.dp
+    pwp = run.pwp
     t = 0.0
     step = 0
+    n = run.n
     status = stepper.REACHED_TIME
     targets = [s for s in output.snapshot_times if s <= end_time]
     snaps: list[tuple] = []
@@ -451,6 +566,7 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
     if observer is not None:
         observer(0.0, node_state_dict(rows[:n]))
         next_obs = observe_interval
+    entrained_seen = 0.0
     last_print = 0.0
     stepping = 0.0
     while True:
@@ -458,12 +574,14 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         t_chunk = time.perf_counter()
         clock = Clock(float(t), float(t_stop), int(step), int(min(CHUNK_STEPS, max_steps - step)))
         t, step, n, code, cells, reach, wide = stepper.advance(
-            rows, n, clock, dom, bed_rec, par, basal, maps_rec, cols, tp_params, ero, feed, counters,
-            empty_cell_list(cells, reach, cell_of, order, wide))
+            rows, n, clock, run.dom, run.bed, run.par, run.basal, run.maps, run.cols, run.tp, run.ero, run.feed,
+            counters, run.cell_list())
+        run.buffers[0], run.buffers[1], run.buffers[4] = cells, reach, wide
         stepping += time.perf_counter() - t_chunk
-        if erosion_on and code != stepper.NOT_FINITE and counters[stepper.C_ENTRAINED] > entrained_seen:
+        if run.ero.on and code != stepper.NOT_FINITE and counters[stepper.C_ENTRAINED] > entrained_seen:
             # the bed the flow sees, lowered by what it eroded (slopes refreshed once per chunk)
-            terrain.fill_grids(bed - eroded, valid, grids)
+            bed, valid = run.erosion_bed
+            run.terrain.fill_grids(bed - run.ero.eroded, valid, run.bed.grids)
             entrained_seen = counters[stepper.C_ENTRAINED]
         if code == stepper.NOT_FINITE:
             live = rows[:n]
@@ -471,7 +589,7 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
             where = live[np.argmax(bad)] if bad.any() else live[0]
             raise SolverError(
                 f"non-finite state at t = {t:.4g} s, step {step}, near x = {where[X]:.4g}, y = {where[Y]:.4g} m "
-                f"(model {level}); reduce cfl or check the material parameters"
+                f"(model {run.level}); reduce cfl or check the material parameters"
             )
         if output.progress and (time.perf_counter() - last_print > 1.0 or code != stepper.STEP_LIMIT):
             last_print = time.perf_counter()
@@ -499,61 +617,71 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
         snaps.append((targets.pop(0), rows[:n].copy(), dp[:n].copy() if pwp else None))
     if observer is not None:
         observer(t, node_state_dict(rows[:n]))
+    run.n = n
+    return _Loop(t=t, step=step, status=status, snaps=snaps, stepping=stepping)
+
+
+def _result(run: _Run, loop: _Loop, t_wall) -> SimulationResult:
+    """The final maps (maxima, then the deposit), the volume books and the attributes of a run (result)."""
+    rows, n, counters, t = run.rows, run.n, run.counters, loop.t
     final = rows[:n][rows[:n, ALIVE] != 0.0].copy()
-    if output.maps:
-        cl = empty_cell_list(cells, reach, cell_of, order, wide)
-        cells, reach = stepper.final_maps(final, final.shape[0], dom, bed_rec, basal, maps_rec, float(t), False, cl)
-        stepper.final_maps(final, final.shape[0], dom, bed_rec, basal, maps_rec, float(t), True,
-                           empty_cell_list(cells, reach, cell_of, order, wide))
-    if output.maps and erosion_on:
-        acc[..., EROSION_DEPTH] = eroded
+    if run.maps.on:
+        cells, reach = stepper.final_maps(final, final.shape[0], run.dom, run.bed, run.basal, run.maps, float(t),
+                                          False, run.cell_list())
+        run.buffers[0], run.buffers[1] = cells, reach
+        stepper.final_maps(final, final.shape[0], run.dom, run.bed, run.basal, run.maps, float(t), True,
+                           run.cell_list())
+    if run.maps.on and run.ero.on:
+        run.maps.acc[..., EROSION_DEPTH] = run.ero.eroded
     entered = float(counters[stepper.C_INFLOW_VOLUME])
     volume = {
-        "released": released + entered,
+        "released": run.released + entered,
         "final": float(final[:, VOL].sum()),
         "left_terrain": float(counters[stepper.C_VOLUME_LEFT]),
         "nodes_left_terrain": int(counters[stepper.C_NODES_LEFT]),
     }
+    inflow = run.inflow
     if inflow is not None:
-        waiting = first + int(counters[stepper.C_INFLOW_NODES])
+        waiting = run.first + int(counters[stepper.C_INFLOW_NODES])
         volume["inflow"] = entered
         volume["inflow_planned"] = float(inflow.planned)
         volume["inflow_waiting"] = float(rows[waiting:, VOL].sum())
         volume["inflow_nodes_entered"] = int(counters[stepper.C_INFLOW_NODES])
-    if erosion_on:
+    if run.ero.on:
         volume["entrained"] = float(counters[stepper.C_ENTRAINED])
-    if two:
+    if run.two:
         volume["final_solid"] = float(final[final[:, PHASE] == SOLID, VOL].sum())
         volume["final_fluid"] = float(final[final[:, PHASE] == FLUID, VOL].sum())
-    if pwp:
+    if run.pwp:
         volume["drained"] = float(counters[stepper.C_DRAINED])
-        volume["drained_by_screen"] = {k: float(screen_volume[k]) for k in range(1, n_labels)}
+        volume["drained_by_screen"] = {k: float(run.cols.screen_volume[k]) for k in range(1, run.n_labels)}
+    level = run.level
     attrs = {
         "model": level,
-        "model_choice": choice.to_dict(),
-        "status": stepper.STATUS_NAMES[status],
-        "config_hash": config_hash(material, numerics, output, stopping, pore_pressure, two_phase, level, table),
-        "material": to_dict(material),
-        "rheologies": [to_dict(r) for r in table],
-        "numerics": to_dict(numerics),
-        "end_time_requested": end_time,
+        "model_choice": run.choice.to_dict(),
+        "status": stepper.STATUS_NAMES[loop.status],
+        "config_hash": config_hash(run.material, run.numerics, run.output, run.stopping, run.pore_pressure,
+                                   run.two_phase, level, run.table),
+        "material": to_dict(run.material),
+        "rheologies": [to_dict(r) for r in run.table],
+        "numerics": to_dict(run.numerics),
+        "end_time_requested": run.end_time,
     }
-    if resistance is not None:
-        attrs["resistance"] = resistance.to_dict()
+    if run.resistance is not None:
+        attrs["resistance"] = run.resistance.to_dict()
     maps = None
-    if output.maps:
-        maps = to_dataset(acc, terrain.x, terrain.y, attrs={
-            "source": "debrisflow depth-integrated SPH", "model": level, "model_choice": choice.reason,
+    if run.maps.on:
+        maps = to_dataset(run.maps.acc, run.terrain.x, run.terrain.y, attrs={
+            "source": "debrisflow depth-integrated SPH", "model": level, "model_choice": run.choice.reason,
             "simulated_time_s": t, "config_hash": attrs["config_hash"],
             "height_convention": "bed-normal flow height (thickness measured normal to the bed)",
-            "arrival_threshold_m": output.arrival_threshold,
+            "arrival_threshold_m": run.output.arrival_threshold,
         })
-    snapshots = _snapshot_dataset(snaps, n_total) if snaps else None
-    return SimulationResult(maps=maps, snapshots=snapshots, final=final, time=t, steps=step,
-                            status=stepper.STATUS_NAMES[status], volume=volume,
-                            wall_time=time.perf_counter() - t_wall, stepping_time=stepping, attrs=attrs,
-                            terrain=terrain,
-                            dimension=numerics.dimension)
+    snapshots = _snapshot_dataset(loop.snaps, rows.shape[0]) if loop.snaps else None
+    return SimulationResult(maps=maps, snapshots=snapshots, final=final, time=t, steps=loop.step,
+                            status=stepper.STATUS_NAMES[loop.status], volume=volume,
+                            wall_time=time.perf_counter() - t_wall, stepping_time=loop.stepping, attrs=attrs,
+                            terrain=run.terrain, dimension=run.numerics.dimension)
 
 
 def _resistance_args(resistance, shape: tuple[int, int]) -> tuple:
