@@ -34,10 +34,10 @@ import math
 
 import numpy as np
 
-from ._jit import kernel, parallel_kernel, prange
+from ._jit import kernel, pair_function, parallel_kernel, prange
 from .fields import MAP_LAYERS
 from .neighbours import cell_at, coarse_geometry, far_from_cell
-from .sph import DPB, ELL, FLUID, HV, PHASE, SPEED, VOL, X, Y, w_cubic, wrap
+from .sph import DPB, ELL, FLUID, HV, PHASE, SPEED, VOL, X, Y, w_cubic, w_pair, wrap
 
 # Layers of the running-maxima array: ``fields.MAP_LAYERS`` (docs/fields.md), in the table's order.
 MAX_HEIGHT, MAX_SPEED, MAX_PRESSURE, ARRIVAL, FINAL_HEIGHT, EROSION_DEPTH, MAX_DPB = MAP_LAYERS.indices()
@@ -118,6 +118,55 @@ def _add_node(nodes, j, xc, yc, dom, sums):
 
 
 @parallel_kernel
+def map_fields(nodes, order, count, flag):
+    """The map pass's fields of the nodes in cell order (``order[:count]``), rows ``x, y, ℓ, m, 1/hv, speed,
+    Δpb, fluid``: ``m`` and ``1/hv`` are 0 for a wide node (``flag``; its terms come from the coarse grid) and for
+    ``hv <= 0``, ``fluid`` is 1 on fluid rows, so the sums over a range of them need no branch."""
+    f = np.empty((8, count))
+    for k in prange(count):
+        j = order[k]
+        hv = nodes[j, HV]
+        ok = flag[j] == 0 and hv > 0.0
+        f[0, k] = nodes[j, X]
+        f[1, k] = nodes[j, Y]
+        f[2, k] = nodes[j, ELL]
+        f[3, k] = nodes[j, VOL] if ok else 0.0
+        f[4, k] = 1.0 / hv if ok else 0.0
+        f[5, k] = nodes[j, SPEED]
+        f[6, k] = nodes[j, DPB]
+        f[7, k] = 1.0 if nodes[j, PHASE] == FLUID else 0.0
+    return f
+
+
+@pair_function
+def _map_range(f, k0, k1, xc, yc, dom, sums):
+    """The terms of the cell-ordered nodes ``k0 <= k < k1`` (:func:`map_fields`) at the grid point ``(xc, yc)``
+    added to ``sums`` (as :func:`_add_node`), without branches (the kernel is 0 beyond the support), so that the
+    loop vectorises (compiled with the pair loops' fastmath subset: the sums may be reassociated)."""
+    num0, fill0, ms0, mp0, num1, fill1, ms1, mp1 = sums
+    period_x = dom.period_x
+    period_y = dom.period_y
+    periodic_x = dom.periodic_x
+    periodic_y = dom.periodic_y
+    dim = dom.dim
+    for k in range(k0, k1):
+        rx = wrap(xc - f[0, k], period_x, periodic_x)
+        ry = wrap(yc - f[1, k], period_y, periodic_y) if dim == 2 else 0.0
+        mw = f[3, k] * w_pair(rx * rx + ry * ry, f[2, k], dim)
+        m1 = mw * f[7, k]
+        m0 = mw - m1
+        num0 += m0
+        num1 += m1
+        fill0 += m0 * f[4, k]
+        fill1 += m1 * f[4, k]
+        ms0 += m0 * f[5, k]
+        ms1 += m1 * f[5, k]
+        mp0 += m0 * f[6, k]
+        mp1 += m1 * f[6, k]
+    return num0, fill0, ms0, mp0, num1, fill1, ms1, mp1
+
+
+@parallel_kernel
 def accumulate(nodes, cl, dom, bed, density, t, arrival_threshold, final, acc):
     """Update the running maxima in ``acc`` with the state at time ``t`` (or, with ``final``, write the
     current height into the deposit layer) at the grid points inside the footprint (``φ >= COVERED``, module
@@ -154,6 +203,8 @@ def accumulate(nodes, cl, dom, bed, density, t, arrival_threshold, final, acc):
     # would need numba's thread id, and numba cannot cache a kernel that asks for it. Without wide nodes (most
     # steps of most runs) no cell allocates.
     no_wide = np.empty(1, dtype=np.int64)
+    # the nodes' fields in cell order, so that a row of cells is one consecutive run of them
+    f = map_fields(nodes, order, cl.count, flag)
     gny = acc.shape[0]
     gnx = acc.shape[1]
     filt = not (periodic_x or periodic_y)
@@ -193,19 +244,28 @@ def accumulate(nodes, cl, dom, bed, density, t, arrival_threshold, final, acc):
                 # speed and pore pressure
                 sums = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
                 for oyy in range(-kc, kc + 1):
+                    if filt:
+                        # a row of cells is one run of the cell-ordered nodes: its cells out of reach trimmed from
+                        # both ends (a node reaches 2 ℓ; reach holds growth ℓ with growth >= 1), the rest summed as
+                        # one range
+                        jy = cy + oyy
+                        if jy < 0 or jy >= ncy:
+                            continue
+                        lo = max(cx - kc, 0)
+                        hi = min(cx + kc, ncx - 1)
+                        row = jy * ncx
+                        while lo <= hi and far_from_cell(xc, yc, lo, jy, ox, oy, wx, wy, 2.0 * reach[row + lo]):
+                            lo += 1
+                        while hi >= lo and far_from_cell(xc, yc, hi, jy, ox, oy, wx, wy, 2.0 * reach[row + hi]):
+                            hi -= 1
+                        if lo <= hi:
+                            sums = _map_range(f, start[row + lo], start[row + hi + 1], xc, yc, dom, sums)
+                        continue
                     for oxx in range(-kc, kc + 1):
                         cc = cell_at(cx, cy, oxx, oyy, ncx, ncy, periodic_x, periodic_y)
                         if cc < 0 or start[cc] == start[cc + 1]:
                             continue
-                        # a node reaches 2 ℓ; reach holds growth ℓ with growth >= 1
-                        if filt and far_from_cell(xc, yc, cc % ncx, cc // ncx, ox, oy, wx, wy,
-                                                  2.0 * reach[cc]):
-                            continue
-                        for k in range(start[cc], start[cc + 1]):
-                            j = order[k]
-                            if flag[j] != 0:
-                                continue
-                            sums = _add_node(nodes, j, xc, yc, dom, sums)
+                        sums = _map_range(f, start[cc], start[cc + 1], xc, yc, dom, sums)
                 for q in range(m):
                     sums = _add_node(nodes, near[q], xc, yc, dom, sums)
                 num0, fill0, ms0, mp0, num1, fill1, ms1, mp1 = sums

@@ -195,13 +195,15 @@ class Scratch(NamedTuple):
 
     hv_new : the summed vertical heights (m). approach : the approach speeds (m/s). nu : the number densities
     (1/m²). other : the other set's fields, ``(rows, 4)`` (two-phase; ``sph.sum_other_phase``). bend : the
-    curvature terms of the two-phase kick, ``(rows, 2)``."""
+    curvature terms of the two-phase kick, ``(rows, 2)``. pf : the neighbours' fields the pair passes read,
+    ``(rows, sph.NPF)`` (``sph.gather_fields``)."""
 
     hv_new: np.ndarray
     approach: np.ndarray
     nu: np.ndarray
     other: np.ndarray
     bend: np.ndarray
+    pf: np.ndarray
 
 
 class ColumnWork(NamedTuple):

@@ -192,6 +192,7 @@ def fit_volumes(terrain: Terrain, nodes: NodeSet, numerics: Numerics | None = No
 
 
 def _summed(rows, terrain, numerics, px, py):
+    from .sph import HEIGHT_FIELDS, NPF, gather_fields
     from .sph import sum_heights as _sum
 
     n = rows.shape[0]
@@ -201,7 +202,9 @@ def _summed(rows, terrain, numerics, px, py):
     lists = Lists(np.empty((n, 0), dtype=np.int32), np.zeros(n, dtype=np.int32), np.empty(n, dtype=np.int32))
     *_, nbr, nown, _ = stepper.neighbour_rows(rows, n, dom, cl, lists)
     out = np.empty(n)
-    args = (rows, n, nbr, nown, dom)
+    pf = np.empty((n, NPF))
+    gather_fields(rows, n, HEIGHT_FIELDS, pf)
+    args = (rows, pf, n, nbr, nown, dom)
     if numerics.normalise_heights:
         density = np.empty(n)
         _sum(*args, 1, out, density)

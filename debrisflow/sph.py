@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 
-from ._jit import bits_float, float_bits, kernel, pair_function, pair_kernel, prange
+from ._jit import bits_float, float_bits, kernel, pair_function, pair_kernel, parallel_kernel, prange
 from .fields import NODE_COLUMNS
 from .neighbours import wrap
 
@@ -44,6 +44,14 @@ SIGMA1D = 2.0 / 3.0
 (X, Y, VX, VY, VOL, HV, H, ELL, PRES, DPB, X0, Y0, Z, SPEED, ZX, ZY, ZXX, ZXY, ZYY, AX, AY, ALIVE, ID,
  PHASE, HS, HW, POR, SAT, DPM, OVX, OVY, QB, RH) = NODE_COLUMNS.indices()
 NCOL = len(NODE_COLUMNS)
+# The pair passes read a neighbour's fields from a compact copy ``pf`` (at most ``NPF`` float64 a row, gathered
+# by :func:`gather_fields` before the passes that read it) instead of its 264-byte node row: a neighbour then
+# costs one or two cache lines, not three or four (measured: the height passes 0.8x, the pressure pass 0.9x). The
+# first four columns are the same in every layout.
+HEIGHT_FIELDS = (X, Y, ELL, VOL, DPM, DPB, QB)  # sum_heights; sum_other_phase mode 0 (the other set's DPM, DPB, QB)
+PRESSURE_FIELDS = (X, Y, ELL, VOL, HV, H, PRES, VX, VY, POR)  # pressure_acceleration
+VELOCITY_FIELDS = (X, Y, ELL, VOL, VX, VY, VX)  # sum_other_phase mode 1 (the velocities)
+NPF = 10
 SOLID, FLUID = 0.0, 1.0
 """``PHASE`` values: the one-phase mixture's nodes are ``SOLID`` rows (they carry the columns)."""
 
@@ -95,17 +103,27 @@ def dw_pair(r, ell, dim):
     return s * (3.0 * b * b - 0.75 * a * a)
 
 
+@parallel_kernel
+def gather_fields(nodes, n, cols, pf):
+    """``pf[i, q] = nodes[i, cols[q]]`` for the rows ``i < n``: the compact copy the pair passes read
+    (``HEIGHT_FIELDS``, ``PRESSURE_FIELDS`` or ``VELOCITY_FIELDS``)."""
+    for i in prange(n):
+        for q in range(len(cols)):
+            pf[i, q] = nodes[i, cols[q]]
+
+
 @pair_function
-def pair(nodes, xi, yi, li, j, period_x, period_y, periodic_x, periodic_y):
+def pair(pf, xi, yi, li, j, period_x, period_y, periodic_x, periodic_y):
     """A pair's plan separation ``(rx, ry)`` (m, minimum image), its square and the mean smoothing length
-    ``ℓ_IJ`` (m), node ``I`` at ``(xi, yi)`` with ``ℓI = li``; the pair is in support when ``r² < 4 ℓ_IJ²``."""
-    rx = wrap(xi - nodes[j, X], period_x, periodic_x)
-    ry = wrap(yi - nodes[j, Y], period_y, periodic_y)
-    return rx, ry, rx * rx + ry * ry, 0.5 * (li + nodes[j, ELL])
+    ``ℓ_IJ`` (m), node ``I`` at ``(xi, yi)`` with ``ℓI = li``, node ``J`` the row ``j`` of the compact copy ``pf``
+    (:func:`gather_fields`); the pair is in support when ``r² < 4 ℓ_IJ²``."""
+    rx = wrap(xi - pf[j, 0], period_x, periodic_x)
+    ry = wrap(yi - pf[j, 1], period_y, periodic_y)
+    return rx, ry, rx * rx + ry * ry, 0.5 * (li + pf[j, 2])
 
 
 @pair_kernel
-def sum_heights(nodes, n, nbr, nown, dom, mode, density, out):
+def sum_heights(nodes, pf, n, nbr, nown, dom, mode, density, out):
     """Kernel sums over the neighbours *of the node's own phase* (two-phase runs keep two node sets in one
     array, docs/model.md §8; a one-phase run has one), by ``mode``:
 
@@ -114,7 +132,7 @@ def sum_heights(nodes, n, nbr, nown, dom, mode, density, out):
     - 2: ``out[I] = Σ_J mJ W_IJ / Σ_J W_IJ / ν_J``, the summation normalised near edges (thesis 2.67) with
       ``mJ / hJ`` taken as the node's plan area ``1/ν_J`` from ``density`` (a mode-1 pass).
 
-    ``dom`` the plan (``records.Domain``).
+    ``dom`` the plan (``records.Domain``); ``pf`` the neighbours' fields (``HEIGHT_FIELDS``).
     """
     periodic_x = dom.periodic_x
     periodic_y = dom.periodic_y
@@ -132,19 +150,20 @@ def sum_heights(nodes, n, nbr, nown, dom, mode, density, out):
         den = 0.0
         for k in range(nown[i]):
             j = nbr[i, k]
-            rx, ry, r2, ell = pair(nodes, xi, yi, li, j, period_x, period_y, periodic_x, periodic_y)
+            rx, ry, r2, ell = pair(pf, xi, yi, li, j, period_x, period_y, periodic_x, periodic_y)
             w = w_pair(r2, ell, dim)  # 0 for the list's candidates beyond the support
             if mode == 1:
                 num += w
             else:
-                num += nodes[j, VOL] * w
+                num += pf[j, 3] * w
                 if mode == 2:
                     den += w / density[j]
         out[i] = num / den if (mode == 2 and den > 0.0) else num
 
 
 @pair_kernel
-def pressure_acceleration(nodes, n, nbr, nown, dom, g, alpha, porosity_terms, rho_s, rho_w, density, approach):
+def pressure_acceleration(nodes, pf, n, nbr, nown, dom, g, alpha, porosity_terms, rho_s, rho_w, density,
+                          approach):
     """Plan acceleration (m/s²) from the depth-integrated pressure into ``nodes[:, AX:AY+1]``:
     ``-Σ_J mJ (P_I/hv_I² + P_J/hv_J² + Π_IJ) ∇I W_IJ``; and into ``approach[I]`` the fastest approach speed of
     a neighbour, ``max_J max(0, -v_IJ · r_IJ / |r_IJ|) ℓ_I / ℓ_IJ`` (m/s): with ``sqrt(g h)`` the node's signal
@@ -163,7 +182,7 @@ def pressure_acceleration(nodes, n, nbr, nown, dom, g, alpha, porosity_terms, rh
     ``Fs = ½ (ρw/ρs) g h² + h Δp̄/ρs`` and ``Fw = ½ g h² + h Δp̄/ρw`` (h the bed-normal mixture height, Δp̄ in
     ``DPM``); they cancel in the mixture sum. ``∇n_I = Σ_J (n_J - n_I) ∇I W_IJ / ν_J`` over the node's own set,
     ``ν`` the set's number density (``density``), which vanishes for a uniform porosity. ``dom`` the plan
-    (``records.Domain``)."""
+    (``records.Domain``), ``pf`` the neighbours' fields (``PRESSURE_FIELDS``)."""
     periodic_x = dom.periodic_x
     periodic_y = dom.periodic_y
     period_x = dom.period_x
@@ -192,19 +211,19 @@ def pressure_acceleration(nodes, n, nbr, nown, dom, g, alpha, porosity_terms, rh
         hvi = nodes[i, HV]
         for k in range(nown[i]):
             j = nbr[i, k]
-            rx, ry, r2, ell = pair(nodes, xi, yi, li, j, period_x, period_y, periodic_x, periodic_y)
+            rx, ry, r2, ell = pair(pf, xi, yi, li, j, period_x, period_y, periodic_x, periodic_y)
             # the node itself (r = 0) and the candidates beyond the support contribute nothing; the pair terms
             # are computed for every candidate and masked, so that the loop has no branches
             inside = r2 > 0.0 and r2 < 4.0 * ell * ell
             r = math.sqrt(r2)
-            hj = nodes[j, HV]
-            vr = (vxi - nodes[j, VX]) * rx + (vyi - nodes[j, VY]) * ry
+            hj = pf[j, 4]
+            vr = (vxi - pf[j, 7]) * rx + (vyi - pf[j, 8]) * ry
             closing = min(vr, 0.0)
             mu = ell * closing / (r2 + 0.01 * ell * ell)
-            cbar = 0.5 * (ci + math.sqrt(g * nodes[j, H]))
+            cbar = 0.5 * (ci + math.sqrt(g * pf[j, 5]))
             visc = -alpha * cbar * mu / (0.5 * (hvi + hj))
             dw = dw_pair(r, ell, dim) / r
-            f = nodes[j, VOL] * (pi_ + nodes[j, PRES] / (hj * hj) + visc) * dw if inside else 0.0
+            f = pf[j, 3] * (pi_ + pf[j, 6] / (hj * hj) + visc) * dw if inside else 0.0
             ax -= f * rx
             ay -= f * ry
             # a maximum of non-negative floats taken on their bits (``_jit.float_bits``): exact, and it vectorises;
@@ -212,7 +231,7 @@ def pressure_acceleration(nodes, n, nbr, nown, dom, g, alpha, porosity_terms, rh
             # neighbour closing in over its long support does not set the step of a node with a short one
             fastest = max(fastest, float_bits(max(-closing / r, 0.0) * (li / ell) if inside else 0.0))
             # summed whether or not it is used: a branch here would keep the loop from vectorising
-            fn = (nodes[j, POR] - ni) * dw / density[j] if inside else 0.0
+            fn = (pf[j, 9] - ni) * dw / density[j] if inside else 0.0
             gnx += fn * rx
             gny += fn * ry
         if porosity_terms:
@@ -229,9 +248,10 @@ def pressure_acceleration(nodes, n, nbr, nown, dom, g, alpha, porosity_terms, rh
 
 
 @pair_function
-def set_sums(nodes, i, nbr, lo, hi, dom, density, c1, c2, c3):
+def set_sums(nodes, pf, i, nbr, lo, hi, dom, density):
     """Sums over ``nbr[i, lo:hi]`` for :func:`sum_other_phase`: ``(Σ wn, Σ mJ WIJ, Σ wn fJ)`` for the columns
-    ``c1, c2, c3`` (``f``), with ``wn = WIJ / ν_J`` (``density`` given) or ``mJ WIJ`` (``density`` of length 0)."""
+    4, 5, 6 of the neighbours' fields ``pf`` (``f``; ``HEIGHT_FIELDS``: DPM, DPB, QB; ``VELOCITY_FIELDS``: VX, VY,
+    VX), with ``wn = WIJ / ν_J`` (``density`` given) or ``mJ WIJ`` (``density`` of length 0)."""
     periodic_x = dom.periodic_x
     periodic_y = dom.periodic_y
     period_x = dom.period_x
@@ -248,22 +268,23 @@ def set_sums(nodes, i, nbr, lo, hi, dom, density, c1, c2, c3):
     s3 = 0.0
     for k in range(lo, hi):
         j = nbr[i, k]
-        rx, ry, r2, ell = pair(nodes, xi, yi, li, j, period_x, period_y, periodic_x, periodic_y)
+        rx, ry, r2, ell = pair(pf, xi, yi, li, j, period_x, period_y, periodic_x, periodic_y)
         w = w_pair(r2, ell, dim)
-        mw = nodes[j, VOL] * w
+        mw = pf[j, 3] * w
         wn = w / density[j] if by_density else mw
         d += wn
         v += mw
-        s1 += nodes[j, c1] * wn
-        s2 += nodes[j, c2] * wn
-        s3 += nodes[j, c3] * wn
+        s1 += pf[j, 4] * wn
+        s2 += pf[j, 5] * wn
+        s3 += pf[j, 6] * wn
     return d, v, s1, s2, s3
 
 
 @pair_kernel
-def sum_other_phase(nodes, n, nbr, nown, noth, dom, mode, normalise, density, out, own_out):
+def sum_other_phase(nodes, pf, n, nbr, nown, noth, dom, mode, normalise, density, out, own_out):
     """What a node of one phase sees of the other phase's node set (docs/model.md §8: heights interpolated across
-    the sets). Shepard weights ``W_IJ / ν_J`` over the other set, ``ν`` its number density (``density``):
+    the sets). Shepard weights ``W_IJ / ν_J`` over the other set, ``ν`` its number density (``density``); ``pf``
+    the neighbours' fields (:func:`gather_fields`: ``HEIGHT_FIELDS`` for mode 0, ``VELOCITY_FIELDS`` for mode 1):
 
     - ``mode`` 0: ``out[I] = (h_other, Δp̄, Δpb, q)``: the other phase's vertical height (m; normalised as
       :func:`sum_heights` mode 2, or the plain sum ``Σ mJ WIJ`` without ``normalise``) and, seen from a fluid
@@ -286,11 +307,11 @@ def sum_other_phase(nodes, n, nbr, nown, noth, dom, mode, normalise, density, ou
         phase = nodes[i, PHASE]
         lo = width - noth[i]
         if mode == 0:
-            own_den, g1, _, _, _ = set_sums(nodes, i, nbr, 0, nown[i], dom, density, VOL, VOL, VOL)
-            den, num, f1, f2, f3 = set_sums(nodes, i, nbr, lo, width, dom, density, DPM, DPB, QB)
+            own_den, g1, _, _, _ = set_sums(nodes, pf, i, nbr, 0, nown[i], dom, density)
+            den, num, f1, f2, f3 = set_sums(nodes, pf, i, nbr, lo, width, dom, density)
         else:
-            own_den, _, g1, g2, _ = set_sums(nodes, i, nbr, 0, nown[i], dom, density[:0], VX, VY, VX)
-            den, _, f1, f2, _ = set_sums(nodes, i, nbr, lo, width, dom, density[:0], VX, VY, VX)
+            own_den, _, g1, g2, _ = set_sums(nodes, pf, i, nbr, 0, nown[i], dom, density[:0])
+            den, _, f1, f2, _ = set_sums(nodes, pf, i, nbr, lo, width, dom, density[:0])
         if mode == 0:
             own_out[i] = g1 / own_den if (normalise and own_den > 0.0) else g1
             if den > 0.0:

@@ -45,8 +45,9 @@ from .maps import accumulate, mark_active_cells
 from .neighbours import WIDE, build_cells, cell_grid, cell_reach, neighbour_list, new_wide, permute_rows
 from .onephase import ELL_GROWTH, HV_FLOOR, kick, node_state
 from .records import CellList, ColumnWork, Lists, Scratch
-from .sph import (ALIVE, ELL, H, NCOL, PHASE, POR, SOLID, SPEED, VOL, VX, VY, X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY,
-                  pressure_acceleration, sum_heights, sum_other_phase, w_cubic)
+from .sph import (ALIVE, ELL, H, HEIGHT_FIELDS, NCOL, NPF, PHASE, POR, PRESSURE_FIELDS, SOLID, SPEED, VOL, VX, VY,
+                  X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY, gather_fields, pressure_acceleration, sum_heights, sum_other_phase,
+                  w_cubic)
 from .terrain import sample_point
 from .twophase import TP_ON, TP_PGRAD, TP_RHO_S, TP_RHO_W, kick_two_phase, phase_state
 
@@ -257,22 +258,25 @@ def evaluate(nodes, n, dom, bed, par, cl, lists, work, tp):
     nu = work.nu
     normalise = par.normalise
     two_phase = tp[TP_ON] != 0.0
+    pf = work.pf
+    gather_fields(nodes, n, HEIGHT_FIELDS, pf)
     if normalise or two_phase:
-        sum_heights(nodes, n, nbr, nown, dom, 1, hv_new, nu)
+        sum_heights(nodes, pf, n, nbr, nown, dom, 1, hv_new, nu)
     if two_phase:
         # own-phase heights and the other set's fields in one pass
-        sum_other_phase(nodes, n, nbr, nown, noth, dom, 0, normalise, nu, work.other, hv_new)
+        sum_other_phase(nodes, pf, n, nbr, nown, noth, dom, 0, normalise, nu, work.other, hv_new)
     elif normalise:
-        sum_heights(nodes, n, nbr, nown, dom, 2, nu, hv_new)
+        sum_heights(nodes, pf, n, nbr, nown, dom, 2, nu, hv_new)
     else:
-        sum_heights(nodes, n, nbr, nown, dom, 0, nu, hv_new)
+        sum_heights(nodes, pf, n, nbr, nown, dom, 0, nu, hv_new)
     if two_phase:
         phase_state(nodes, n, hv_new, work.other, par.g, par.kappa, par.ell_min, par.ell_max, dom.dim, ELL_GROWTH,
                     HV_FLOOR, tp)
     else:
         node_state(nodes, n, hv_new, par.g, par.kappa, par.ell_min, par.ell_max, dom.dim)
     # node_state may have grown some ℓ (by at most ELL_GROWTH, which the list's support already allows for).
-    pressure_acceleration(nodes, n, nbr, nown, dom, par.g, par.alpha, two_phase and tp[TP_PGRAD] != 0.0,
+    gather_fields(nodes, n, PRESSURE_FIELDS, pf)
+    pressure_acceleration(nodes, pf, n, nbr, nown, dom, par.g, par.alpha, two_phase and tp[TP_PGRAD] != 0.0,
                           tp[TP_RHO_S], tp[TP_RHO_W], nu, work.approach)
     dt = stable_step(nodes, n, par.g, par.cfl, par.crossing, bed.cell, work.approach, par.max_dt)
     return dt, cl, lists
@@ -356,7 +360,7 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
     two_phase = tp[TP_ON] != 0.0
     work = Scratch(np.empty(cap), np.empty(cap), np.empty(cap),
                    np.zeros((cap, 4)) if two_phase else np.zeros((1, 4)),
-                   np.zeros((cap, 2)) if two_phase else np.zeros((1, 2)))
+                   np.zeros((cap, 2)) if two_phase else np.zeros((1, 2)), np.empty((cap, NPF)))
     # the neighbour list's rows; the first evaluation sizes them from its count
     lists = Lists(np.empty((cap, 0), dtype=np.int32), np.empty(cap, dtype=np.int32), np.empty(cap, dtype=np.int32))
     entering = np.empty(7)

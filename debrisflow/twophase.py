@@ -46,7 +46,7 @@ from .fields import TWO_PHASE_PARAMETERS
 from .onephase import HV_FLOOR, accelerate, basal_step, law_of, resistance_drag
 from .rheology import FRICTIONLESS
 from .sph import (ALIVE, DPB, DPM, ELL, FLUID, H, HS, HV, HW, OVX, OVY, PHASE, POR, PRES, QB, SAT, SOLID, SPEED,
-                  VOL, VX, VY, ZX, ZY, sum_other_phase)
+                  VELOCITY_FIELDS, VOL, VX, VY, ZX, ZY, gather_fields, sum_other_phase)
 
 # Layout of the two-phase parameter vector ``tp`` (float64) the kernels take: ``fields.TWO_PHASE_PARAMETERS``.
 (TP_ON, TP_RHO_S, TP_RHO_W, TP_NMIN, TP_SR, TP_DRAG, TP_K, TP_VT, TP_M, TP_KV, TP_PGRAD,
@@ -299,5 +299,6 @@ def kick_two_phase(nodes, n, dt, g, basal, tp, lists, dom, bed, work):
     (``twophase.basal_inertia``). The fluid has no basal stress of its own (inviscid). ``work.bend`` is scratch.
     The neighbour list is the last evaluation's: positions have not moved since."""
     trial_all(nodes, n, dt, g, work.bend)
-    sum_other_phase(nodes, n, lists.nbr, lists.nown, lists.noth, dom, 1, True, work.nu, work.bend, work.nu)
+    gather_fields(nodes, n, VELOCITY_FIELDS, work.pf)
+    sum_other_phase(nodes, work.pf, n, lists.nbr, lists.nown, lists.noth, dom, 1, True, work.nu, work.bend, work.nu)
     drag_and_basal(nodes, n, dt, g, basal, tp, work.bend, bed)

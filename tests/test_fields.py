@@ -94,11 +94,26 @@ def test_every_constant_the_kernels_import_is_in_a_table():
     sizes = {name for s in SIZES.values() for name in s}
     # not layout: phase values, the status words, and the stepper's tuning constants
     other = {"SOLID", "FLUID", "STATUS_NAMES", "HV_FLOOR", "ELL_GROWTH", "MIN_FLUID_VOLUME", "SIGMA2D", "SIGMA1D",
-             "OUTPUTS", "PHASE_FLOOR", "DARCY", "ANDERSON_JACKSON"}
+             "OUTPUTS", "PHASE_FLOOR", "DARCY", "ANDERSON_JACKSON",
+             # the pair passes' compact copies: lists of node columns (checked below), not a layout of their own
+             "HEIGHT_FIELDS", "PRESSURE_FIELDS", "VELOCITY_FIELDS", "NPF"}
     used = [(m, n) for p in sorted((ROOT / "debrisflow").glob("*.py")) for m, n in _imported_constants(p)]
     assert len(used) > 50  # the kernels import dozens; none found means the scan broke
     unknown = sorted({n for _, n in used} - known - sizes - other)
     assert not unknown, f"constants outside the tables: {unknown}"
+
+
+def test_the_pair_copies_start_with_what_every_pair_reads():
+    """``sph.pair`` reads x, y, ℓ from columns 0-2 of the compact copy and the passes the volume from 3; every
+    layout holds them there and fits ``NPF``."""
+    from debrisflow import sph
+
+    for layout in (sph.HEIGHT_FIELDS, sph.PRESSURE_FIELDS, sph.VELOCITY_FIELDS):
+        assert layout[:4] == (sph.X, sph.Y, sph.ELL, sph.VOL) and len(layout) <= sph.NPF
+    # what the passes read past column 3, by name
+    assert sph.HEIGHT_FIELDS[4:] == (sph.DPM, sph.DPB, sph.QB)
+    assert sph.PRESSURE_FIELDS[4:] == (sph.HV, sph.H, sph.PRES, sph.VX, sph.VY, sph.POR)
+    assert sph.VELOCITY_FIELDS[4:6] == (sph.VX, sph.VY)
 
 
 def test_snapshot_variables_take_names_and_units_from_the_table():
