@@ -127,6 +127,11 @@ class Numerics:
         fixed height. A tighter cap makes a spread front's nodes lose contact and lag: at 2 a granular dam
         break's front fell 24 % short in 1-D, and on Kot the area above 0.1 m grew 34 % from 4.5 to 3.2 m
         spacing (docs/model.md §8.4).
+    min_smoothing_ratio : floor on ℓ as a multiple f of the release's median ℓ, 0 < f <= 1; default 0.25. Where
+        a deep pile compresses, ℓ follows the shrinking node spacing down to this floor, and the time step
+        ``C ℓ / (sqrt(g h) + a)`` falls with it: a higher floor buys fewer steps at the price of smoothing the
+        pile over more than its own node spacing (more neighbours per node, a flatter peak height).
+        docs/model.md §8 gives the measured trade.
     normalise_heights : heights by the summation normalised near edges (thesis 2.67, ``sph.sum_heights``
         mode 2; docs/model.md §8), the default; ``False`` uses the plain sum and saves one neighbour pass (about a
         fifth of a step). The verification cases give the same errors either way within a few tenths of a
@@ -143,6 +148,7 @@ class Numerics:
     cell_crossing: float = 0.5
     smoothing: float = 1.2
     max_smoothing_growth: float | None = None
+    min_smoothing_ratio: float = 0.25
     dimension: int = 2
     normalise_heights: bool = True
     resort_interval: int = 10
@@ -176,6 +182,11 @@ class Numerics:
             if grow < 1.0:
                 raise InputError(f"max_smoothing_growth must be >= 1, got {grow}")
             object.__setattr__(self, "max_smoothing_growth", grow)
+        floor = check_finite_positive("min_smoothing_ratio", self.min_smoothing_ratio)
+        if floor > 1.0:
+            raise InputError(f"min_smoothing_ratio must lie in (0, 1] (a fraction of the release's median "
+                             f"smoothing length), got {floor}; give e.g. 0.25 (the default)")
+        object.__setattr__(self, "min_smoothing_ratio", floor)
         if int(self.resort_interval) < 1:
             raise InputError(f"resort_interval must be >= 1, got {self.resort_interval}")
         object.__setattr__(self, "cfl", c)

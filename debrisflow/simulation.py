@@ -155,7 +155,7 @@ def prepare_rows(terrain: Terrain, nodes: NodeSet, numerics: Numerics) -> tuple[
     ell = numerics.smoothing * (np.sqrt(spacing) if numerics.dimension == 2 else spacing)
     ell_ref = float(np.median(ell))
     ell_max = numerics.smoothing_growth * ell_ref
-    ell_min = ell_ref / 4.0
+    ell_min = numerics.min_smoothing_ratio * ell_ref
     px, py = _periods(terrain)
     for periodic, period, axis in ((terrain.periodic[0], px, "x"), (terrain.periodic[1], py, "y")):
         if periodic:
