@@ -135,7 +135,7 @@ def run_prepared(p: PreparedScene, progress: bool = False) -> HazardResult:
     try:
         sim = debrisflow.simulate(
             terrain, p.release.nodes if p.release is not None else None, p.material, end_time=run.end_time,
-            numerics=debrisflow.Numerics(cfl=run.cfl), output=output,
+            numerics=debrisflow.Numerics(cfl=run.cfl, min_smoothing_ratio=run.min_smoothing_ratio), output=output,
             stopping=debrisflow.Stopping(at_rest=run.stop_at_rest,
                                          kinetic_energy_fraction=run.kinetic_energy_fraction),
             pore_pressure=p.pore_pressure, **kwargs)

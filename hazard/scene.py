@@ -249,6 +249,9 @@ class RunSection:
     model: str = _key("auto", "-", "model level (docs/model.md §2): " + ", ".join(MODELS) + "; auto picks from the "
                       "inputs", "model")
     cfl: float = _key(0.3, "-", "Courant number of the time step, 0..0.5", "pos")
+    min_smoothing_ratio: float = _key(0.25, "-", "floor on the smoothing length as a fraction of the release's "
+                                      "median, 0..1: higher takes fewer steps in deep piles and smooths them more "
+                                      "(docs/model.md §8.4)", "pos")
     arrival_threshold: float = _key(0.05, "m", "flow height that defines the arrival time", "pos")
     observe_interval: float = _key(0.5, "s", "simulated time between observations of the nodes (checkpoint "
                                    "discharge, progress)", "pos")
@@ -291,6 +294,9 @@ OPTIONAL_SECTIONS = ("inflow", "pore_pressure", "screens", "dams", "resistance",
 #: Optional sections added after scene hashes were first recorded: when absent they stay out of :meth:`Scene.hash`,
 #: so a scene without them keeps the hash it had (README's demo hash, stored ensemble results).
 LATER_SECTIONS = ("dams", "resistance", "zones", "inflow")
+#: Keys added to a section after scene hashes were first recorded, with their defaults: at the default they stay
+#: out of :meth:`Scene.hash` for the same reason.
+LATER_KEYS = {("run", "min_smoothing_ratio"): 0.25}
 TOP_LEVEL_KEYS = {"title": "a title for the run, written into the outputs"}
 
 
@@ -533,6 +539,8 @@ class Scene:
                 if name == "output" and f.name == "dir":
                     continue
                 v = getattr(sec, f.name)
+                if (name, f.name) in LATER_KEYS and v == LATER_KEYS[(name, f.name)]:
+                    continue
                 values[f.name] = (_content_digest(v) if f.metadata["kind"] in ("raster", "vector", "file")
                                   else _jsonable(v))
             content[name] = values
@@ -812,6 +820,11 @@ def _consistency_problems(scene: Scene, bad_sections=frozenset()) -> list[Hazard
             debrisflow.Numerics(cfl=scene.run.cfl)
         except debrisflow.InputError as exc:
             problem("[run] cfl", str(exc), "give a Courant number in (0, 0.5], e.g. 0.3")
+        try:
+            debrisflow.Numerics(min_smoothing_ratio=scene.run.min_smoothing_ratio)
+        except debrisflow.InputError as exc:
+            problem("[run] min_smoothing_ratio", str(exc).split("; give")[0],
+                    "give a fraction in (0, 1], e.g. 0.25 (the default)")
     e = scene.erosion
     if e is not None:
         if (e.path is None) == (e.raster is None):

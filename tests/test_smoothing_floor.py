@@ -58,3 +58,42 @@ def test_floor_above_one_says_the_range_and_the_fix():
         df.Numerics(min_smoothing_ratio=1.5)
     assert str(e.value) == ("min_smoothing_ratio must lie in (0, 1] (a fraction of the release's median smoothing "
                             "length), got 1.5; give e.g. 0.25 (the default)")
+
+
+def test_scene_key_reaches_the_solver_and_enters_the_hash_only_when_set(tmp_path, monkeypatch):
+    import hazard_scenes as hs
+    from hazard import Scene
+    from hazard.prepare import prepare
+    from hazard.run import run_prepared
+
+    scene = Scene.from_toml(hs.write_scene(tmp_path))
+    assert scene.run.min_smoothing_ratio == 0.25
+    # at its default the key stays out of the hash, so stored results and README's demo hash keep theirs
+    assert scene.replace(run_min_smoothing_ratio=0.25).hash() == scene.hash()
+    assert scene.replace(run_min_smoothing_ratio=0.7).hash() != scene.hash()
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def fake_simulate(*args, numerics, **kwargs):
+        seen["floor"] = numerics.min_smoothing_ratio
+        raise Stop
+
+    monkeypatch.setattr(df, "simulate", fake_simulate)
+    with pytest.raises(Stop):
+        run_prepared(prepare(scene.replace(run_min_smoothing_ratio=0.7)), progress=False)
+    assert seen["floor"] == 0.7
+
+
+def test_scene_key_out_of_range_names_file_field_and_fix(tmp_path):
+    import hazard_scenes as hs
+    from hazard import HazardInputError, Scene
+
+    path = hs.write_scene(tmp_path)
+    path.write_text(path.read_text().replace("[run]\n", "[run]\nmin_smoothing_ratio = 1.5\n", 1))
+    with pytest.raises(HazardInputError) as e:
+        Scene.from_toml(path)
+    assert str(e.value) == (f"{path}: [run] min_smoothing_ratio: min_smoothing_ratio must lie in (0, 1] (a fraction "
+                            "of the release's median smoothing length), got 1.5; give a fraction in (0, 1], e.g. "
+                            "0.25 (the default)")
