@@ -130,8 +130,9 @@ class Numerics:
     min_smoothing_ratio : floor on ℓ as a multiple f of the release's median ℓ, 0 < f <= 1; default 0.25. Where
         a deep pile compresses, ℓ follows the shrinking node spacing down to this floor, and the time step
         ``C ℓ / (sqrt(g h) + a)`` falls with it: a higher floor buys fewer steps at the price of smoothing the
-        pile over more than its own node spacing (more neighbours per node, a flatter peak height).
-        docs/model.md §8 gives the measured trade.
+        pile over more than its own node spacing (more neighbours per node, a lower peak height). On Kot at
+        2.25 m, f = 0.7 took 28 % fewer steps and f = 1 43 % fewer, with footprint and runout unchanged and the
+        peak flow height 18 % / 32 % lower; at f = 1 two at-rest verification cases fail (docs/model.md §8.4).
     normalise_heights : heights by the summation normalised near edges (thesis 2.67, ``sph.sum_heights``
         mode 2; docs/model.md §8), the default; ``False`` uses the plain sum and saves one neighbour pass (about a
         fifth of a step). The verification cases give the same errors either way within a few tenths of a
