@@ -213,7 +213,7 @@ def _listed(nbr, i, j, a, b, width, same):
     return a, b + 1
 
 
-@kernel
+@parallel_kernel
 def cell_ordered(xs, ys, ells, phase, wide_flag, order, count):
     """The walk's per-candidate fields in cell order (``order[:count]``): ``(x, y, ℓ, phase, wide flag)``, so
     that the candidates of a row of cells are read from consecutive memory rather than from node rows 264 bytes
@@ -223,7 +223,7 @@ def cell_ordered(xs, ys, ells, phase, wide_flag, order, count):
     sl = np.empty(count)
     sp = np.empty(count)
     sw = np.empty(count, dtype=np.int64)
-    for k in range(count):
+    for k in prange(count):
         j = order[k]
         sx[k] = xs[j]
         sy[k] = ys[j]
