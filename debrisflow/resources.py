@@ -7,7 +7,7 @@ The hazard layer uses these to print an estimate before a run and to refuse one 
 from __future__ import annotations
 
 from .maps import NLAYER
-from .sph import NCOL
+from .sph import NCOL, NPF
 
 #: Node-steps per second and per core at about 10⁵ nodes, by model level, for a node *row* (a two-phase level
 #: has two rows per release node). From ``debrisflow bench`` on this project's reference machine (2 cores,
@@ -24,12 +24,15 @@ LIST_WIDTH = {False: 30, True: 54}
 def bytes_per_node(two_phase: bool = False) -> int:
     """Solver memory per node row (bytes) from the array layout: node rows (NCOL float64), the step's work arrays
     (summed heights, number density, step sizes, cell index, order, terrain sample ×7, lost, flags, old porosity,
-    permutation scratch ×NCOL), the neighbour list (``LIST_WIDTH`` int32 and two int32 counts) and, in two-phase
-    runs, the cross-set fields (4) and the bend scratch (2)."""
+    permutation scratch ×NCOL), the neighbour list (``LIST_WIDTH`` int32 and two int32 counts), the pair passes'
+    compact copy of the neighbours' fields (``sph.NPF`` float64) and the larger of the two per-pass copies in
+    cell order (the walk's 5 fields, the map pass's 8) and, in two-phase runs, the cross-set fields (4) and the
+    bend scratch (2)."""
     rows = NCOL * 8
     work = 8 * 5 + 7 * 8 + 8 + 8 + 8 + NCOL * 8
     neighbours = 4 * (LIST_WIDTH[two_phase] + 2)
-    return rows + work + neighbours + (6 * 8 if two_phase else 0)
+    copies = NPF * 8 + 8 * 8
+    return rows + work + neighbours + copies + (6 * 8 if two_phase else 0)
 
 
 def bytes_per_column(points: int) -> int:
