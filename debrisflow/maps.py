@@ -36,7 +36,7 @@ import numpy as np
 
 from ._jit import kernel, pair_function, parallel_kernel, prange
 from .fields import MAP_LAYERS
-from .neighbours import cell_at, coarse_geometry, far_from_cell
+from .neighbours import cell_at, coarse_geometry, far_from_cell, row_in_reach
 from .sph import DPB, ELL, FLUID, HV, PHASE, SPEED, VOL, X, Y, w_cubic, w_pair, wrap
 
 # Layers of the running-maxima array: ``fields.MAP_LAYERS`` (docs/fields.md), in the table's order.
@@ -118,11 +118,11 @@ def _add_node(nodes, j, xc, yc, dom, sums):
 
 
 @parallel_kernel
-def map_fields(nodes, order, count, flag):
-    """The map pass's fields of the nodes in cell order (``order[:count]``), rows ``x, y, ℓ, m, 1/hv, speed,
-    Δpb, fluid``: ``m`` and ``1/hv`` are 0 for a wide node (``flag``; its terms come from the coarse grid) and for
-    ``hv <= 0``, ``fluid`` is 1 on fluid rows, so the sums over a range of them need no branch."""
-    f = np.empty((8, count))
+def map_fields(nodes, order, count, flag, f):
+    """The map pass's fields of the nodes in cell order (``order[:count]``) into ``f`` (the cell list's
+    ``mapped`` buffer, ``(8, rows)``), rows ``x, y, ℓ, m, 1/hv, speed, Δpb, fluid``: ``m`` and ``1/hv`` are 0 for a
+    wide node (``flag``; its terms come from the coarse grid) and for ``hv <= 0``, ``fluid`` is 1 on fluid rows,
+    so the sums over a range of them need no branch. Returns ``f``."""
     for k in prange(count):
         j = order[k]
         hv = nodes[j, HV]
@@ -204,7 +204,7 @@ def accumulate(nodes, cl, dom, bed, density, t, arrival_threshold, final, acc):
     # steps of most runs) no cell allocates.
     no_wide = np.empty(1, dtype=np.int64)
     # the nodes' fields in cell order, so that a row of cells is one consecutive run of them
-    f = map_fields(nodes, order, cl.count, flag)
+    f = map_fields(nodes, order, cl.count, flag, cl.mapped)
     gny = acc.shape[0]
     gnx = acc.shape[1]
     filt = not (periodic_x or periodic_y)
@@ -251,13 +251,8 @@ def accumulate(nodes, cl, dom, bed, density, t, arrival_threshold, final, acc):
                         jy = cy + oyy
                         if jy < 0 or jy >= ncy:
                             continue
-                        lo = max(cx - kc, 0)
-                        hi = min(cx + kc, ncx - 1)
+                        lo, hi = row_in_reach(xc, yc, cx, jy, kc, ncx, ox, oy, wx, wy, reach, 0.0, 2.0)
                         row = jy * ncx
-                        while lo <= hi and far_from_cell(xc, yc, lo, jy, ox, oy, wx, wy, 2.0 * reach[row + lo]):
-                            lo += 1
-                        while hi >= lo and far_from_cell(xc, yc, hi, jy, ox, oy, wx, wy, 2.0 * reach[row + hi]):
-                            hi -= 1
                         if lo <= hi:
                             sums = _map_range(f, start[row + lo], start[row + hi + 1], xc, yc, dom, sums)
                         continue

@@ -159,6 +159,23 @@ def far_from_cell(x, y, cx, cy, ox, oy, wx, wy, dist):
 
 
 @kernel
+def row_in_reach(x, y, cx, jy, k, ncx, ox, oy, wx, wy, reach, own, scale):
+    """The cells ``lo..hi`` of row ``jy`` within ``k`` columns of ``cx``, with those out of reach of the point
+    ``(x, y)`` trimmed from both ends: a cell is out of reach when its nearest point is at least ``own + scale
+    reach[cell]`` away (m). On a bounded grid the cells of a row are one run of the cell order, so the range is
+    scanned as one (an inner cell out of reach only adds terms that fail the support test). ``hi < lo`` when no
+    cell is in reach."""
+    lo = max(cx - k, 0)
+    hi = min(cx + k, ncx - 1)
+    row = jy * ncx
+    while lo <= hi and far_from_cell(x, y, lo, jy, ox, oy, wx, wy, own + scale * reach[row + lo]):
+        lo += 1
+    while hi >= lo and far_from_cell(x, y, hi, jy, ox, oy, wx, wy, own + scale * reach[row + hi]):
+        hi -= 1
+    return lo, hi
+
+
+@kernel
 def wrap(d, period, periodic):
     """Minimum-image separation along a periodic direction."""
     if periodic:
@@ -214,15 +231,16 @@ def _listed(nbr, i, j, a, b, width, same):
 
 
 @parallel_kernel
-def cell_ordered(xs, ys, ells, phase, wide_flag, order, count):
-    """The walk's per-candidate fields in cell order (``order[:count]``): ``(x, y, ℓ, phase, wide flag)``, so
-    that the candidates of a row of cells are read from consecutive memory rather than from node rows 264 bytes
-    apart (measured: the walk 0.82x with the copies and the branch-free store, 1P at 10⁵ nodes)."""
-    sx = np.empty(count)
-    sy = np.empty(count)
-    sl = np.empty(count)
-    sp = np.empty(count)
-    sw = np.empty(count, dtype=np.int64)
+def cell_ordered(xs, ys, ells, phase, wide_flag, order, count, out):
+    """The walk's per-candidate fields in cell order (``order[:count]``) into ``out = (x, y, ℓ, phase, wide
+    flag)`` (the cell list's ``walk`` buffers, a row per node row), so that the candidates of a row of cells are
+    read from consecutive memory rather than from node rows 264 bytes apart (measured: the walk 0.82x with the
+    copies and the branch-free store, 1P at 10⁵ nodes). Returns ``out``."""
+    sx = out[0]
+    sy = out[1]
+    sl = out[2]
+    sp = out[3]
+    sw = out[4]
     for k in prange(count):
         j = order[k]
         sx[k] = xs[j]
@@ -230,7 +248,7 @@ def cell_ordered(xs, ys, ells, phase, wide_flag, order, count):
         sl[k] = ells[j]
         sp[k] = phase[j]
         sw[k] = wide_flag[j]
-    return sx, sy, sl, sp, sw
+    return out
 
 
 @kernel
@@ -324,13 +342,8 @@ def fill_pairs(xs, ys, ells, phase, alive, n, cl, growth, dom, lists, fields):
                     jy = cy + dy_
                     if jy < 0 or jy >= ncy:
                         continue
-                    lo = max(cx - ki, 0)
-                    hi = min(cx + ki, ncx - 1)
+                    lo, hi = row_in_reach(xi, yi, cx, jy, ki, ncx, ox, oy, wx, wy, reach, own, 1.0)
                     row = jy * ncx
-                    while lo <= hi and far_from_cell(xi, yi, lo, jy, ox, oy, wx, wy, own + reach[row + lo]):
-                        lo += 1
-                    while hi >= lo and far_from_cell(xi, yi, hi, jy, ox, oy, wx, wy, own + reach[row + hi]):
-                        hi -= 1
                     if lo <= hi:
                         a, b = _scan(nbr, i, xi, yi, li, pi_, start[row + lo], start[row + hi + 1], fields, order,
                                      a, b, growth, dom)
@@ -396,7 +409,7 @@ def neighbour_list(xs, ys, ells, phase, alive, n, cl, growth, dom, lists):
     nbr = lists.nbr
     nown = lists.nown
     noth = lists.noth
-    fields = cell_ordered(xs, ys, ells, phase, wide_flag, cl.order, cl.count)
+    fields = cell_ordered(xs, ys, ells, phase, wide_flag, cl.order, cl.count, cl.walk)
     fill_pairs(xs, ys, ells, phase, alive, n, cl, growth, dom, lists, fields)
     need = 0
     for i in range(n):

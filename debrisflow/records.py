@@ -161,8 +161,10 @@ class CellList(NamedTuple):
     their counts. k : the cells a node looks around its own. cells : ``(3, ≥ ncx ncy + 1)`` int64 rows start,
     cursor, active flags. reach : per cell the largest ``G ℓ`` in it (m). cell_of : per node its cell (-1 for a
     removed one). order : the live nodes in cell order (``order[:count]``). wide : the wide nodes' work arrays
-    (``neighbours.new_wide``). cells, reach and wide's coarse starts are reallocated when the flow outgrows them;
-    cell_of and order hold a row per node row."""
+    (``neighbours.new_wide``). walk : the neighbour walk's copies of the candidates' fields in cell order, ``(x,
+    y, ℓ, phase, wide flag)`` (``neighbours.cell_ordered``). mapped : the map pass's copy of its fields in cell
+    order, ``(8, rows)`` (``maps.map_fields``). cells, reach and wide's coarse starts are reallocated when the
+    flow outgrows them; cell_of, order, walk and mapped hold a row per node row, made once per run."""
 
     count: int
     ox: float
@@ -177,6 +179,8 @@ class CellList(NamedTuple):
     cell_of: np.ndarray
     order: np.ndarray
     wide: tuple
+    walk: tuple
+    mapped: np.ndarray
 
 
 class Lists(NamedTuple):
@@ -221,11 +225,18 @@ class ColumnWork(NamedTuple):
     por_old: np.ndarray
 
 
-def empty_cell_list(cells: np.ndarray, reach: np.ndarray, cell_of: np.ndarray, order: np.ndarray,
-                    wide: tuple) -> CellList:
-    """A cell list with no node placed yet, on the given buffers (Python side)."""
-    return CellList(0, 0.0, 0.0, 1.0, 1.0, 1, 1, 1, cells, reach, cell_of, order, wide)
+def row_buffers(rows: int) -> tuple:
+    """A cell list's per-row buffers for ``rows`` node rows: ``(cell_of, order, walk, mapped)`` (Python side)."""
+    walk = (np.empty(rows), np.empty(rows), np.empty(rows), np.empty(rows), np.empty(rows, dtype=np.int64))
+    return np.empty(rows, dtype=np.int64), np.empty(rows, dtype=np.int64), walk, np.empty((8, rows))
+
+
+def empty_cell_list(cells: np.ndarray, reach: np.ndarray, wide: tuple, rows: tuple) -> CellList:
+    """A cell list with no node placed yet, on the given buffers (Python side; ``rows`` from
+    :func:`row_buffers`)."""
+    cell_of, order, walk, mapped = rows
+    return CellList(0, 0.0, 0.0, 1.0, 1.0, 1, 1, 1, cells, reach, cell_of, order, wide, walk, mapped)
 
 
 __all__ = ["Domain", "Bed", "Params", "Basal", "Maps", "Columns", "Entrainment", "Feed", "Clock", "CellList",
-           "Lists", "Scratch", "ColumnWork", "empty_cell_list"]
+           "Lists", "Scratch", "ColumnWork", "row_buffers", "empty_cell_list"]

@@ -19,7 +19,8 @@ from .fields import NODE_KEYS, SNAPSHOT_FIELDS
 from .maps import EROSION_DEPTH, NLAYER, new_accumulator, to_dataset
 from .neighbours import new_wide
 from .nodes import NodeSet
-from .records import Basal, Bed, Clock, Columns, Domain, Entrainment, Feed, Lists, Maps, Params, empty_cell_list
+from .records import (Basal, Bed, Clock, Columns, Domain, Entrainment, Feed, Lists, Maps, Params, empty_cell_list,
+                      row_buffers)
 from .rheology import Rheology
 from .sph import (ALIVE, DPB, DPM, ELL, FLUID, H, HV, ID, NCOL, PHASE, POR, RH, SAT, SOLID, SPEED, VOL, VX, VY, X,
                   X0, Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY)
@@ -197,8 +198,7 @@ def _summed(rows, terrain, numerics, px, py):
 
     n = rows.shape[0]
     dom = domain_of(terrain, numerics)
-    cl = empty_cell_list(np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), np.empty(n, dtype=np.int64),
-                         np.empty(n, dtype=np.int64), new_wide(n))
+    cl = empty_cell_list(np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), new_wide(n), row_buffers(n))
     lists = Lists(np.empty((n, 0), dtype=np.int32), np.zeros(n, dtype=np.int32), np.empty(n, dtype=np.int32))
     *_, nbr, nown, _ = stepper.neighbour_rows(rows, n, dom, cl, lists)
     out = np.empty(n)
@@ -332,7 +332,7 @@ class _Run:
     feed: Feed
     counters: np.ndarray
     erosion_bed: tuple | None  # (bed elevation, validity) of an eroding run: the grids are refilled from them
-    buffers: list = field(default_factory=list)  # cells, reach, cell_of, order, wide
+    buffers: list = field(default_factory=list)  # cells, reach, wide, row_buffers
 
     @property
     def level(self) -> str:
@@ -438,8 +438,7 @@ def _build(terrain, nodes, material, end_time, numerics, output, stopping, pore_
                             np.zeros(n_labels)),
                tp=tp_params, ero=ero, feed=Feed(entry, int(first)), counters=np.zeros(stepper.NCOUNTER),
                erosion_bed=erosion_bed)
-    run.buffers = [np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), np.empty(n_total, dtype=np.int64),
-                   np.empty(n_total, dtype=np.int64), new_wide(n_total)]
+    run.buffers = [np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), new_wide(n_total), row_buffers(n_total)]
     return run
 
 
@@ -579,7 +578,7 @@ def _drive(run: _Run, max_steps, observer, observe_interval, t_wall) -> _Loop:
         t, step, n, code, cells, reach, wide = stepper.advance(
             rows, n, clock, run.dom, run.bed, run.par, run.basal, run.maps, run.cols, run.tp, run.ero, run.feed,
             counters, run.cell_list())
-        run.buffers[0], run.buffers[1], run.buffers[4] = cells, reach, wide
+        run.buffers[0], run.buffers[1], run.buffers[2] = cells, reach, wide
         stepping += time.perf_counter() - t_chunk
         if run.ero.on and code != stepper.NOT_FINITE and counters[stepper.C_ENTRAINED] > entrained_seen:
             # the bed the flow sees, lowered by what it eroded (slopes refreshed once per chunk)

@@ -170,7 +170,7 @@ def build_cell_list(nodes, n, dom, cl):
     flag[:n] = 0
     geometry[:] = 0.0
     if live == 0:
-        return CellList(0, 0.0, 0.0, 1.0, 1.0, 1, 1, 1, cells, reach, cell_of, order, cl.wide)
+        return CellList(0, 0.0, 0.0, 1.0, 1.0, 1, 1, 1, cells, reach, cell_of, order, cl.wide, cl.walk, cl.mapped)
     lmean = lsum / live
     nwide = 0
     split = 0.0
@@ -219,7 +219,7 @@ def build_cell_list(nodes, n, dom, cl):
         geometry[6] = lmax
         geometry[7] = split
     return CellList(count, ox, oy, wx, wy, ncx, ncy, k, cells, reach, cell_of, order,
-                    (flag, worder, wstart, geometry, wcell, wcursor, extra))
+                    (flag, worder, wstart, geometry, wcell, wcursor, extra), cl.walk, cl.mapped)
 
 
 @kernel
@@ -463,8 +463,9 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
 def final_maps(nodes, n, dom, bed, basal, maps, t, final, cl):
     """One map pass over the current state (``final``: write the deposit layer; else update the maxima), on the
     buffers of ``cl``; returns them ``(cells, reach)`` (plain values for Python, see :func:`advance`)."""
+    walk = (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n, dtype=np.int64))
     cl = CellList(0, 0.0, 0.0, 1.0, 1.0, 1, 1, 1, cl.cells, cl.reach, np.empty(n, dtype=np.int64),
-                  np.empty(n, dtype=np.int64), new_wide(n))
+                  np.empty(n, dtype=np.int64), new_wide(n), walk, np.empty((8, n)))
     cl = build_cell_list(nodes, n, dom, cl)
     if cl.count == 0:
         return cl.cells, cl.reach

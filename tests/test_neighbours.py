@@ -7,7 +7,7 @@ import pytest
 
 from debrisflow import stepper
 from debrisflow.neighbours import new_wide
-from debrisflow.records import Domain, Lists, empty_cell_list
+from debrisflow.records import Domain, Lists, empty_cell_list, row_buffers
 from debrisflow.sph import ALIVE, ELL, FLUID, NCOL, PHASE, SOLID, X, Y, dw_cubic, dw_pair, w_cubic, w_pair
 
 
@@ -26,9 +26,9 @@ def _rows(n, seed, *, two_phase, box=12.0):
 def _lists(rows, *, periodic=False, box=12.0):
     n = rows.shape[0]
     dom = Domain(periodic, periodic, 0.0, 0.0, box, box, 2)
-    cell_of = np.empty(n, np.int64)
-    order = np.empty(n, np.int64)
-    cl = empty_cell_list(np.zeros((3, 16), np.int64), np.zeros(16), cell_of, order, new_wide(n))
+    rows_buffers = row_buffers(n)
+    cell_of, order = rows_buffers[:2]
+    cl = empty_cell_list(np.zeros((3, 16), np.int64), np.zeros(16), new_wide(n), rows_buffers)
     lists = Lists(np.empty((n, 0), np.int32), np.zeros(n, np.int32), np.zeros(n, np.int32))
     count, ncx, ncy, nbr, nown, noth = stepper.neighbour_rows(rows, n, dom, cl, lists)
     width = nbr.shape[1]
