@@ -554,14 +554,11 @@ def format_table(res: FitResult) -> str:
 
 def write(res: FitResult, folder, grid) -> None:
     """``fit.json``, ``fit.nc`` and ``fit.txt`` into the checked output folder ``folder``."""
-    import shutil
-
     import xarray as xr
 
     from .grid import write_netcdf
 
-    tmp = folder.staging()
-    try:
+    with folder.staged() as tmp:
         summary = {"observed": res.observed.describe(),
                    "score": "S = (1 - J) + w_r |R - R_obs| / (R_obs - s_top) + w_d RMSE(h) / RMS(h_obs) "
                             "(docs/model.md §9.2)",
@@ -592,9 +589,6 @@ def write(res: FitResult, folder, grid) -> None:
         write_netcdf(ds, tmp / "fit.nc")
         (tmp / "fit.txt").write_text(res.table() + "\n")
         folder.commit(tmp, list(FIT_FILES))
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     res.out_dir = str(folder.path)
 
 

@@ -388,7 +388,7 @@ def _check_monotone(classes: list[IntensityClass], bad) -> None:
             if up[var] < lo[var]:
                 bad(f"[[intensity]] {upper.name} {var}", f"non-monotone thresholds: {up[var]:g} below "
                     f"{lo[var]:g} of the lower class {lower.name!r}", "order the classes lowest first, with "
-                    f"thresholds that do not fall from one class to the next")
+                    "thresholds that do not fall from one class to the next")
 
 
 # ---------------------------------------------------------------------------------------------- classification

@@ -467,12 +467,10 @@ CSV_COLUMNS = ("stage", "placement", "name", "screens", "stations_m", "lengths_m
 
 def write(res: OptimiseResult, folder) -> None:
     """``optimise.json``, ``optimise.csv`` and ``optimise.txt`` into the checked output folder ``folder``."""
-    import shutil
 
     from .ensemble import _jsonable
 
-    tmp = folder.staging()
-    try:
+    with folder.staged() as tmp:
         runs = [{k: v for k, v in r.items() if k not in ("traceback",)} for r in res.runs]
         summary = {"objective": res.objective, "strategy": "docs/model.md §9.3",
                    "bounds": {"stations_m": list(res.bounds.stations), "lengths_m": list(res.bounds.lengths),
@@ -497,9 +495,6 @@ def write(res: OptimiseResult, folder) -> None:
                 w.writerow(["" if row.get(k) is None else row.get(k, "") for k in CSV_COLUMNS])
         (tmp / "optimise.txt").write_text(res.table() + "\n")
         folder.commit(tmp, list(OPTIMISE_FILES))
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     res.out_dir = str(folder.path)
 
 

@@ -27,6 +27,7 @@ import os
 import shutil
 import tempfile
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -54,6 +55,17 @@ class OutputFolder:
         """A new staging folder inside the output folder (the folder is created if needed)."""
         self.path.mkdir(parents=True, exist_ok=True)
         return Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=self.path))
+
+    @contextmanager
+    def staged(self):
+        """A staging folder (:meth:`staging`) for the block, removed when the block ends however it ends: after a
+        :meth:`commit` or :meth:`add` (which move the outputs out of it), or on an error or an interrupt, when
+        nothing of it reaches the output folder."""
+        tmp = self.staging()
+        try:
+            yield tmp
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
 
     def commit(self, staging: Path, files: list[str]) -> None:
         """Move ``files`` (names relative to ``staging``, possibly in sub-folders) into the output folder,

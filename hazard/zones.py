@@ -76,8 +76,7 @@ def write_run_zones(run_dir, table: ClassTable | None = None, *, return_period: 
     summary_path = folder / "summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
     out = OutputFolder(folder, "run", created=False, own_files=list(read_marker(folder).get("files", [])))
-    tmp = out.staging()
-    try:
+    with out.staged() as tmp:
         files = zone_files(z, maps, tmp)
         write_netcdf(add_flag_variables(maps, z), tmp / "hazard.nc")
         stale = [f for f in ZONE_FILES if f not in files]
@@ -85,8 +84,6 @@ def write_run_zones(run_dir, table: ClassTable | None = None, *, return_period: 
         summary["files"] = sorted((set(summary.get("files", [])) - set(stale)) | set(files))
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         out.add(tmp, files + ["hazard.nc", "summary.json"], remove=stale)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return z
 
 
@@ -120,16 +117,12 @@ def write_combined_zones(run_dirs, return_periods, out_dir, table: ClassTable | 
                                          for t in return_periods],
                  "intensity_area_m2": class_areas(z.intensity, [c.name for c in table.classes], cell),
                  "hazard_area_m2": class_areas(z.hazard, [lv.name for lv in table.levels], cell)}
-    tmp = folder.staging()
-    try:
+    with folder.staged() as tmp:
         files = zone_files(z, first, tmp)
         write_netcdf(add_flag_variables(first[["max_flow_height"]], z).drop_vars("max_flow_height"),
                      tmp / "zones.nc")
         (tmp / "zones.json").write_text(json.dumps(z.summary, indent=2) + "\n")
         folder.commit(tmp, files + ["zones.nc", "zones.json"])
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return z
 
 
@@ -166,9 +159,8 @@ def write_ensemble_zones(store, table: ClassTable | None = None, *, confidence: 
     names = [c.name for c in table.classes]
     n = len(names)
     out = OutputFolder(folder, "ensemble", created=False, own_files=list(read_marker(folder).get("files", [])))
-    tmp = out.staging()
     summary = {"table": table.name, "table_file": table.origin, "confidence": confidence, "placements": {}}
-    try:
+    with out.staged() as tmp:
         (tmp / "zones").mkdir()
         probs, chosen, levels, template = [], [], [], None
         for placement, keys in placements.items():
@@ -225,8 +217,6 @@ def write_ensemble_zones(store, table: ClassTable | None = None, *, confidence: 
         if (folder / "zones").is_dir() and "zones" in out.own_files:
             shutil.rmtree(folder / "zones")
         out.add(tmp, files + ["zones"])
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return summary
 
 
