@@ -62,11 +62,52 @@ def new_accumulator(shape: tuple[int, int]) -> np.ndarray:
     return acc
 
 
-@kernel
+@parallel_kernel
 def mark_active_cells(n, alive, ells, cl, dom):
     """Flag (in the cell list ``cl``'s third row, ``records.CellList``) the cells that hold a node, and those
     within ``k`` cells of one (their grid points may be in reach); around a wide node (``wide``,
-    ``stepper.build_cell_list``) as many cells as its support spans."""
+    ``stepper.build_cell_list``) as many cells as its support spans.
+
+    The square of ``k`` cells around the occupied ones is two passes of "any flag within k cells" (:func:`dilate`), first
+    along x (into the cell list's second row, the sort's cursors, free by now), then along y, each row in
+    parallel: the same set of cells the node-by-node marking gives, without a node's 25 writes."""
+    start = cl.cells[0]
+    along_x = cl.cells[1]
+    active = cl.cells[2]
+    ncx = cl.ncx
+    ncy = cl.ncy
+    for c in prange(ncx * ncy):
+        active[c] = 1 if start[c + 1] > start[c] else 0
+    dilate(active, along_x, ncx, ncy, cl.k, dom.periodic_x, True)
+    dilate(along_x, active, ncx, ncy, cl.k, dom.periodic_y, False)
+    if cl.wide[3][5] > 0:
+        mark_wide(n, alive, ells, cl, dom)
+
+
+@parallel_kernel
+def dilate(src, dst, ncx, ncy, k, periodic, along_x):
+    """``dst[c] = 1`` where a flag of ``src`` is set within ``k`` cells of cell ``c`` along x (``along_x``) or
+    along y, the grid's rows (or columns) in parallel; a periodic direction wraps."""
+    m = ncx if along_x else ncy
+    for line in prange(ncy if along_x else ncx):
+        for p in range(m):
+            hit = 0
+            for o in range(-k, k + 1):
+                q = p + o
+                if periodic:
+                    q = (q + m) % m
+                elif q < 0 or q >= m:
+                    continue
+                if src[line * ncx + q if along_x else q * ncx + line] != 0:
+                    hit = 1
+                    break
+            dst[line * ncx + p if along_x else p * ncx + line] = hit
+
+
+@kernel
+def mark_wide(n, alive, ells, cl, dom):
+    """The cells a wide node's support spans past the ``k`` around its own (:func:`mark_active_cells`); serial,
+    the wide nodes are few."""
     cell_of = cl.cell_of
     ncx = cl.ncx
     ncy = cl.ncy
@@ -77,17 +118,13 @@ def mark_active_cells(n, alive, ells, cl, dom):
     periodic_y = dom.periodic_y
     active = cl.cells[2]
     flag = cl.wide[0]
-    for c in range(ncx * ncy):
-        active[c] = 0
     for i in range(n):
-        if alive[i] == 0.0:
+        if alive[i] == 0.0 or flag[i] == 0:
             continue
         c = cell_of[i]
         cx = c % ncx
         cy = c // ncx
-        ki = kc
-        if flag[i] != 0:
-            ki = max(kc, int(math.ceil(2.0 * ells[i] / min(wx, wy))))
+        ki = max(kc, int(math.ceil(2.0 * ells[i] / min(wx, wy))))
         for oy in range(-ki, ki + 1):
             for ox in range(-ki, ki + 1):
                 cc = cell_at(cx, cy, ox, oy, ncx, ncy, periodic_x, periodic_y)

@@ -36,32 +36,39 @@ from .records import Lists
 
 @kernel
 def cell_grid(xs, ys, alive, n, support, margin, periodic_x, periodic_y, px0, py0, period_x, period_y):
-    """Geometry of the cell grid: ``(ox, oy, wx, wy, ncx, ncy)`` — origin, cell widths, counts.
+    """Geometry of the cell grid: ``(ox, oy, wx, wy, ncx, ncy)`` — origin, cell widths, counts — over the
+    bounding box :func:`live_box` gives.
 
     Non-periodic directions cover the live nodes' bounding box plus ``margin`` empty cells on each side (grid
     points just beyond the outermost nodes are in reach); periodic ones cover the period exactly.
     """
+    xmin, xmax, ymin, ymax = live_box(xs, ys, alive, n)
+    return grid_over(xmin, xmax, ymin, ymax, support, margin, periodic_x, periodic_y, px0, py0, period_x,
+                     period_y)
+
+
+@parallel_kernel
+def live_box(xs, ys, alive, n):
+    """The bounding box ``(xmin, xmax, ymin, ymax)`` of the nodes with ``alive[i]`` non-zero (all zero when there
+    is none). Minima and maxima are exact in any order, so the parallel reduction gives the serial loop's box."""
     xmin = np.inf
     xmax = -np.inf
     ymin = np.inf
     ymax = -np.inf
-    for i in range(n):
+    for i in prange(n):
         if alive[i]:
-            x = xs[i]
-            y = ys[i]
-            if x < xmin:
-                xmin = x
-            if x > xmax:
-                xmax = x
-            if y < ymin:
-                ymin = y
-            if y > ymax:
-                ymax = y
+            xmin = min(xmin, xs[i])
+            xmax = max(xmax, xs[i])
+            ymin = min(ymin, ys[i])
+            ymax = max(ymax, ys[i])
     if xmin > xmax:  # no live node
-        xmin = 0.0
-        xmax = 0.0
-        ymin = 0.0
-        ymax = 0.0
+        return 0.0, 0.0, 0.0, 0.0
+    return xmin, xmax, ymin, ymax
+
+
+@kernel
+def grid_over(xmin, xmax, ymin, ymax, support, margin, periodic_x, periodic_y, px0, py0, period_x, period_y):
+    """:func:`cell_grid` for a given box."""
     if periodic_x:
         ncx = max(int(np.floor(period_x / support)), 3)
         ox = px0
@@ -98,37 +105,84 @@ def build_cells(xs, ys, alive, n, ox, oy, wx, wy, ncx, ncy, cell_of, start, curs
     ncell = ncx * ncy
     for c in range(ncell + 1):
         start[c] = 0
-    for i in range(n):
-        if alive[i]:
-            cx, cy = cell_index(xs[i], ys[i], ox, oy, wx, wy, ncx, ncy)
-            c = cy * ncx + cx
-            cell_of[i] = c
-            start[c + 1] += 1
-        else:
-            cell_of[i] = -1
+    count_cells(xs, ys, alive, 0, n, ox, oy, wx, wy, ncx, ncy, cell_of, start)
     for c in range(ncell):
         start[c + 1] += start[c]
     for c in range(ncell):
         cursor[c] = start[c]
-    for i in range(n):
-        c = cell_of[i]
-        if c >= 0:
-            order[cursor[c]] = i
-            cursor[c] += 1
+    fill_cells(cell_of, 0, n, cursor, order)
     return start[ncell]
 
 
 @kernel
-def cell_reach(cell_of, ells, alive, n, ncell, growth, reach):
-    """``reach[c]``: the largest ``growth * ℓ`` of the nodes in cell ``c`` (0 for an empty cell)."""
-    for c in range(ncell):
-        reach[c] = 0.0
-    for i in range(n):
+def count_cells(xs, ys, alive, lo, hi, ox, oy, wx, wy, ncx, ncy, cell_of, counts):
+    """The cells of the rows ``lo <= i < hi`` into ``cell_of`` (-1 for a removed node), counted into
+    ``counts[c + 1]``."""
+    for i in range(lo, hi):
         if alive[i]:
-            r = growth * ells[i]
-            c = cell_of[i]
-            if r > reach[c]:
-                reach[c] = r
+            cx, cy = cell_index(xs[i], ys[i], ox, oy, wx, wy, ncx, ncy)
+            c = cy * ncx + cx
+            cell_of[i] = c
+            counts[c + 1] += 1
+        else:
+            cell_of[i] = -1
+
+
+@kernel
+def fill_cells(cell_of, lo, hi, cursor, order):
+    """The rows ``lo <= i < hi`` into their cells' next slots of ``order`` (``cursor[c]``, advanced)."""
+    for i in range(lo, hi):
+        c = cell_of[i]
+        if c >= 0:
+            order[cursor[c]] = i
+            cursor[c] += 1
+
+
+@parallel_kernel
+def bin_cells(xs, ys, alive, n, ox, oy, wx, wy, ncx, ncy, cell_of, cells, order):
+    """:func:`build_cells` on both cores: the rows are binned in two halves at once, each counting its nodes per
+    cell, and each half then writes its nodes to their cells' slots, the first half's before the second's, so
+    every cell lists its nodes in row order exactly as the serial sort does (the neighbour list, and so every sum
+    over it, keeps its order). ``cells`` (``records.CellList.cells``, at least ``ncx*ncy + 1`` columns): row 0
+    receives the starts; rows 1 and 2 are the halves' counts and slot cursors (row 2, the map pass's active
+    flags, is free until ``maps.mark_active_cells`` sets it). Returns the number of live nodes placed."""
+    ncell = ncx * ncy
+    start = cells[0]
+    second = cells[1]
+    first = cells[2]
+    for c in prange(ncell + 1):
+        start[c] = 0
+        second[c] = 0
+    half = (n + 1) // 2
+    for part in prange(2):
+        lo, hi = (0, half) if part == 0 else (half, n)
+        count_cells(xs, ys, alive, lo, hi, ox, oy, wx, wy, ncx, ncy, cell_of, start if part == 0 else second)
+    run = 0
+    for c in range(ncell):
+        a = start[c + 1]  # read before the next cell's start overwrites it
+        b = second[c + 1]
+        start[c] = run
+        first[c] = run
+        second[c] = run + a
+        run += a + b
+    start[ncell] = run
+    for part in prange(2):
+        lo, hi = (0, half) if part == 0 else (half, n)
+        fill_cells(cell_of, lo, hi, first if part == 0 else second, order)
+    return run
+
+
+@parallel_kernel
+def cell_reach(order, start, ells, ncell, growth, reach):
+    """``reach[c]``: the largest ``growth * ℓ`` of the nodes in cell ``c`` (``order[start[c]:start[c + 1]]``;
+    0 for an empty cell)."""
+    for c in prange(ncell):
+        r = 0.0
+        for k in range(start[c], start[c + 1]):
+            v = growth * ells[order[k]]
+            if v > r:
+                r = v
+        reach[c] = r
 
 
 @kernel
@@ -438,15 +492,15 @@ def neighbour_list(xs, ys, ells, phase, alive, n, cl, growth, dom, lists):
     return lists
 
 
-@kernel
+@parallel_kernel
 def permute_rows(a, order, count, scratch):
     """Reorder the rows of ``a`` so that row ``k`` becomes old row ``order[k]`` for ``k < count``
     (``scratch`` at least as large as ``a``'s first ``count`` rows)."""
     m = a.shape[1]
-    for k in range(count):
+    for k in prange(count):
         src = order[k]
         for q in range(m):
             scratch[k, q] = a[src, q]
-    for k in range(count):
+    for k in prange(count):
         for q in range(m):
             a[k, q] = scratch[k, q]

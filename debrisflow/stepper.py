@@ -42,7 +42,7 @@ from .erosion import erode
 from .fields import COUNTERS, STATUS
 from .inflow import enter_rows
 from .maps import accumulate, mark_active_cells
-from .neighbours import WIDE, build_cells, cell_grid, cell_reach, neighbour_list, new_wide, permute_rows
+from .neighbours import WIDE, bin_cells, build_cells, cell_grid, cell_reach, neighbour_list, new_wide, permute_rows
 from .onephase import ELL_GROWTH, HV_FLOOR, kick, node_state
 from .records import CellList, ColumnWork, Lists, Scratch
 from .sph import (ALIVE, ELL, H, HEIGHT_FIELDS, NCOL, NPF, PHASE, POR, PRESSURE_FIELDS, SOLID, SPEED, VOL, VX, VY,
@@ -61,7 +61,7 @@ NCOUNTER = len(COUNTERS)
 
 
 
-@kernel
+@parallel_kernel
 def stable_step(nodes, n, g, cfl, crossing, cell, approach, max_dt):
     """The stable step (s): ``max_dt`` or the smallest over the live nodes of
 
@@ -74,10 +74,10 @@ def stable_step(nodes, n, g, cfl, crossing, cell, approach, max_dt):
       stepping at the DTM's cells would cost steps for detail the heights and pressures smooth over.
 
     The basal laws and the drag set no limit: they are applied implicitly or exactly (``rheology``,
-    ``twophase.relax_drag``), as is the pore-pressure diffusion (``porepressure``). Serial: a few flops a node
-    cost less than starting the threads of one more parallel region."""
+    ``twophase.relax_drag``), as is the pore-pressure diffusion (``porepressure``). A minimum is exact in any
+    order: the parallel reduction gives the serial loop's step."""
     step = max_dt
-    for i in range(n):
+    for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             continue
         dt = cfl * nodes[i, ELL] / (math.sqrt(g * nodes[i, H]) + approach[i])
@@ -87,8 +87,7 @@ def stable_step(nodes, n, g, cfl, crossing, cell, approach, max_dt):
         far = crossing * max(cell, nodes[i, ELL])
         if q * dt > far:
             dt = far / q
-        if dt < step:
-            step = dt
+        step = min(step, dt)
     return step
 
 
@@ -136,6 +135,34 @@ def drift(nodes, n, dt, bed, dom, sample, lost, bad):
             lost[i] = nodes[i, VOL]
 
 
+@parallel_kernel
+def live_lengths(nodes, n, ells, flag):
+    """One parallel pass for the cell list: ``(live nodes, largest ℓ)``; ``ells[i]`` the ℓ of a live node, 0 for
+    a removed one (so a serial sum over it adds the live ℓ in row order, bit for bit), ``flag`` cleared."""
+    live = 0
+    lmax = 0.0
+    for i in prange(n):
+        flag[i] = 0
+        if nodes[i, ALIVE] != 0.0:
+            live += 1
+            ells[i] = nodes[i, ELL]
+            lmax = max(lmax, nodes[i, ELL])
+        else:
+            ells[i] = 0.0
+    return live, lmax
+
+
+@parallel_kernel
+def flag_wide(nodes, n, split, flag):
+    """Flag the live nodes with ``ℓ > split`` as wide (``flag[i] = 1``); returns how many."""
+    nwide = 0
+    for i in prange(n):
+        if nodes[i, ALIVE] != 0.0 and nodes[i, ELL] > split:
+            flag[i] = 1
+            nwide += 1
+    return nwide
+
+
 @kernel
 def build_cell_list(nodes, n, dom, cl):
     """The cell list of the live nodes, on the buffers of ``cl`` (``records.CellList``); returns it.
@@ -157,20 +184,15 @@ def build_cell_list(nodes, n, dom, cl):
     reach = cl.reach
     cell_of = cl.cell_of
     order = cl.order
-    lmax = 0.0
-    lsum = 0.0
-    live = 0
-    for i in range(n):
-        if nodes[i, ALIVE] != 0.0:
-            live += 1
-            lsum += nodes[i, ELL]
-            if nodes[i, ELL] > lmax:
-                lmax = nodes[i, ELL]
     flag, worder, wstart, geometry, wcell, wcursor, extra = cl.wide
-    flag[:n] = 0
+    ells = cl.walk[2]  # the walk's ℓ copy, free until neighbours.cell_ordered fills it
+    live, lmax = live_lengths(nodes, n, ells, flag)
     geometry[:] = 0.0
     if live == 0:
         return CellList(0, 0.0, 0.0, 1.0, 1.0, 1, 1, 1, cells, reach, cell_of, order, cl.wide, cl.walk, cl.mapped)
+    lsum = 0.0
+    for i in range(n):  # in row order, as ever: the mean sets the cells, and the cells the order of every sum
+        lsum += ells[i]
     lmean = lsum / live
     nwide = 0
     split = 0.0
@@ -181,10 +203,7 @@ def build_cell_list(nodes, n, dom, cl):
         width = 2.0 * ELL_GROWTH * lmean
         split = WIDE * lmean
         if lmax > split:
-            for i in range(n):
-                if nodes[i, ALIVE] != 0.0 and nodes[i, ELL] > split:
-                    flag[i] = 1
-                    nwide += 1
+            nwide = flag_wide(nodes, n, split, flag)
             k = int(math.ceil(WIDE - 1e-12))
         else:
             k = int(math.ceil(lmax / lmean - 1e-12))
@@ -198,9 +217,8 @@ def build_cell_list(nodes, n, dom, cl):
     if cells.shape[1] < ncell + 1:
         cells = np.empty((3, 2 * ncell + 1), dtype=np.int64)
         reach = np.empty(2 * ncell + 1)
-    count = build_cells(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, ox, oy, wx, wy, ncx, ncy, cell_of,
-                        cells[0], cells[1], order)
-    cell_reach(cell_of, nodes[:, ELL], nodes[:, ALIVE], n, ncell, ELL_GROWTH, reach)
+    count = bin_cells(nodes[:, X], nodes[:, Y], nodes[:, ALIVE], n, ox, oy, wx, wy, ncx, ncy, cell_of, cells, order)
+    cell_reach(order, cells[0], nodes[:, ELL], ncell, ELL_GROWTH, reach)
     if nwide > 0:
         coarse = 2.0 * ELL_GROWTH * lmax * (1.0 + 1e-6)  # a pair's support, 1.05 (ℓI + ℓJ) with its slack
         wox, woy, wwx, wwy, wncx, wncy = cell_grid(nodes[:, X], nodes[:, Y], flag, n, coarse, 1, False, False,
@@ -299,27 +317,42 @@ def update_maps(nodes, n, t, cl, dom, bed, basal, maps):
     accumulate(nodes, cl, dom, bed, basal.density, t, maps.arrival_threshold, False, maps.acc)
 
 
-@kernel
-def tally(nodes, n, counters):
+@parallel_kernel
+def tally(nodes, n, counters, ke_node):
     """After a step: the kinetic energy (``½ Σ m s²``, m⁵/s² — per unit density), its peak and last value, and the
-    moving nodes into ``counters``; returns ``(moving nodes, non-finite speeds)``."""
+    moving nodes into ``counters``; returns ``(moving nodes, non-finite speeds)``. The nodes' energies go into
+    ``ke_node`` in parallel and are summed in row order (the serial sum, bit for bit; 0 for a removed node)."""
     n_moving = 0
     n_bad = 0
-    ke = 0.0
-    for i in range(n):
+    for i in prange(n):
+        ke_node[i] = 0.0
         if nodes[i, ALIVE] != 0.0:
             s = nodes[i, SPEED]
             if not math.isfinite(s):
                 n_bad += 1
             if s > 0.0:
                 n_moving += 1
-            ke += 0.5 * nodes[i, VOL] * s * s
+            ke_node[i] = 0.5 * nodes[i, VOL] * s * s
+    ke = 0.0
+    for i in range(n):
+        ke += ke_node[i]
     counters[C_PREV_KE] = counters[C_KE]
     counters[C_KE] = ke
     counters[C_MOVING] = n_moving
     if ke > counters[C_PEAK_KE]:
         counters[C_PEAK_KE] = ke
     return n_moving, n_bad
+
+
+@parallel_kernel
+def column_start(nodes, n, cw):
+    """The heights (solid nodes; 0 for fluid ones) and porosities at the start of a step, into ``cw.h_old`` and
+    ``cw.por_old`` (``records.ColumnWork``): the columns' loading change is taken against them."""
+    h_old = cw.h_old
+    por_old = cw.por_old
+    for i in prange(n):
+        h_old[i] = nodes[i, H] if nodes[i, PHASE] == SOLID else 0.0
+        por_old[i] = nodes[i, POR]
 
 
 @kernel
@@ -348,6 +381,7 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
     cap = nodes.shape[0]  # the live rows and the inflow rows still to enter
     sample = np.empty((cap, 7))
     lost = np.empty(cap)
+    ke_node = np.empty(cap)
     bad = np.empty(cap, dtype=np.int64)
     scratch = np.empty((cap, NCOL))
     nz = cols.dp.shape[1]
@@ -412,9 +446,7 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
         waiting = first + int(counters[C_INFLOW_NODES]) < cap
         live += n - n_before
         if pwp:
-            for i in range(n):
-                cw.h_old[i] = nodes[i, H] if nodes[i, PHASE] == SOLID else 0.0
-                cw.por_old[i] = nodes[i, POR]
+            column_start(nodes, n, cw)
         dt_next, cl, lists = evaluate(nodes, n, dom, bed, par, cl, lists, work, tp)
         if pwp:
             counters[C_DRAINED] += pore_pressure_step(nodes, n, dt, cols, cw, bed, tp, g)
@@ -427,7 +459,7 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
         taken += 1
         counters[C_VOLUME_LEFT] += vol_lost
         counters[C_NODES_LEFT] += n_left
-        n_moving, n_bad = tally(nodes, n, counters)
+        n_moving, n_bad = tally(nodes, n, counters, ke_node)
         if n_bad > 0:
             status = NOT_FINITE
             break
