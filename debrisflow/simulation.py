@@ -333,6 +333,7 @@ class _Run:
     counters: np.ndarray
     erosion_bed: tuple | None  # (bed elevation, validity) of an eroding run: the grids are refilled from them
     buffers: list = field(default_factory=list)  # cells, reach, wide, row_buffers
+    lists: Lists | None = None  # the neighbour list's rows, kept from chunk to chunk (sized by the first walk)
 
     @property
     def level(self) -> str:
@@ -348,6 +349,9 @@ class _Run:
 
     def cell_list(self):
         return empty_cell_list(*self.buffers)
+
+    def neighbour_list(self):
+        return self.lists
 
 
 def _build(terrain, nodes, material, end_time, numerics, output, stopping, pore_pressure, screens, model,
@@ -439,6 +443,8 @@ def _build(terrain, nodes, material, end_time, numerics, output, stopping, pore_
                tp=tp_params, ero=ero, feed=Feed(entry, int(first)), counters=np.zeros(stepper.NCOUNTER),
                erosion_bed=erosion_bed)
     run.buffers = [np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), new_wide(n_total), row_buffers(n_total)]
+    run.lists = Lists(np.empty((n_total, 0), dtype=np.int32), np.empty(n_total, dtype=np.int32),
+                      np.empty(n_total, dtype=np.int32))
     return run
 
 
@@ -575,10 +581,11 @@ def _drive(run: _Run, max_steps, observer, observe_interval, t_wall) -> _Loop:
         t_stop = min(targets[0] if targets else end_time, next_obs, end_time)
         t_chunk = time.perf_counter()
         clock = Clock(float(t), float(t_stop), int(step), int(min(CHUNK_STEPS, max_steps - step)))
-        t, step, n, code, cells, reach, wide = stepper.advance(
+        t, step, n, code, cells, reach, wide, nbr = stepper.advance(
             rows, n, clock, run.dom, run.bed, run.par, run.basal, run.maps, run.cols, run.tp, run.ero, run.feed,
-            counters, run.cell_list())
+            counters, run.cell_list(), run.neighbour_list())
         run.buffers[0], run.buffers[1], run.buffers[2] = cells, reach, wide
+        run.lists = Lists(nbr, run.lists.nown, run.lists.noth)
         stepping += time.perf_counter() - t_chunk
         if run.ero.on and code != stepper.NOT_FINITE and counters[stepper.C_ENTRAINED] > entrained_seen:
             # the bed the flow sees, lowered by what it eroded (slopes refreshed once per chunk)

@@ -27,7 +27,9 @@ With pore pressure (``1P+pwp``) each node's column (``porepressure``) is advance
 with the height change the node saw over it and its screen-boundary state, and the basal excess it returns
 loads the next half kick's friction (``σ'b = ρ' g_n h - Δpb``).
 
-Every few steps the rows (and columns) are permuted into cell order and the removed nodes dropped.
+Every few steps the rows (and columns) are permuted into cell order and the removed nodes dropped (:func:`resort`;
+in a two-phase run after the next step's first half kick, which still sums over the neighbour list of the old
+rows, so that no list is rebuilt for it).
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ from .inflow import enter_rows
 from .maps import accumulate, mark_active_cells
 from .neighbours import WIDE, bin_cells, build_cells, cell_grid, cell_reach, neighbour_list, new_wide, permute_rows
 from .onephase import ELL_GROWTH, HV_FLOOR, kick, node_state
-from .records import CellList, ColumnWork, Lists, Scratch
+from .records import CellList, ColumnWork, Scratch
 from .sph import (ALIVE, ELL, H, HEIGHT_FIELDS, NCOL, NPF, PHASE, POR, PRESSURE_FIELDS, SOLID, SPEED, VOL, VX, VY,
                   X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY, gather_fields, pressure_acceleration, sum_heights, sum_other_phase,
                   w_cubic)
@@ -356,19 +358,20 @@ def column_start(nodes, n, cw):
 
 
 @kernel
-def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, counters, cl):
+def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, counters, cl, lists):
     """Advance the live nodes ``nodes[:n]`` from ``clock.t`` until ``clock.t_stop``, a stopping criterion, or
     ``clock.max_steps`` steps, by kick-drift-kick (velocity Verlet: second order, one force evaluation per step).
     Two-phase runs (``tp[TP_ON]``) hold both node sets in ``nodes`` and kick with ``kick_two_phase``.
     The records (``debrisflow.records``): ``dom`` the plan, ``bed`` the terrain, ``par`` the numerics and
     stopping criteria, ``basal`` the basal laws and resistance areas, ``maps`` the running maps, ``cols`` the
-    pore-pressure columns, ``ero`` the erodible bed, ``feed`` the inflow rows, ``cl`` the cell list's buffers.
+    pore-pressure columns, ``ero`` the erodible bed, ``feed`` the inflow rows, ``cl`` the cell list's buffers, ``lists`` the neighbour
+    list's (``records.Lists``; the last chunk's, so that this one's first walk finds its rows wide enough).
     Inflow (docs/model.md §4.6): the rows from ``feed.first + counters[C_INFLOW_NODES]`` to the end of ``nodes``
     wait, sorted by their entry times ``feed.entry`` (s, indexed by row); each enters the live block when ``t``
     reaches its time (``inflow.enter_rows``: after the drift, before the forces), so ``n`` grows. While rows wait,
     the run does not end at rest, on decayed energy or with no live node.
-    Returns ``(t, step, n, status, cells, reach, wide)``: the cell list's buffers (``cl``'s, or larger ones)
-    for the next chunk. Only plain tuples go back to Python: boxing a record runs its Python constructor, and a
+    Returns ``(t, step, n, status, cells, reach, wide, nbr)``: the cell list's and the neighbour list's buffers
+    (``cl``'s and ``lists``', or larger ones) for the next chunk. Only plain tuples go back to Python: boxing a record runs its Python constructor, and a
     signal handler raising there (Ctrl-C during a chunk) crashed the process."""
     t = clock.t
     t_stop = clock.t_stop
@@ -395,20 +398,19 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
     work = Scratch(np.empty(cap), np.empty(cap), np.empty(cap),
                    np.zeros((cap, 4)) if two_phase else np.zeros((1, 4)),
                    np.zeros((cap, 2)) if two_phase else np.zeros((1, 2)), np.empty((cap, NPF)))
-    # the neighbour list's rows; the first evaluation sizes them from its count
-    lists = Lists(np.empty((cap, 0), dtype=np.int32), np.empty(cap, dtype=np.int32), np.empty(cap, dtype=np.int32))
     entering = np.empty(7)
     status = STEP_LIMIT
     taken = 0
+    pending = False  # a two-phase resort waiting for the next half kick
     n = enter_rows(nodes, n, t, feed, counters, bed, cols, entering)
     # Forces at the current state (a chunk starts where the last one ended, so this repeats that evaluation).
     dt, cl, lists = evaluate(nodes, n, dom, bed, par, cl, lists, work, tp)
     if cl.count == 0:
         nxt = first + int(counters[C_INFLOW_NODES])
         if nxt >= cap:
-            return t, step, n, ALL_LEFT, cl.cells, cl.reach, cl.wide
+            return t, step, n, ALL_LEFT, cl.cells, cl.reach, cl.wide, lists.nbr
         if entry[nxt] >= t_stop:
-            return t_stop, step, n, REACHED_TIME, cl.cells, cl.reach, cl.wide
+            return t_stop, step, n, REACHED_TIME, cl.cells, cl.reach, cl.wide, lists.nbr
         # nothing on the terrain yet: on to the next entry time
         t = entry[nxt]
         n = enter_rows(nodes, n, t, feed, counters, bed, cols, entering)
@@ -425,6 +427,9 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
             last = True
         live = cl.count
         half_kick(nodes, n, 0.5 * dt, g, basal, two_phase, tp, lists, dom, bed, work)
+        if pending:
+            n = resort(nodes, cl, cols, scratch, dp_scratch, col_scratch_rows)
+            pending = False
         drift(nodes, n, dt, bed, dom, sample, lost, bad)
         n_bad = 0
         vol_lost = 0.0
@@ -469,17 +474,12 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
         if maps.on:
             update_maps(nodes, n, t, cl, dom, bed, basal, maps)
         if step % par.resort_interval == 0:
-            # Live nodes into cell order (the last cell list is current), removed ones dropped. The rows carry
-            # the evaluated heights and accelerations with them, so nothing needs recomputing.
-            count = cl.count
-            if pwp:
-                permute_rows(cols.dp, cl.order, count, dp_scratch)
-                permute_rows(cols.col.T, cl.order, count, col_scratch_rows)
-            permute_rows(nodes, cl.order, count, scratch)
-            n = count
             if two_phase:
-                # the next half kick interpolates across the sets on this neighbour list: renumber it
-                cl, lists = build_lists(nodes, n, dom, cl, lists)
+                # the next half kick interpolates across the sets on the neighbour list, which names rows: resort
+                # after it (positions do not move in a kick, so the cell order is as current then)
+                pending = True
+            else:
+                n = resort(nodes, cl, cols, scratch, dp_scratch, col_scratch_rows)
         if n_moving == 0 and par.stop_at_rest and not waiting:
             status = AT_REST
             break
@@ -488,7 +488,22 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
                 and ke < par.ke_fraction * counters[C_PEAK_KE]):
             status = ENERGY_DECAYED
             break
-    return t, step, n, status, cl.cells, cl.reach, cl.wide
+    if pending:
+        n = resort(nodes, cl, cols, scratch, dp_scratch, col_scratch_rows)
+    return t, step, n, status, cl.cells, cl.reach, cl.wide, lists.nbr
+
+
+@kernel
+def resort(nodes, cl, cols, scratch, dp_scratch, col_scratch_rows):
+    """The live nodes (and their columns, ``cols.on``) into the cell order of the last cell list ``cl``, removed
+    ones dropped; returns the new row count. The rows carry the evaluated heights and accelerations with them, so
+    nothing needs recomputing; the neighbour list still names the old rows until the next evaluation."""
+    count = cl.count
+    if cols.on:
+        permute_rows(cols.dp, cl.order, count, dp_scratch)
+        permute_rows(cols.col.T, cl.order, count, col_scratch_rows)
+    permute_rows(nodes, cl.order, count, scratch)
+    return count
 
 
 @kernel
