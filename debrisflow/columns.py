@@ -42,6 +42,7 @@ def prepare_columns(nodes, n, dt, cols, cw, bed, tp, g):
     drained = cw.drained
     screens = cols.screens
     two_phase = tp[TP_ON] != 0.0
+    any_screen = cols.screen_volume.shape[0] > 1  # labels 1.. are screens; without any, every node reads 0
     if two_phase:
         update_columns(nodes, n, dt, tp, g, cw.por_old, cols.col, dndt_term, h_now, hsat)
     for i in prange(n):
@@ -51,9 +52,21 @@ def prepare_columns(nodes, n, dt, cols, cw, bed, tp, g):
             hsat[i] = h
             dndt_term[i] = 0.0
         dhdt[i] = (h_now[i] - h_old[i]) / dt if dt > 0.0 else 0.0
-        lab = screen_label(nodes[i, X], nodes[i, Y], screens, bed)
+        lab = screen_label(nodes[i, X], nodes[i, Y], screens, bed) if any_screen else 0
         labels[i] = lab
         drained[i] = lab > 0
+
+
+@parallel_kernel
+def basal_from_columns(nodes, n, scratch, drained):
+    """The columns' basal and mean excess (``scratch`` rows 4, 5) and, over a screen, their basal flux (row 6)
+    into the live solid rows' ``DPB``, ``DPM``, ``QB``."""
+    for i in prange(n):
+        if nodes[i, ALIVE] == 0.0 or nodes[i, PHASE] != SOLID:
+            continue
+        nodes[i, DPB] = scratch[4, i]
+        nodes[i, DPM] = scratch[5, i]
+        nodes[i, QB] = scratch[6, i] if drained[i] else 0.0
 
 
 @kernel
@@ -76,18 +89,16 @@ def pore_pressure_step(nodes, n, dt, cols, cw, bed, tp, g):
     load = ColumnLoad(scratch[0], scratch[1], col[0], col[2], scratch[2], col[1], scratch[3], drained)
     step_columns(cols.dp, n, dt, g, cols.rho_w, load, (scratch[4], scratch[5], scratch[6]), cw.work,
                  (cols.basis, cols.eig, cols.scheme))
+    basal_from_columns(nodes, n, scratch, drained)
     out = 0.0
     two_phase = tp[TP_ON] != 0.0
-    for i in range(n):
-        if nodes[i, ALIVE] == 0.0 or nodes[i, PHASE] != SOLID:
-            continue
-        nodes[i, DPB] = scratch[4, i]
-        nodes[i, DPM] = scratch[5, i]
-        nodes[i, QB] = scratch[6, i] if drained[i] else 0.0
-        if drained[i] and not two_phase:
-            dv = scratch[6, i] * dt * nodes[i, VOL] / nodes[i, HV]
-            screen_volume[labels[i]] += dv
-            out += dv
+    if not two_phase:
+        # in row order, as the screens' books have always been summed
+        for i in range(n):
+            if drained[i] and nodes[i, ALIVE] != 0.0 and nodes[i, PHASE] == SOLID:
+                dv = scratch[6, i] * dt * nodes[i, VOL] / nodes[i, HV]
+                screen_volume[labels[i]] += dv
+                out += dv
     if two_phase:
         out += drain_fluid(nodes, n, dt, labels, screen_volume, MIN_FLUID_VOLUME)
     return out

@@ -21,16 +21,17 @@ import math
 from ._jit import kernel, parallel_kernel, prange
 from .resistance import node_drag
 from .rheology import implicit_speed
-from .sph import ALIVE, AX, AY, DPB, ELL, H, HV, PRES, RH, SPEED, VOL, VX, VY, X, Y, ZX, ZXX, ZXY, ZY, ZYY
+from .sph import (ALIVE, AX, AY, DPB, ELL, H, HV, PRES, PRESSURE_FIELDS, RH, SPEED, VOL, VX, VY, X, Y, ZX, ZXX, ZXY,
+                  ZY, ZYY, copy_fields)
 
 HV_FLOOR = 1e-9  # m: a node alone on the plan still has a finite height
 ELL_GROWTH = 1.05  # largest growth of a smoothing length in one evaluation
 
 
 @parallel_kernel
-def node_state(nodes, n, hv_new, g, kappa, ell_min, ell_max, dim):
+def node_state(nodes, n, hv_new, g, kappa, ell_min, ell_max, dim, pf):
     """Take the summed heights; set bed-normal height, pressure and the smoothing length that goes with the new
-    height.
+    height; copy each row's ``sph.PRESSURE_FIELDS`` into ``pf`` for the pressure pass (``sph.copy_fields``).
 
     ``ℓ = κ (m / hv)^(1/d)`` is set from the height just summed, so the forces of this evaluation use a
     smoothing length consistent with the node spacing now (one step of lag between ℓ and hv drives a slow
@@ -38,6 +39,7 @@ def node_state(nodes, n, hv_new, g, kappa, ell_min, ell_max, dim):
     the cell list's margin covers."""
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
+            copy_fields(nodes, i, PRESSURE_FIELDS, pf)
             continue
         hv = max(hv_new[i], HV_FLOOR)
         spacing = nodes[i, VOL] / hv
@@ -51,6 +53,7 @@ def node_state(nodes, n, hv_new, g, kappa, ell_min, ell_max, dim):
         nodes[i, HV] = hv
         nodes[i, H] = h
         nodes[i, PRES] = 0.5 * g * cos2 * hv * hv
+        copy_fields(nodes, i, PRESSURE_FIELDS, pf)
 
 
 @kernel

@@ -108,8 +108,15 @@ def gather_fields(nodes, n, cols, pf):
     """``pf[i, q] = nodes[i, cols[q]]`` for the rows ``i < n``: the compact copy the pair passes read
     (``HEIGHT_FIELDS``, ``PRESSURE_FIELDS`` or ``VELOCITY_FIELDS``)."""
     for i in prange(n):
-        for q in range(len(cols)):
-            pf[i, q] = nodes[i, cols[q]]
+        copy_fields(nodes, i, cols, pf)
+
+
+@kernel
+def copy_fields(nodes, i, cols, pf):
+    """Row ``i`` of :func:`gather_fields`, for a per-node pass that has just written the row (and so saves the
+    gather its own sweep over the node rows)."""
+    for q in range(len(cols)):
+        pf[i, q] = nodes[i, cols[q]]
 
 
 @pair_function

@@ -47,7 +47,7 @@ from .maps import accumulate, mark_active_cells
 from .neighbours import WIDE, bin_cells, build_cells, cell_grid, cell_reach, neighbour_list, new_wide, permute_rows
 from .onephase import ELL_GROWTH, HV_FLOOR, kick, node_state
 from .records import CellList, ColumnWork, Scratch
-from .sph import (ALIVE, ELL, H, HEIGHT_FIELDS, NCOL, NPF, PHASE, POR, PRESSURE_FIELDS, SOLID, SPEED, VOL, VX, VY,
+from .sph import (ALIVE, ELL, H, HEIGHT_FIELDS, NCOL, NPF, PHASE, POR, SOLID, SPEED, VOL, VX, VY,
                   X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY, gather_fields, pressure_acceleration, sum_heights, sum_other_phase,
                   w_cubic)
 from .terrain import sample_point
@@ -289,13 +289,13 @@ def evaluate(nodes, n, dom, bed, par, cl, lists, work, tp):
         sum_heights(nodes, pf, n, nbr, nown, dom, 2, nu, hv_new)
     else:
         sum_heights(nodes, pf, n, nbr, nown, dom, 0, nu, hv_new)
+    # the node state writes the pressure pass's compact copy of the rows as it goes
     if two_phase:
         phase_state(nodes, n, hv_new, work.other, par.g, par.kappa, par.ell_min, par.ell_max, dom.dim, ELL_GROWTH,
-                    HV_FLOOR, tp)
+                    HV_FLOOR, tp, pf)
     else:
-        node_state(nodes, n, hv_new, par.g, par.kappa, par.ell_min, par.ell_max, dom.dim)
+        node_state(nodes, n, hv_new, par.g, par.kappa, par.ell_min, par.ell_max, dom.dim, pf)
     # node_state may have grown some ℓ (by at most ELL_GROWTH, which the list's support already allows for).
-    gather_fields(nodes, n, PRESSURE_FIELDS, pf)
     pressure_acceleration(nodes, pf, n, nbr, nown, dom, par.g, par.alpha, two_phase and tp[TP_PGRAD] != 0.0,
                           tp[TP_RHO_S], tp[TP_RHO_W], nu, work.approach)
     dt = stable_step(nodes, n, par.g, par.cfl, par.crossing, bed.cell, work.approach, par.max_dt)

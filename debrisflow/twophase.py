@@ -45,8 +45,8 @@ from ._jit import kernel, parallel_kernel, prange
 from .fields import TWO_PHASE_PARAMETERS
 from .onephase import HV_FLOOR, accelerate, basal_step, law_of, resistance_drag
 from .rheology import FRICTIONLESS
-from .sph import (ALIVE, DPB, DPM, ELL, FLUID, H, HS, HV, HW, OVX, OVY, PHASE, POR, PRES, QB, SAT, SOLID, SPEED,
-                  VELOCITY_FIELDS, VOL, VX, VY, ZX, ZY, gather_fields, sum_other_phase)
+from .sph import (ALIVE, DPB, DPM, ELL, FLUID, H, HS, HV, HW, OVX, OVY, PHASE, POR, PRES, PRESSURE_FIELDS, QB, SAT,
+                  SOLID, SPEED, VELOCITY_FIELDS, VOL, VX, VY, ZX, ZY, copy_fields, sum_other_phase)
 
 # Layout of the two-phase parameter vector ``tp`` (float64) the kernels take: ``fields.TWO_PHASE_PARAMETERS``.
 (TP_ON, TP_RHO_S, TP_RHO_W, TP_NMIN, TP_SR, TP_DRAG, TP_K, TP_VT, TP_M, TP_KV, TP_PGRAD,
@@ -97,17 +97,19 @@ def column_coefficients(n, tp, g):
 
 
 @parallel_kernel
-def phase_state(nodes, n, hv_own, other, g, kappa, ell_min, ell_max, dim, growth, floor, tp):
+def phase_state(nodes, n, hv_own, other, g, kappa, ell_min, ell_max, dim, growth, floor, tp, pf):
     """Take the summed own-phase heights ``hv_own`` and the other set's fields ``other`` (``sph.sum_other_phase``
     mode 0); set ``HS, HW, POR, SAT`` (vertical phase heights, porosity, saturated fraction), ``H`` (bed-normal
     bulk height), ``HV`` (own vertical phase height), ``PRES`` (``Πs`` or ``Πw``), ``ELL`` and, on fluid nodes, the
-    solid columns' ``DPM, DPB, QB`` seen there (module docstring)."""
+    solid columns' ``DPM, DPB, QB`` seen there (module docstring); each row's ``sph.PRESSURE_FIELDS`` into ``pf``
+    (``sph.copy_fields``, for the pressure pass)."""
     rho_s = tp[TP_RHO_S]
     rho_w = tp[TP_RHO_W]
     n_min = tp[TP_NMIN]
     sr = tp[TP_SR]
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
+            copy_fields(nodes, i, PRESSURE_FIELDS, pf)
             continue
         own = max(hv_own[i], floor)
         solid = nodes[i, PHASE] == SOLID
@@ -150,6 +152,7 @@ def phase_state(nodes, n, hv_own, other, g, kappa, ell_min, ell_max, dim, growth
             nodes[i, PRES] = 0.5 * (1.0 - por) * g * h * h - por * h * dpm / rho_s
         else:
             nodes[i, PRES] = 0.5 * por * g * (a * h) * (a * h) + por * h * dpm / rho_w
+        copy_fields(nodes, i, PRESSURE_FIELDS, pf)
 
 
 @kernel
@@ -248,16 +251,17 @@ def drain_fluid(nodes, n, dt, labels, screen_volume, min_volume):
 
 
 @parallel_kernel
-def trial_all(nodes, n, dt, g, bend):
-    """Every node's trial velocity (``accelerate``) into ``VX, VY``; its ``(κ, 1 + |∇Z|²)`` into ``bend``."""
+def trial_all(nodes, n, dt, g, bend, pf):
+    """Every node's trial velocity (``accelerate``) into ``VX, VY``; its ``(κ, 1 + |∇Z|²)`` into ``bend``; each
+    row's ``sph.VELOCITY_FIELDS`` into ``pf`` (``sph.copy_fields``, for the velocity pass)."""
     for i in prange(n):
-        if nodes[i, ALIVE] == 0.0:
-            continue
-        vx, vy, curv, gg = accelerate(nodes, i, dt, g)
-        nodes[i, VX] = vx
-        nodes[i, VY] = vy
-        bend[i, 0] = curv
-        bend[i, 1] = gg
+        if nodes[i, ALIVE] != 0.0:
+            vx, vy, curv, gg = accelerate(nodes, i, dt, g)
+            nodes[i, VX] = vx
+            nodes[i, VY] = vy
+            bend[i, 0] = curv
+            bend[i, 1] = gg
+        copy_fields(nodes, i, VELOCITY_FIELDS, pf)
 
 
 @parallel_kernel
@@ -298,7 +302,6 @@ def kick_two_phase(nodes, n, dt, g, basal, tp, lists, dom, bed, work):
     ``σ'b = (1-n) g_n h (ρs - a ρw) - Δpb``, acting on the solid and on the fluid the drag locks to it
     (``twophase.basal_inertia``). The fluid has no basal stress of its own (inviscid). ``work.bend`` is scratch.
     The neighbour list is the last evaluation's: positions have not moved since."""
-    trial_all(nodes, n, dt, g, work.bend)
-    gather_fields(nodes, n, VELOCITY_FIELDS, work.pf)
+    trial_all(nodes, n, dt, g, work.bend, work.pf)
     sum_other_phase(nodes, work.pf, n, lists.nbr, lists.nown, lists.noth, dom, 1, True, work.nu, work.bend, work.nu)
     drag_and_basal(nodes, n, dt, g, basal, tp, work.bend, bed)
