@@ -89,7 +89,12 @@ def dilate(src, dst, ncx, ncy, k, periodic, along_x):
     """``dst[c] = 1`` where a flag of ``src`` is set within ``k`` cells of cell ``c`` along x (``along_x``) or
     along y, the grid's rows (or columns) in parallel; a periodic direction wraps."""
     m = ncx if along_x else ncy
-    for line in prange(ncy if along_x else ncx):
+    lines = ncy if along_x else ncx
+    # a cell's step along the line and from one line to the next
+    step = 1 if along_x else ncx
+    stride = ncx if along_x else 1
+    for line in prange(lines):
+        base = line * stride
         for p in range(m):
             hit = 0
             for o in range(-k, k + 1):
@@ -98,10 +103,8 @@ def dilate(src, dst, ncx, ncy, k, periodic, along_x):
                     q = (q + m) % m
                 elif q < 0 or q >= m:
                     continue
-                if src[line * ncx + q if along_x else q * ncx + line] != 0:
-                    hit = 1
-                    break
-            dst[line * ncx + p if along_x else p * ncx + line] = hit
+                hit |= 1 if src[base + q * step] != 0 else 0
+            dst[base + p * step] = hit
 
 
 @kernel
