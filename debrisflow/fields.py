@@ -102,7 +102,8 @@ def _col(name, index, unit, meaning, **kw) -> Field:
 
 NODE_COLUMNS = Table(
     "Node-row columns",
-    "The columns of the ``(n, NCOL)`` node array (``debrisflow.sph``). A two-phase run holds a solid and a fluid "
+    "The columns of the ``(n, NCOL)`` node array (``debrisflow.sph``; column-major in a run, one contiguous array "
+    "per field). A two-phase run holds a solid and a fluid "
     "row per release node, each with every column; for the one-phase levels every row is ``PHASE = SOLID``.",
     (
         _col("X", 0, "m", "plan x position", key="x", snapshot="x", note="moved by the drift"),

@@ -68,9 +68,9 @@ def mark_active_cells(n, alive, ells, cl, dom):
     within ``k`` cells of one (their grid points may be in reach); around a wide node (``wide``,
     ``stepper.build_cell_list``) as many cells as its support spans.
 
-    The square of ``k`` cells around the occupied ones is two passes of "any flag within k cells" (:func:`dilate`), first
-    along x (into the cell list's second row, the sort's cursors, free by now), then along y, each row in
-    parallel: the same set of cells the node-by-node marking gives, without a node's 25 writes."""
+    The square of ``k`` cells around the occupied ones is two passes of "any flag within k cells"
+    (:func:`dilate`), first along x (into the cell list's second row, the sort's cursors, free by now), then along
+    y, each row in parallel: the same set of cells the node-by-node marking gives, without a node's 25 writes."""
     start = cl.cells[0]
     along_x = cl.cells[1]
     active = cl.cells[2]

@@ -288,8 +288,8 @@ def _listed(nbr, i, j, a, b, width, same):
 def cell_ordered(xs, ys, ells, phase, wide_flag, order, count, out):
     """The walk's per-candidate fields in cell order (``order[:count]``) into ``out = (x, y, ℓ, phase, wide
     flag)`` (the cell list's ``walk`` buffers, a row per node row), so that the candidates of a row of cells are
-    read from consecutive memory rather than from node rows 264 bytes apart (measured: the walk 0.82x with the
-    copies and the branch-free store, 1P at 10⁵ nodes). Returns ``out``."""
+    read from consecutive memory rather than through the cell order (measured, on row-major rows: the walk 0.82x
+    with the copies and the branch-free store, 1P at 10⁵ nodes). Returns ``out``."""
     sx = out[0]
     sy = out[1]
     sl = out[2]

@@ -6,8 +6,9 @@ field means editing its record and the code that reads it — not every signatur
 immutable; a kernel that reallocates one of their arrays (a cell list outgrowing its buffers, a neighbour list
 widened for a crowded node) returns a new record, which its caller keeps.
 
-The node rows themselves stay one ``(n, NCOL)`` array (``fields.NODE_COLUMNS``, docs/fields.md): the records hold
-what travels beside them. :func:`simulate <debrisflow.simulation.simulate>` builds the run's records once
+The node rows themselves stay one ``(n, NCOL)`` float64 array (``fields.NODE_COLUMNS``, docs/fields.md), laid
+out column-major — one contiguous array per field, indexed ``nodes[i, FIELD]`` — by ``simulation._build``: the
+records hold what travels beside them. :func:`simulate <debrisflow.simulation.simulate>` builds the run's records once
 (validate → build state → chunk driver → result); ``stepper.advance`` and everything below it take them.
 Kernels return records only to other kernels: what goes back to Python is plain tuples (boxing a record runs
 its Python constructor, where a pending signal handler may raise — measured: a segfault on Ctrl-C).

@@ -405,6 +405,11 @@ def _build(terrain, nodes, material, end_time, numerics, output, stopping, pore_
     if two and inflow is not None:
         rows[first:, POR] = 1.0 - np.repeat(_solid_fraction(inflow, n0), per_node)
     rows[:, SAT] = 1.0
+    # Column-major: the node table is one contiguous array per field (structure of arrays), indexed as ever
+    # ``rows[i, FIELD]``. A per-node pass then streams only the fields it uses, where whole 264-byte rows came
+    # through the cache for a few of their columns (measured at 10⁵ nodes, 2 threads: the kicks 0.4x, the cell
+    # list 0.35x, the drift 0.7x; a step 0.8x one-phase, 0.75x two-phase); and a GPU would read it coalesced.
+    rows = np.asfortranarray(rows)
     n_total = rows.shape[0]
     dp, col, basis, eig, scheme = _columns(rows, nodes, inflow, pore_pressure, material, rho_sub, g, first,
                                            per_node, two) if pwp else _no_columns()

@@ -45,8 +45,9 @@ SIGMA1D = 2.0 / 3.0
  PHASE, HS, HW, POR, SAT, DPM, OVX, OVY, QB, RH) = NODE_COLUMNS.indices()
 NCOL = len(NODE_COLUMNS)
 # The pair passes read a neighbour's fields from a compact copy ``pf`` (at most ``NPF`` float64 a row, gathered
-# by :func:`gather_fields` before the passes that read it) instead of its 264-byte node row: a neighbour then
-# costs one or two cache lines, not three or four (measured: the height passes 0.8x, the pressure pass 0.9x). The
+# by :func:`gather_fields` or written by the pass before) instead of from the node table, which is one array per
+# field (column-major, ``simulation._build``): a neighbour then costs one or two cache lines, not one a field
+# (measured against the 264-byte rows the table once had: the height passes 0.8x, the pressure pass 0.9x). The
 # first four columns are the same in every layout.
 HEIGHT_FIELDS = (X, Y, ELL, VOL, DPM, DPB, QB)  # sum_heights; sum_other_phase mode 0 (the other set's DPM, DPB, QB)
 PRESSURE_FIELDS = (X, Y, ELL, VOL, HV, H, PRES, VX, VY, POR)  # pressure_acceleration

@@ -364,15 +364,17 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
     Two-phase runs (``tp[TP_ON]``) hold both node sets in ``nodes`` and kick with ``kick_two_phase``.
     The records (``debrisflow.records``): ``dom`` the plan, ``bed`` the terrain, ``par`` the numerics and
     stopping criteria, ``basal`` the basal laws and resistance areas, ``maps`` the running maps, ``cols`` the
-    pore-pressure columns, ``ero`` the erodible bed, ``feed`` the inflow rows, ``cl`` the cell list's buffers, ``lists`` the neighbour
-    list's (``records.Lists``; the last chunk's, so that this one's first walk finds its rows wide enough).
+    pore-pressure columns, ``ero`` the erodible bed, ``feed`` the inflow rows, ``cl`` the cell list's buffers,
+    ``lists`` the neighbour list's (``records.Lists``; the last chunk's, so that this one's first walk finds its
+    rows wide enough).
     Inflow (docs/model.md §4.6): the rows from ``feed.first + counters[C_INFLOW_NODES]`` to the end of ``nodes``
     wait, sorted by their entry times ``feed.entry`` (s, indexed by row); each enters the live block when ``t``
     reaches its time (``inflow.enter_rows``: after the drift, before the forces), so ``n`` grows. While rows wait,
     the run does not end at rest, on decayed energy or with no live node.
     Returns ``(t, step, n, status, cells, reach, wide, nbr)``: the cell list's and the neighbour list's buffers
-    (``cl``'s and ``lists``', or larger ones) for the next chunk. Only plain tuples go back to Python: boxing a record runs its Python constructor, and a
-    signal handler raising there (Ctrl-C during a chunk) crashed the process."""
+    (``cl``'s and ``lists``', or larger ones) for the next chunk. Only plain tuples go back to Python: boxing a
+    record runs its Python constructor, and a signal handler raising there (Ctrl-C during a chunk) crashed the
+    process."""
     t = clock.t
     t_stop = clock.t_stop
     step = clock.step
@@ -386,7 +388,7 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
     lost = np.empty(cap)
     ke_node = np.empty(cap)
     bad = np.empty(cap, dtype=np.int64)
-    scratch = np.empty((cap, NCOL))
+    scratch = np.empty((NCOL, cap)).T  # laid out as the rows are (simulation._build): the resort copies by field
     nz = cols.dp.shape[1]
     cw = ColumnWork(np.empty((cap, 2, nz)) if pwp else np.empty((1, 2, nz)),
                     np.zeros((8, cap)) if pwp else np.zeros((8, 1)),

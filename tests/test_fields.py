@@ -245,3 +245,22 @@ def test_stale_kernel_cache_goes_when_a_source_changes(tmp_path):
     for p in cached:
         p.write_bytes(b"cache")
     assert _jit.refresh_stale_cache(pkg) == 0
+
+
+@pytest.mark.parametrize("model", ["1P", "2P+pwp"])
+def test_a_runs_node_table_is_one_contiguous_array_per_field(model):
+    """The kernels index ``nodes[i, FIELD]``; in a run the table is column-major, so every field is one
+    contiguous array (structure of arrays: a per-node pass streams just the fields it reads)."""
+    from debrisflow.bench import bench_setup, spreading_scene
+    from debrisflow.config import Numerics, Output, Stopping
+    from debrisflow.simulation import _build
+    from debrisflow.sph import NCOL, X
+
+    material, pp, two = bench_setup(model)
+    terrain, nodes = spreading_scene(400)
+    run = _build(terrain, nodes, material, 1.0, Numerics(), Output(), Stopping(), pp, None, model, two, None, None,
+                 None, None, None)
+    rows = run.rows
+    assert rows.shape[1] == NCOL and rows.flags.f_contiguous
+    assert rows[:, X].flags.c_contiguous
+    assert rows.shape[0] == nodes.count * (2 if model.startswith("2P") else 1)
