@@ -125,3 +125,28 @@ def bits_float(typingctx, x):
 
 
 prange = numba.prange
+
+#: Live node rows below which a chunk of the time-step loop runs on one thread. A step is a score of short parallel
+#: regions, and waking the passive threads for each costs more than a small flow's work: measured with
+#: ``debrisflow bench`` on 2 cores, one thread against two, 1P at 3,402 nodes 1.15-1.24 M against 0.60-0.64 M
+#: node-steps/s, at 11,500 about even, at 34,600 1.03 M against 1.26-1.49 M; 2P+pwp at 6,804 rows 0.74 M against
+#: 0.63-0.67 M, at 23,000 0.51 M against 0.61-0.63 M.
+SERIAL_BELOW = 10_000
+
+
+class threads_for:
+    """``with threads_for(rows):`` the compiled code runs on one thread for fewer than :data:`SERIAL_BELOW` rows,
+    on numba's threads otherwise; the setting before is restored on leaving. numba's thread count is the calling
+    thread's own, so scenarios running side by side in Dask threads each keep theirs."""
+
+    def __init__(self, rows: int):
+        self.rows = int(rows)
+
+    def __enter__(self):
+        self.before = numba.get_num_threads()
+        numba.set_num_threads(1 if self.rows < SERIAL_BELOW else self.before)
+        return self
+
+    def __exit__(self, *exc):
+        numba.set_num_threads(self.before)
+        return False

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import stepper
+from ._jit import threads_for
 from .config import Material, Numerics, Output, Stopping, TwoPhase, config_hash, to_dict
 from .errors import InputError, SolverError, check_finite_positive
 from .fields import NODE_KEYS, SNAPSHOT_FIELDS
@@ -586,9 +587,10 @@ def _drive(run: _Run, max_steps, observer, observe_interval, t_wall) -> _Loop:
         t_stop = min(targets[0] if targets else end_time, next_obs, end_time)
         t_chunk = time.perf_counter()
         clock = Clock(float(t), float(t_stop), int(step), int(min(CHUNK_STEPS, max_steps - step)))
-        t, step, n, code, cells, reach, wide, nbr = stepper.advance(
-            rows, n, clock, run.dom, run.bed, run.par, run.basal, run.maps, run.cols, run.tp, run.ero, run.feed,
-            counters, run.cell_list(), run.neighbour_list())
+        with threads_for(n):
+            t, step, n, code, cells, reach, wide, nbr = stepper.advance(
+                rows, n, clock, run.dom, run.bed, run.par, run.basal, run.maps, run.cols, run.tp, run.ero, run.feed,
+                counters, run.cell_list(), run.neighbour_list())
         run.buffers[0], run.buffers[1], run.buffers[2] = cells, reach, wide
         run.lists = Lists(nbr, run.lists.nown, run.lists.noth)
         stepping += time.perf_counter() - t_chunk
