@@ -12,7 +12,7 @@ from .sph import NCOL, NPF
 #: Node-steps per second and per core at about 10⁵ nodes, by model level, for a node *row* (a two-phase level
 #: has two rows per release node). From ``debrisflow bench`` on this project's reference machine (2 cores,
 #: README.md "Speed"); a guide for estimates, not a promise: small scenes and busy machines are slower.
-NODE_STEPS_PER_CORE_S = {"1P": 0.45e6, "1P+pwp": 0.40e6, "2P": 0.22e6, "2P+pwp": 0.20e6}
+NODE_STEPS_PER_CORE_S = {"1P": 0.65e6, "1P+pwp": 0.54e6, "2P": 0.38e6, "2P+pwp": 0.33e6}
 
 
 #: Width of a node's row in the neighbour list (``neighbours.neighbour_list``, int32): the ~19 nodes within
