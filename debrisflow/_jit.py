@@ -17,6 +17,7 @@ import os
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import hashlib  # noqa: E402
+from contextlib import contextmanager  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numba  # noqa: E402
@@ -134,19 +135,14 @@ prange = numba.prange
 SERIAL_BELOW = 10_000
 
 
-class threads_for:
+@contextmanager
+def threads_for(rows: int):
     """``with threads_for(rows):`` the compiled code runs on one thread for fewer than :data:`SERIAL_BELOW` rows,
-    on numba's threads otherwise; the setting before is restored on leaving. numba's thread count is the calling
-    thread's own, so scenarios running side by side in Dask threads each keep theirs."""
-
-    def __init__(self, rows: int):
-        self.rows = int(rows)
-
-    def __enter__(self):
-        self.before = numba.get_num_threads()
-        numba.set_num_threads(1 if self.rows < SERIAL_BELOW else self.before)
-        return self
-
-    def __exit__(self, *exc):
-        numba.set_num_threads(self.before)
-        return False
+    on numba's threads otherwise; the setting before is restored on leaving, however the block ends. numba's
+    thread count is the calling thread's own, so scenarios running side by side in Dask threads each keep theirs."""
+    before = numba.get_num_threads()
+    numba.set_num_threads(1 if int(rows) < SERIAL_BELOW else before)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
