@@ -92,13 +92,13 @@ def pore_pressure_step(nodes, n, dt, cols, cw, bed, tp, g):
     basal_from_columns(nodes, n, scratch, drained)
     out = 0.0
     two_phase = tp[TP_ON] != 0.0
-    if not two_phase:
+    if two_phase:
+        out += drain_fluid(nodes, n, dt, labels, screen_volume, MIN_FLUID_VOLUME)
+    else:
         # in row order, as the screens' books have always been summed
         for i in range(n):
             if drained[i] and nodes[i, ALIVE] != 0.0 and nodes[i, PHASE] == SOLID:
                 dv = scratch[6, i] * dt * nodes[i, VOL] / nodes[i, HV]
                 screen_volume[labels[i]] += dv
                 out += dv
-    if two_phase:
-        out += drain_fluid(nodes, n, dt, labels, screen_volume, MIN_FLUID_VOLUME)
     return out

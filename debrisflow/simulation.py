@@ -351,9 +351,6 @@ class _Run:
     def cell_list(self):
         return empty_cell_list(*self.buffers)
 
-    def neighbour_list(self):
-        return self.lists
-
 
 def _build(terrain, nodes, material, end_time, numerics, output, stopping, pore_pressure, screens, model,
            two_phase, path_length, erosion, rheologies, resistance, inflow) -> _Run:
@@ -590,7 +587,7 @@ def _drive(run: _Run, max_steps, observer, observe_interval, t_wall) -> _Loop:
         with threads_for(n):
             t, step, n, code, cells, reach, wide, nbr = stepper.advance(
                 rows, n, clock, run.dom, run.bed, run.par, run.basal, run.maps, run.cols, run.tp, run.ero, run.feed,
-                counters, run.cell_list(), run.neighbour_list())
+                counters, run.cell_list(), run.lists)
         run.buffers[0], run.buffers[1], run.buffers[2] = cells, reach, wide
         run.lists = Lists(nbr, run.lists.nown, run.lists.noth)
         stepping += time.perf_counter() - t_chunk
