@@ -143,6 +143,20 @@ class Numerics:
     artificial_viscosity : α of the SPH artificial viscosity (``sph.pressure_acceleration``), >= 0.
     max_dt : upper bound of the time step (s).
     gravity : g (m/s²).
+    split_ratio, split_height, split_generations, split_offset, split_ahead, split_reserve : node splitting at
+        thin fronts (``refine.split_rows``, docs/model.md §8.11; on the plan, at the 1P level). A front node (none
+        of its neighbours more than ``split_ahead`` ℓ ahead of it along its motion, 0.5; one behind it) wider than
+        ``split_ratio`` times the release's median ℓ (>= 1, or 0 for never; default 1) and thinner than
+        ``split_height`` times the release's median height (1) splits in two, its daughters ``± split_offset``
+        ℓ apart along its velocity (0.25), down to the release's median volume halved ``split_generations``
+        times (8). A run keeps ``split_reserve`` (0.5) times its rows free for the daughters. Without it a
+        granular dam break's front at 1 % of h0 was 7-10 % short at every spacing; with it 6.2 / 2.6 / 0.2 % at
+        1 / 0.7 / 0.5 m.
+    merge_ratio, merge_volume : node merging in compressed piles (``refine.merge_rows``, 1P): flowing nodes narrower
+        than ``merge_ratio`` (in [0, 1), 0 for never; default 0.7) times the release's median ℓ merge in pairs of
+        at most ``merge_volume`` (8) times its median volume, volume and momentum kept. On Kot (Coulomb, 2.25 m)
+        29 % fewer steps and 2.5 times less stepping time, the runout angle and the footprint converged between
+        3.18 and 2.25 m to 0.13° and 1.3 %.
     """
 
     cfl: float = 0.3
@@ -156,6 +170,14 @@ class Numerics:
     artificial_viscosity: float = 0.1
     max_dt: float = 1.0
     gravity: float = G
+    split_ratio: float = 1.0
+    split_generations: int = 8
+    split_offset: float = 0.25
+    split_ahead: float = 0.5
+    split_height: float = 1.0
+    merge_ratio: float = 0.7
+    merge_volume: float = 8.0
+    split_reserve: float = 0.5
 
     @property
     def smoothing_growth(self) -> float:
@@ -197,6 +219,29 @@ class Numerics:
                            check_finite_positive("artificial_viscosity", self.artificial_viscosity, allow_zero=True))
         object.__setattr__(self, "max_dt", check_finite_positive("max_dt (s)", self.max_dt))
         object.__setattr__(self, "gravity", check_finite_positive("gravity (m/s2)", self.gravity))
+        ratio = check_finite_positive("split_ratio", self.split_ratio, allow_zero=True)
+        if 0.0 < ratio < 1.0:
+            raise InputError(f"split_ratio must be 0 (no splitting) or >= 1 (a multiple of the release's median "
+                             f"smoothing length), got {ratio}; give e.g. 2 (the default)")
+        object.__setattr__(self, "split_ratio", ratio)
+        if int(self.split_generations) != self.split_generations or not 0 <= int(self.split_generations) <= 20:
+            raise InputError(f"split_generations must be a whole number in [0, 20], got {self.split_generations}")
+        object.__setattr__(self, "split_generations", int(self.split_generations))
+        eps = check_finite_positive("split_offset", self.split_offset)
+        if eps > 1.0:
+            raise InputError(f"split_offset must lie in (0, 1] (a fraction of the node's smoothing length), got "
+                             f"{eps}; give e.g. 0.25 (the default)")
+        object.__setattr__(self, "split_offset", eps)
+        object.__setattr__(self, "split_ahead", check_finite_positive("split_ahead", self.split_ahead))
+        object.__setattr__(self, "split_height", check_finite_positive("split_height", self.split_height))
+        merge = check_finite_positive("merge_ratio", self.merge_ratio, allow_zero=True)
+        if merge >= 1.0:
+            raise InputError(f"merge_ratio must lie in [0, 1) (a fraction of the release's median smoothing "
+                             f"length; 0: no merging), got {merge}; give e.g. 0.5 (the default)")
+        object.__setattr__(self, "merge_ratio", merge)
+        object.__setattr__(self, "merge_volume", check_finite_positive("merge_volume", self.merge_volume))
+        object.__setattr__(self, "split_reserve", check_finite_positive("split_reserve", self.split_reserve,
+                                                                        allow_zero=True))
 
 
 @dataclass(frozen=True, kw_only=True)

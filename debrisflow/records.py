@@ -61,7 +61,12 @@ class Params(NamedTuple):
     cross per step. kappa : ℓ / node spacing. ell_min, ell_max : bounds of the smoothing length (m).
     normalise : heights by the normalised summation. resort_interval : steps between re-sorts of the rows.
     max_dt : the longest step (s). alpha : artificial viscosity. stop_at_rest : end the run when no node moves.
-    ke_fraction : end it when the kinetic energy falls below this fraction of its peak (0: never)."""
+    ke_fraction : end it when the kinetic energy falls below this fraction of its peak (0: never). split_ell,
+    split_vol, split_h, split_ahead, split_eps : a live front node (no neighbour more than ``split_ahead ℓ``
+    ahead of it) wider than ``split_ell`` (m; 0: never), thinner than ``split_h`` (m), holding at least
+    ``2 split_vol`` (m³) splits in two, its daughters
+    ``± split_eps ℓ`` apart along its velocity (``refine.split_rows``). merge_ell, merge_vol : flowing nodes
+    narrower than ``merge_ell`` (m; 0: never) merge in pairs of at most ``merge_vol`` (m³; ``refine.merge_rows``)."""
 
     g: float
     cfl: float
@@ -75,6 +80,13 @@ class Params(NamedTuple):
     alpha: float
     stop_at_rest: bool
     ke_fraction: float
+    split_ell: float
+    split_vol: float
+    split_h: float
+    split_ahead: float
+    split_eps: float
+    merge_ell: float
+    merge_vol: float
 
 
 class Basal(NamedTuple):

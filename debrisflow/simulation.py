@@ -6,6 +6,7 @@ keep snapshots, print progress and check the state, so there is no Python work p
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -428,14 +429,34 @@ def _build(terrain, nodes, material, end_time, numerics, output, stopping, pore_
     else:
         ero = Entrainment(False, np.zeros((1, 1)), np.zeros((1, 1)), 0.0)
     table, rh = _rheology_table(rows, nodes, inflow, material, rheologies, n_block, first, per_node, two)
+    # Free rows for the nodes that split at thin fronts (refine.split_rows), between the live block and the
+    # waiting inflow rows; each has its own ID after all the others.
+    n_live = first
+    # Refinement on the plan, in the one-phase levels (docs/model.md §8.11): a flume's ℓ follows its node spacing
+    # along the flow already; the two node sets of 2P would split and merge apart; periodic cases are uniform.
+    refine = numerics.dimension == 2 and level == "1P" and not any(terrain.periodic)
+    reserve = split_reserve(rows.shape[0], numerics) if refine else 0  # the release's and the inflow's rows
+    if reserve:
+        spare = np.zeros((reserve, rows.shape[1]))
+        spare[:, ID] = -1.0  # a daughter takes the next free ID (counters C_NEXT_ID)
+        rows = np.asfortranarray(np.concatenate([rows[:first], spare, rows[first:]]))
+        entry = np.concatenate([entry[:first], np.zeros(reserve), entry[first:]])
+        if pwp:
+            dp = np.concatenate([dp[:first], np.zeros((reserve, dp.shape[1])), dp[first:]])
+            col = np.concatenate([col[:, :first], np.zeros((col.shape[0], reserve)), col[:, first:]], axis=1)
+        first += reserve
+        n_total = rows.shape[0]
+    split_ell, split_vol, split_h = split_limits(rows[:n_live], ell_min, numerics) if refine else (0.0, 0.0, 0.0)
+    merge_ell, merge_vol = merge_limits(rows[:n_live], ell_min, numerics) if refine else (0.0, 0.0)
     acc = new_accumulator(terrain.shape) if output.maps else np.zeros((1, 1, NLAYER))
     par = Params(float(g), float(numerics.cfl), float(numerics.cell_crossing), float(numerics.smoothing),
                  float(ell_min), float(ell_max), bool(numerics.normalise_heights), int(numerics.resort_interval),
                  float(numerics.max_dt), float(numerics.artificial_viscosity), bool(stopping.at_rest),
-                 float(stopping.kinetic_energy_fraction))
+                 float(stopping.kinetic_energy_fraction), float(split_ell), float(split_vol), float(split_h),
+                 float(numerics.split_ahead), float(numerics.split_offset), float(merge_ell), float(merge_vol))
     run = _Run(terrain=terrain, material=material, numerics=numerics, output=output, stopping=stopping,
                pore_pressure=pore_pressure, two_phase=two_phase, resistance=resistance, inflow=inflow,
-               end_time=end_time, choice=choice, table=table, rows=rows, n=first, first=first, released=released,
+               end_time=end_time, choice=choice, table=table, rows=rows, n=n_live, first=first, released=released,
                n_labels=n_labels, dom=domain_of(terrain, numerics),
                bed=Bed(grids, float(gx0), float(gy0), float(gdx), float(gdy), bool(pxf), bool(pyf), float(cell)),
                par=par, basal=Basal(rh, float(material.density), float(loading_density),
@@ -443,12 +464,48 @@ def _build(terrain, nodes, material, end_time, numerics, output, stopping, pore_
                maps=Maps(bool(output.maps), acc, float(output.arrival_threshold)),
                cols=Columns(bool(pwp), dp, col, screen_grid, float(rho_w), int(scheme), basis, eig,
                             np.zeros(n_labels)),
-               tp=tp_params, ero=ero, feed=Feed(entry, int(first)), counters=np.zeros(stepper.NCOUNTER),
+               tp=tp_params, ero=ero, feed=Feed(entry, int(first)), counters=_counters(rows),
                erosion_bed=erosion_bed)
     run.buffers = [np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), new_wide(n_total), row_buffers(n_total)]
     run.lists = Lists(np.empty((n_total, 0), dtype=np.int32), np.empty(n_total, dtype=np.int32),
                       np.empty(n_total, dtype=np.int32))
     return run
+
+
+def _counters(rows: np.ndarray) -> np.ndarray:
+    """A run's ``counters`` at the start (``fields.COUNTERS``): zeros, and the first free node ID."""
+    counters = np.zeros(stepper.NCOUNTER)
+    counters[stepper.C_NEXT_ID] = float(rows[:, ID].max() + 1.0) if rows.shape[0] else 0.0
+    return counters
+
+
+def split_reserve(rows: int, numerics: Numerics) -> int:
+    """How many free rows a run keeps for the nodes that split at thin fronts (``refine.split_rows``):
+    ``Numerics.split_reserve`` times its rows (release and inflow), none when nothing splits."""
+    if numerics.split_ratio <= 0.0 or numerics.split_generations == 0:
+        return 0
+    return int(math.ceil(numerics.split_reserve * rows))
+
+
+def split_limits(rows: np.ndarray, ell_min: float, numerics: Numerics) -> tuple[float, float]:
+    """The smoothing length above which a node splits (m; ``split_ratio`` times the release's median ℓ, 0 for
+    never) and the least volume a daughter may have (m³; the release's median volume halved
+    ``split_generations`` times)."""
+    if numerics.split_ratio <= 0.0 or numerics.split_generations == 0 or rows.shape[0] == 0:
+        return 0.0, 0.0, 0.0
+    ell_ref = ell_min / numerics.min_smoothing_ratio
+    vol = float(np.median(rows[:, VOL])) * 0.5 ** numerics.split_generations
+    return numerics.split_ratio * ell_ref, vol, numerics.split_height * float(np.median(rows[:, H]))
+
+
+def merge_limits(rows: np.ndarray, ell_min: float, numerics: Numerics) -> tuple[float, float]:
+    """The smoothing length below which a node may merge with a neighbour (m; ``merge_ratio`` times the
+    release's median ℓ, 0 for never) and the largest volume a merged node may have (m³; ``merge_volume`` times
+    the release's median volume)."""
+    if numerics.merge_ratio <= 0.0 or rows.shape[0] == 0:
+        return 0.0, 0.0
+    ell_ref = ell_min / numerics.min_smoothing_ratio
+    return numerics.merge_ratio * ell_ref, numerics.merge_volume * float(np.median(rows[:, VOL]))
 
 
 def _no_two_phase() -> np.ndarray:
@@ -679,6 +736,9 @@ def _result(run: _Run, loop: _Loop, t_wall) -> SimulationResult:
         "rheologies": [to_dict(r) for r in run.table],
         "numerics": to_dict(run.numerics),
         "end_time_requested": run.end_time,
+        "splits": int(counters[stepper.C_SPLITS]),
+        "splits_refused": int(counters[stepper.C_SPLITS_REFUSED]),
+        "merges": int(counters[stepper.C_MERGES]),
     }
     if run.resistance is not None:
         attrs["resistance"] = run.resistance.to_dict()
@@ -690,7 +750,7 @@ def _result(run: _Run, loop: _Loop, t_wall) -> SimulationResult:
             "height_convention": "bed-normal flow height (thickness measured normal to the bed)",
             "arrival_threshold_m": run.output.arrival_threshold,
         })
-    snapshots = _snapshot_dataset(loop.snaps, rows.shape[0]) if loop.snaps else None
+    snapshots = _snapshot_dataset(loop.snaps, int(counters[stepper.C_NEXT_ID])) if loop.snaps else None
     return SimulationResult(maps=maps, snapshots=snapshots, final=final, time=t, steps=loop.step,
                             status=stepper.STATUS_NAMES[loop.status], volume=volume,
                             wall_time=time.perf_counter() - t_wall, stepping_time=loop.stepping, attrs=attrs,

@@ -46,6 +46,7 @@ from .inflow import enter_rows
 from .maps import accumulate, mark_active_cells
 from .neighbours import WIDE, bin_cells, build_cells, cell_grid, cell_reach, neighbour_list, new_wide, permute_rows
 from .onephase import ELL_GROWTH, HV_FLOOR, kick, node_state
+from .refine import merge_rows, split_rows
 from .records import CellList, ColumnWork, Scratch
 from .sph import (ALIVE, ELL, H, HEIGHT_FIELDS, NCOL, NPF, PHASE, POR, SOLID, SPEED, VOL, VX, VY,
                   X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY, gather_fields, pressure_acceleration, sum_heights, sum_other_phase,
@@ -58,7 +59,7 @@ from .twophase import TP_ON, TP_PGRAD, TP_RHO_S, TP_RHO_W, kick_two_phase, phase
 REACHED_TIME, AT_REST, ENERGY_DECAYED, ALL_LEFT, STEP_LIMIT, NOT_FINITE = STATUS.indices()
 STATUS_NAMES = tuple(f.text for f in STATUS.in_index_order())
 (C_VOLUME_LEFT, C_PEAK_KE, C_KE, C_MOVING, C_NODES_LEFT, C_PREV_KE, C_DRAINED, C_ENTRAINED, C_INFLOW_NODES,
- C_INFLOW_VOLUME) = COUNTERS.indices()
+ C_INFLOW_VOLUME, C_SPLITS, C_SPLITS_REFUSED, C_MERGES, C_NEXT_ID) = COUNTERS.indices()
 NCOUNTER = len(COUNTERS)
 
 
@@ -401,12 +402,15 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
                    np.zeros((cap, 4)) if two_phase else np.zeros((1, 4)),
                    np.zeros((cap, 2)) if two_phase else np.zeros((1, 2)), np.empty((cap, NPF)))
     entering = np.empty(7)
+    merge_flags = np.zeros(cap, dtype=np.bool_)
     status = STEP_LIMIT
     taken = 0
     pending = False  # a two-phase resort waiting for the next half kick
+    fresh = True  # the neighbour list names the current rows (no resort since the last evaluation)
     n = enter_rows(nodes, n, t, feed, counters, bed, cols, entering)
     # Forces at the current state (a chunk starts where the last one ended, so this repeats that evaluation).
     dt, cl, lists = evaluate(nodes, n, dom, bed, par, cl, lists, work, tp)
+    listed = n  # the rows the neighbour list names (inflow rows entering later have none yet)
     if cl.count == 0:
         nxt = first + int(counters[C_INFLOW_NODES])
         if nxt >= cap:
@@ -417,6 +421,7 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
         t = entry[nxt]
         n = enter_rows(nodes, n, t, feed, counters, bed, cols, entering)
         dt, cl, lists = evaluate(nodes, n, dom, bed, par, cl, lists, work, tp)
+        listed = n
     if step == 0 and maps.on:
         update_maps(nodes, n, t, cl, dom, bed, basal, maps)
     while taken < max_steps:
@@ -432,6 +437,7 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
         if pending:
             n = resort(nodes, cl, cols, scratch, dp_scratch, col_scratch_rows)
             pending = False
+            fresh = False
         drift(nodes, n, dt, bed, dom, sample, lost, bad)
         n_bad = 0
         vol_lost = 0.0
@@ -451,10 +457,16 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
         n_before = n
         n = enter_rows(nodes, n, t_new, feed, counters, bed, cols, entering)
         waiting = first + int(counters[C_INFLOW_NODES]) < cap
+        if par.split_ell > 0.0 and fresh:
+            # the neighbour list names the rows of the last evaluation: not after a resort
+            n = split_rows(nodes, listed, n, first + int(counters[C_INFLOW_NODES]), par, dom.dim, lists.nbr,
+                           lists.nown, bed, cols, entering, counters)
         live += n - n_before
         if pwp:
             column_start(nodes, n, cw)
         dt_next, cl, lists = evaluate(nodes, n, dom, bed, par, cl, lists, work, tp)
+        fresh = True
+        listed = n
         if pwp:
             counters[C_DRAINED] += pore_pressure_step(nodes, n, dt, cols, cw, bed, tp, g)
         half_kick(nodes, n, 0.5 * dt, g, basal, two_phase, tp, lists, dom, bed, work)
@@ -481,7 +493,12 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
                 # after it (positions do not move in a kick, so the cell order is as current then)
                 pending = True
             else:
+                if par.merge_ell > 0.0:
+                    # the rows and the neighbour list are this step's evaluation's until the resort
+                    counters[C_MERGES] += merge_rows(nodes, n, lists.nbr, lists.nown, par, dom.dim, bed, entering,
+                                                     merge_flags)
                 n = resort(nodes, cl, cols, scratch, dp_scratch, col_scratch_rows)
+                fresh = False
         if n_moving == 0 and par.stop_at_rest and not waiting:
             status = AT_REST
             break

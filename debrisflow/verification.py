@@ -160,12 +160,11 @@ def case_granular_dam_break(level: int):
     up to the tip ``a t²/2 + 2 c0 t``. The strip's sides are free edges whose rarefactions reach ``c0 t ≈ 9 m``
     inwards: the centre line (measured) sees the dam break alone.
 
-    The front is measured as a node set can carry it: the tip of the exact solution holds little volume (the last
-    ``0.3 c0 t``, beyond ``h = 1 % h0``, holds 1/40 of one lattice row at 0.5 m), so a front node stands for the
-    exact solution's last row's worth of volume ``V_r = h0 × row spacing``. The reference is the centroid of
-    that volume, the tail ``t U³/(27 g cos θ) = V_r`` from the tip; measured, the farthest node within 4 m of the
-    centre line. (The front at ``h ≥ 1 % h0`` is the height interpolated past that node, a kernel tail: 7-10 %
-    short at these spacings and not falling; ``tests/test_verification.py`` keeps it as an expected failure.)"""
+    The front is where the flow's height along the centre line last reaches 1 % of ``h0``, against the exact
+    ``a t²/2 + 1.7 c0 t``, as a fraction of that travel. The tip of the exact solution holds little volume (beyond
+    ``h = 1 % h0``, a fortieth of one lattice row at 0.5 m): the front nodes split as the front stretches
+    (``debrisflow.refine``, docs/model.md §8.11), so that nodes small enough stand there. Without splitting this
+    front was 7-10 % short at these spacings and did not improve with them."""
     spacing = (1.0, 0.7, 0.5)[level]
     res, ref = granular_dam_break_run(spacing)
     c0, t_end, ct = ref["c0"], ref["t"], ref["cos"]
@@ -173,29 +172,29 @@ def case_granular_dam_break(level: int):
     h = res.field_at(xi * ct, np.zeros_like(xi))["height"]
     exact = granular_dam_break_height(xi, ref)
     l1 = float(np.trapezoid(np.abs(h - exact), xi) / (ref["h0"] * 3 * c0 * t_end))
-    row = ref["h0"] * spacing * math.sqrt(3.0) / 2.0 / ct  # one lattice row's volume per unit width (m²)
-    u = np.linspace(0.0, (27.0 * G * ct * row / t_end) ** (1.0 / 3.0), 2001)
-    hs = u * u
-    centroid = float(np.trapezoid(t_end * (2.0 * c0 - u) * hs, u) / np.trapezoid(hs, u)) + ref["shift"]
-    band = np.abs(res.final[:, Y]) < 4.0
-    front = float(res.final[band, X].max() / ct)
     return res, f"spacing={spacing} m", [
         Measure("centre line: L1 height error / (h0 3 c0 t)", l1, "<=", 0.02, 0.04),
-        Measure("front node vs the exact last row's centroid, error / its travel", abs(front - centroid) / centroid,
-                "<=", 0.03, 0.05),
+        Measure("front (h >= 0.01 h0) error / its travel from the dam", abs(_threshold_front(xi, h, ref)),
+                "<=", 0.03, 0.1),
     ]
+
+
+def _threshold_front(xi, h, ref: dict) -> float:
+    """The signed error of the front at ``h >= 1 % h0`` along the profile ``h(xi)``, as a fraction of the exact
+    front's travel from the dam."""
+    front = float(xi[h >= 0.01 * ref["h0"]].max())
+    exact = ref["shift"] + (2.0 - 3.0 * math.sqrt(0.01)) * ref["c0"] * ref["t"]
+    return (front - exact) / exact
 
 
 def granular_dam_break_threshold_front(spacing: float) -> float:
     """The front at ``h >= 1 % h0`` along the centre line of :func:`case_granular_dam_break`'s run, its error as a
     fraction of the exact one's travel from the dam (signed; issue 9's measure)."""
     res, ref = granular_dam_break_run(spacing)
-    c0, t_end, ct = ref["c0"], ref["t"], ref["cos"]
-    xi = np.linspace(ref["shift"] - 2.0 * c0 * t_end, ref["shift"] + 3.0 * c0 * t_end, 4001)
-    h = res.field_at(xi * ct, np.zeros_like(xi))["height"]
-    front = float(xi[h >= 0.01 * ref["h0"]].max())
-    exact = ref["shift"] + (2.0 - 3.0 * math.sqrt(0.01)) * c0 * t_end
-    return (front - exact) / exact
+    xi = np.linspace(ref["shift"] - 2.0 * ref["c0"] * ref["t"], ref["shift"] + 3.0 * ref["c0"] * ref["t"], 4001)
+    h = res.field_at(xi * ref["cos"], np.zeros_like(xi))["height"]
+    return _threshold_front(xi, h, ref)
+
 
 def case_lake_at_rest(level: int):
     """Still water (surface 1 m) over a doubly periodic bumpy bed, no friction, 20 s."""

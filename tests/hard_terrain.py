@@ -119,6 +119,13 @@ class Watch:
         if self.z0 is None:
             self.z0 = np.full(int(ids.max()) + 1 if ids.size else 0, np.nan)
             self.z0[ids] = z
+        if ids.size and ids.max() >= self.z0.size:
+            self.z0 = np.r_[self.z0, np.full(int(ids.max()) + 1 - self.z0.size, np.nan)]
+        new = np.isnan(self.z0[ids])
+        if np.any(new):
+            # a node split off another since the last observation (debrisflow.refine): held from here on to its
+            # head when first seen, which its parent's bound covered
+            self.z0[ids[new]] = z[new] + state["speed"][new] ** 2 / (2.0 * self.g)
         self.frames.append((t, {k: np.array(v) for k, v in state.items()} | {"z": z}))
         if not ids.size:
             return

@@ -253,7 +253,7 @@ def test_a_runs_node_table_is_one_contiguous_array_per_field(model):
     contiguous array (structure of arrays: a per-node pass streams just the fields it reads)."""
     from debrisflow.bench import bench_setup, spreading_scene
     from debrisflow.config import Numerics, Output, Stopping
-    from debrisflow.simulation import _build
+    from debrisflow.simulation import _build, split_reserve
     from debrisflow.sph import NCOL, X
 
     material, pp, two = bench_setup(model)
@@ -263,4 +263,6 @@ def test_a_runs_node_table_is_one_contiguous_array_per_field(model):
     rows = run.rows
     assert rows.shape[1] == NCOL and rows.flags.f_contiguous
     assert rows[:, X].flags.c_contiguous
-    assert rows.shape[0] == nodes.count * (2 if model.startswith("2P") else 1)
+    live = nodes.count * (2 if model.startswith("2P") else 1)
+    # the one-phase levels keep free rows for the nodes that split at thin fronts (debrisflow.refine)
+    assert rows.shape[0] == live + (0 if model.startswith("2P") else split_reserve(live, Numerics()))

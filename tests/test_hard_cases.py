@@ -134,15 +134,20 @@ def test_counter_slope_coulomb_runs_up_below_the_energy_line_and_comes_back():
     _assert_stable(res, watch, watch.head)
     assert res.status == "all nodes at rest"
     mu_cos = math.tan(math.radians(10.0)) * math.cos(math.radians(30.0))
-    start = watch.frames[0][1]
-    x0 = dict(zip(start["id"].tolist(), start["x"])), dict(zip(start["id"].tolist(), start["y"]))
+    x0: tuple[dict, dict] = ({}, {})
     margin = -math.inf
     for _, s in watch.frames:
         ids = s["id"].tolist()
+        for i, x, y in zip(ids, s["x"], s["y"]):  # a node split off another starts where it was first seen
+            x0[0].setdefault(i, x)
+            x0[1].setdefault(i, y)
         travel = np.hypot(s["x"] - [x0[0][i] for i in ids], s["y"] - [x0[1][i] for i in ids])
         line = watch.z0[s["id"].astype(int)] + watch.head - mu_cos * travel
         margin = max(margin, float(np.max(s["z"] + s["speed"] ** 2 / (2 * G) - line)))
-    assert margin <= 0.0  # measured -0.40 m
+    # A split (debrisflow.refine) moves the parent half back up the slope by ε ℓ at its speed: its head rises by
+    # at most ε ℓ sin 30° (0.25 x 2.2 m x 0.5 = 0.28 m here), its daughter's falls as much (measured +0.23 m;
+    # -0.40 m without splitting).
+    assert margin <= 0.3
     assert max(_highest_on_counter_slope(s) for _, s in watch.frames) > 5.0  # it ran up: 9.3 m above the floor
     mean_x = watch.series(_mean_x)
     peak = int(np.argmax(mean_x))
@@ -158,7 +163,8 @@ def test_counter_slope_frictionless_stays_below_the_release_and_comes_back():
     res, watch = _counter_slope_run(None, 15.0, at_rest=False)
     assert watch.nonfinite == 0 and ht.volume_book(res) <= BOOK_TOL
     terrain = ht.counter_slope()
-    whole = [s for _, s in watch.frames if s["x"].size == watch.frames[0][1]["x"].size]
+    released = float(watch.frames[0][1]["volume"].sum())  # while none has left (nodes split: count by volume)
+    whole = [s for _, s in watch.frames if float(s["volume"].sum()) >= released * (1.0 - 1e-12)]
     assert len(whole) > 50
     energy = np.array([ht.energy(terrain, s) for s in whole])
     assert energy.max() <= energy[0]
@@ -194,7 +200,8 @@ def test_one_centimetre_layer_on_35_degrees_slides_as_the_closed_form():
         exact = accel * t
         assert abs(np.median(s["speed"]) / exact - 1) < 0.005  # measured: 0 to 1e-4
         assert np.abs(s["speed"] - exact).max() < spread  # 0.036 m/s (±3.9 %) at 0.5 s against 0.57 m/s
-        assert abs(np.median(s["height"]) / h0 - 1) < 0.05  # still 1 cm (0.97 cm at 4 s)
+        own = s["id"] < nodes.count  # the release's nodes (the front's daughters of splits are thinner)
+        assert abs(np.median(s["height"][own]) / h0 - 1) < 0.05  # still 1 cm (0.97 cm at 4 s)
     assert watch.times[-1] == pytest.approx(4.0)
 
 
@@ -260,10 +267,12 @@ def test_nodata_hole_and_spike_in_the_path(tmp_path, monkeypatch):
         last_seen.update(zip(s["id"].tolist(), zip(s["x"] - hs.X0, s["y"] - hs.Y0)))
     final = set(sim.final_nodes()["id"].tolist())
     gone = [xy for i, xy in last_seen.items() if i not in final]
-    assert len(gone) == sim.volume["nodes_left_terrain"]
+    # a node goes when it leaves the terrain or is merged into another (debrisflow.refine)
+    assert len(gone) == sim.volume["nodes_left_terrain"] + sim.attrs["merges"]
     reach = 3 * hs.CELL  # the last observation was at most 0.25 s before, at most ~10 m/s
-    for x, y in gone:
-        assert HOLE[0] - reach < x < HOLE[1] + reach and HOLE[2] - reach < y < HOLE[3] + reach, (x, y)
+    near = [(x, y) for x, y in gone
+            if HOLE[0] - reach < x < HOLE[1] + reach and HOLE[2] - reach < y < HOLE[3] + reach]
+    assert len(near) >= sim.volume["nodes_left_terrain"]
     notes = " ".join(result.summary["notes"])
     assert "check nodata holes in the path" in notes and "or of a nodata area" in notes
     # maps: NaN exactly over the hole (the DTM is north-up, the maps follow it)

@@ -97,7 +97,9 @@ def test_checkpoint_volume_matches_the_nodes_below_it(run):
     below = float(final[final[:, X] > hs.X0 + 120.0, VOL].sum())
     passed = float(cp.volume_passed.sel(checkpoint="upper"))
     assert passed > 0.3 * result.summary["volumes_m3"]["released"]
-    assert passed == pytest.approx(below, rel=1e-6)
+    # a daughter of a split is counted from its split point and a merged pair as the node that stays, so a split
+    # or merge near the line moves a little volume across it (docs/model.md §8.11; measured 0.28 %)
+    assert passed == pytest.approx(below, rel=5e-3)
     q = cp.discharge.sel(checkpoint="upper").values
     dt = np.diff(cp.time.values, prepend=0.0)
     assert float(np.sum(q * dt)) == pytest.approx(passed, rel=1e-9)

@@ -138,7 +138,7 @@ def test_sliding_block_front_and_volume():
     assert farthest[0] > 120.0  # it ran 90 m
     tip = res.final[res.final[:, X].argmax()]
     share = math.sqrt(tip[VOL] / tip[HV])
-    assert share > 2.0 * spacing  # the front has spread
+    assert share > 0.5 * spacing  # the front has spread and split (debrisflow.refine): its tip nodes are small
     assert 0.0 < front - farthest[0] <= 0.75 * share
     ratio = _map_volume(terrain, res.maps["deposit_height"].values) / res.final[:, VOL].sum()
     assert 0.92 <= ratio <= 1.0

@@ -31,11 +31,12 @@ def _end_ell(numerics):
 
 
 def test_compressing_flow_keeps_ell_at_or_above_the_floor():
-    ell, ell0 = _end_ell(df.Numerics(min_smoothing_ratio=0.5))
+    # merging off: it would take the compressed nodes in pairs before the floor holds them (tests/test_refine.py)
+    ell, ell0 = _end_ell(df.Numerics(min_smoothing_ratio=0.5, merge_ratio=0.0))
     assert ell.min() >= 0.5 * ell0 * (1.0 - 1e-12)
     assert np.sum(ell <= 0.5 * ell0 * (1.0 + 1e-12)) > ell.size // 2  # the floor is what holds them
     # at the default floor the same flow compresses ℓ below 0.5 ℓ0, so the floor above did the work
-    ell_default, ell0_default = _end_ell(df.Numerics())
+    ell_default, ell0_default = _end_ell(df.Numerics(merge_ratio=0.0))
     assert ell0_default == pytest.approx(ell0, rel=1e-12)
     assert 0.25 * ell0 <= ell_default.min() < 0.45 * ell0
 

@@ -140,7 +140,7 @@ def test_per_node_initial_ratio():
     res = simulate(terrain, nodes, MIX, end_time=1e-3, output=Output(maps=False, snapshot_times=(0.0,)),
                    pore_pressure=PorePressure(initial_ratio=0.5, consolidation_coefficient=1e-6,
                                               hydraulic_conductivity=1e-6), max_steps=1)
-    dpb = res.snapshots.basal_excess_pore_pressure.isel(time=0).values
+    dpb = res.snapshots.basal_excess_pore_pressure.isel(time=0).values[:base.count]  # the release's own IDs
     rho_sub = MIX.density - 1000.0
     np.testing.assert_allclose(dpb, ru * rho_sub * 9.81 * base.height, rtol=1e-12)
     with pytest.raises(InputError, match="initial_ratio"):
@@ -229,6 +229,7 @@ def test_release_areas_with_their_own_basal_law():
     res = simulate(terrain, nodes, Material(), end_time=3.0, output=Output(maps=False),
                    stopping=Stopping(at_rest=False), rheologies=laws)
     f = res.final
+    f = f[f[:, ID] < base.count]  # the release's own nodes (a daughter of a split has a new ID)
     ids = f[:, ID].astype(int)
     moved = f[:, X] - base.x[ids]
     slow = index[ids] == 1
