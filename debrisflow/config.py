@@ -154,9 +154,9 @@ class Numerics:
         1 / 0.7 / 0.5 m.
     merge_ratio, merge_volume : node merging in compressed piles (``refine.merge_rows``, 1P): flowing nodes narrower
         than ``merge_ratio`` (in [0, 1), 0 for never; default 0.7) times the release's median ℓ merge in pairs of
-        at most ``merge_volume`` (8) times its median volume, volume and momentum kept. On Kot (Coulomb, 2.25 m)
-        29 % fewer steps and 2.5 times less stepping time, the runout angle and the footprint converged between
-        3.18 and 2.25 m to 0.13° and 1.3 %.
+        at most ``merge_volume`` (8) times its median volume, volume and momentum kept. On Kot (Coulomb, 2.25 m),
+        with splitting, 31 % fewer steps and 2.9 times less stepping time; the area above 0.1 m changes 2.1 %
+        between 3.18 and 2.25 m (docs/model.md §8.11).
     """
 
     cfl: float = 0.3
@@ -222,7 +222,7 @@ class Numerics:
         ratio = check_finite_positive("split_ratio", self.split_ratio, allow_zero=True)
         if 0.0 < ratio < 1.0:
             raise InputError(f"split_ratio must be 0 (no splitting) or >= 1 (a multiple of the release's median "
-                             f"smoothing length), got {ratio}; give e.g. 2 (the default)")
+                             f"smoothing length), got {ratio}; give e.g. 1 (the default)")
         object.__setattr__(self, "split_ratio", ratio)
         if int(self.split_generations) != self.split_generations or not 0 <= int(self.split_generations) <= 20:
             raise InputError(f"split_generations must be a whole number in [0, 20], got {self.split_generations}")
@@ -237,7 +237,7 @@ class Numerics:
         merge = check_finite_positive("merge_ratio", self.merge_ratio, allow_zero=True)
         if merge >= 1.0:
             raise InputError(f"merge_ratio must lie in [0, 1) (a fraction of the release's median smoothing "
-                             f"length; 0: no merging), got {merge}; give e.g. 0.5 (the default)")
+                             f"length; 0: no merging), got {merge}; give e.g. 0.7 (the default)")
         object.__setattr__(self, "merge_ratio", merge)
         object.__setattr__(self, "merge_volume", check_finite_positive("merge_volume", self.merge_volume))
         object.__setattr__(self, "split_reserve", check_finite_positive("split_reserve", self.split_reserve,

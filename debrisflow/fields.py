@@ -212,7 +212,7 @@ COUNTERS = Table(
         Field("C_SPLITS_REFUSED", 11, "1", "splits not made because the reserve rows were used up",
               dtype="int64", note="refine.split_rows; attrs['splits_refused']"),
         Field("C_MERGES", 12, "1", "pairs of compressed nodes merged into one so far", dtype="int64",
-              note="refine.merge_rows; one-phase runs; each removes one live row"),
+              note="refine.merge_rows; 1P runs; each removes one live row"),
         Field("C_NEXT_ID", 13, "1", "the ID the next daughter of a split takes", dtype="int64",
               note="starts at the rows' count; IDs are never reused, so snapshots and checkpoints tell nodes apart"),
     ),

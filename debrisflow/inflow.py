@@ -39,8 +39,8 @@ import numpy as np
 from ._jit import kernel
 from .errors import InputError
 from .fields import COUNTERS
-from .sph import NCOL, VOL, VX, VY, X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY
-from .terrain import Terrain, sample_point
+from .sph import NCOL, VOL, VX, VY, X, Y
+from .terrain import Terrain, place_node
 
 C_INFLOW_NODES = COUNTERS["C_INFLOW_NODES"].index
 C_INFLOW_VOLUME = COUNTERS["C_INFLOW_VOLUME"].index
@@ -377,18 +377,8 @@ def enter_rows(nodes, n, t, feed, counters, bed, cols, sample):
                     col[r, n] = col[r, p]
         lag = t - entry[p]
         if lag > 0.0:
-            x = nodes[n, X] + lag * nodes[n, VX]
-            y = nodes[n, Y] + lag * nodes[n, VY]
-            sample_point(bed.grids, bed.x0, bed.y0, bed.dx, bed.dy, bed.periodic_x, bed.periodic_y, x, y, sample)
-            if sample[6] >= 0.5:
-                nodes[n, X] = x
-                nodes[n, Y] = y
-                nodes[n, Z] = sample[0]
-                nodes[n, ZX] = sample[1]
-                nodes[n, ZY] = sample[2]
-                nodes[n, ZXX] = sample[3]
-                nodes[n, ZXY] = sample[4]
-                nodes[n, ZYY] = sample[5]
+            # off the terrain there, it stays on the line
+            place_node(nodes, n, nodes[n, X] + lag * nodes[n, VX], nodes[n, Y] + lag * nodes[n, VY], bed, sample)
         counters[C_INFLOW_VOLUME] += nodes[n, VOL]
         n += 1
         p += 1

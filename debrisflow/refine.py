@@ -18,9 +18,8 @@ import math
 
 from ._jit import kernel
 from .fields import COUNTERS
-from .sph import (AX, AY, ALIVE, DPB, DPM, ELL, H, HS, HV, HW, ID, NCOL, PRES, QB, RH, SAT, SPEED, VOL, VX, VY,
-                  X, X0, Y, Y0, Z, ZX, ZXX, ZXY, ZY, ZYY, POR)
-from .terrain import sample_point
+from .sph import AX, AY, ALIVE, ELL, H, HV, ID, NCOL, PRES, RH, SPEED, VOL, VX, VY, X, X0, Y, Y0
+from .terrain import place_node
 
 C_SPLITS = COUNTERS["C_SPLITS"].index
 C_SPLITS_REFUSED = COUNTERS["C_SPLITS_REFUSED"].index
@@ -28,36 +27,13 @@ C_NEXT_ID = COUNTERS["C_NEXT_ID"].index
 
 
 @kernel
-def _on_terrain(bed, x, y, sample):
-    sample_point(bed.grids, bed.x0, bed.y0, bed.dx, bed.dy, bed.periodic_x, bed.periodic_y, x, y, sample)
-    return sample[6] >= 0.5
-
-
-@kernel
-def _place(nodes, i, x, y, bed, sample):
-    """Node ``i`` to plan ``(x, y)`` with the terrain sampled there; False (and nothing written) off the terrain."""
-    if not _on_terrain(bed, x, y, sample):
-        return False
-    nodes[i, X] = x
-    nodes[i, Y] = y
-    nodes[i, Z] = sample[0]
-    nodes[i, ZX] = sample[1]
-    nodes[i, ZY] = sample[2]
-    nodes[i, ZXX] = sample[3]
-    nodes[i, ZXY] = sample[4]
-    nodes[i, ZYY] = sample[5]
-    return True
-
-
-@kernel
-def split_rows(nodes, listed, n, free_end, par, dim, nbr, nown, bed, cols, sample, counters):
+def split_rows(nodes, listed, n, free_end, par, nbr, nown, bed, sample, counters):
     """Split the live nodes of ``nodes[:listed]`` (the rows the neighbour list ``nbr``, ``nown`` names) that are
     front nodes (none more than ``par.split_ahead ℓ`` ahead along the motion, one behind), wider than
     ``par.split_ell`` (m), thinner than ``par.split_h`` (m) and hold at least ``2 par.split_vol`` (m³), the
-    daughters ``± par.split_eps ℓ`` apart (``par`` the ``records.Params``; ``dim`` the plan's dimension), writing
-    each second daughter into row ``n, n+1, ...`` below ``free_end`` (the first row
-    that is not free); ``bed`` the terrain (``records.Bed``), ``cols`` the pore-pressure columns (each daughter
-    keeps the parent's profile), ``sample`` a scratch of 7. Counts the splits, and those refused for want of a
+    daughters ``± par.split_eps ℓ`` apart (``par`` the ``records.Params``), writing each second daughter into row
+    ``n, n+1, ...`` below ``free_end`` (the first row that is not free); ``bed`` the terrain (``records.Bed``),
+    ``sample`` a scratch of 7. Runs on the plan, at the 1P level (no pore-pressure columns; ``simulation._build``). Counts the splits, and those refused for want of a
     free row, in ``counters`` (``fields.COUNTERS``); a daughter takes the ID ``counters[C_NEXT_ID]``. Returns
     the new live count."""
     split_ell = par.split_ell
@@ -66,9 +42,6 @@ def split_rows(nodes, listed, n, free_end, par, dim, nbr, nown, bed, cols, sampl
     ahead = par.split_ahead
     eps = par.split_eps
     m = n
-    pwp = cols.on
-    dp = cols.dp
-    col = cols.col
     for i in range(listed):
         if (nodes[i, ALIVE] == 0.0 or nodes[i, ELL] <= split_ell or nodes[i, VOL] < 2.0 * split_vol
                 or nodes[i, H] >= split_h):
@@ -99,43 +72,33 @@ def split_rows(nodes, listed, n, free_end, par, dim, nbr, nown, bed, cols, sampl
             continue
         ux = vx / q
         uy = vy / q
-        if dim == 1:
-            ux = 1.0 if vx > 0.0 else -1.0  # a flume's nodes stay on its line
-            uy = 0.0
         d = eps * nodes[i, ELL]
-        xa = nodes[i, X] + d * ux
-        ya = nodes[i, Y] + d * uy
-        xb = nodes[i, X] - d * ux
-        yb = nodes[i, Y] - d * uy
-        if not (_on_terrain(bed, xa, ya, sample) and _on_terrain(bed, xb, yb, sample)):
-            continue  # a daughter would stand off the terrain: keep the node whole
+        x = nodes[i, X]
+        y = nodes[i, Y]
         for c in range(NCOL):
             nodes[m, c] = nodes[i, c]
+        # both daughters on the terrain, or the node stays whole (place_node writes nothing off it; row m stays free)
+        if not (place_node(nodes, m, x + d * ux, y + d * uy, bed, sample)
+                and place_node(nodes, i, x - d * ux, y - d * uy, bed, sample)):
+            continue
         nodes[m, ID] = counters[C_NEXT_ID]
         counters[C_NEXT_ID] += 1.0
         counters[C_SPLITS] += 1.0
-        if pwp:
-            for z in range(dp.shape[1]):
-                dp[m, z] = dp[i, z]
-            for r in range(col.shape[0]):
-                col[r, m] = col[r, i]
         # the daughter's own record of where it began: the split point (a checkpoint counts it from there)
-        nodes[m, X0] = nodes[i, X]
-        nodes[m, Y0] = nodes[i, Y]
+        nodes[m, X0] = x
+        nodes[m, Y0] = y
         half = 0.5 * nodes[i, VOL]
-        ell = nodes[i, ELL] / (math.sqrt(2.0) if dim == 2 else 2.0)  # the length of half the plan share
+        ell = nodes[i, ELL] / math.sqrt(2.0)  # the length of half the plan share
         for k in (i, m):
             nodes[k, VOL] = half
             nodes[k, ELL] = ell
-        _place(nodes, m, xa, ya, bed, sample)
-        _place(nodes, i, xb, yb, bed, sample)
         m += 1
     return m
 
 
-#: The fields a merged node takes as the volume-weighted mean of its pair's (the rest are recomputed: position,
-#: terrain, smoothing length; or summed: volume).
-MEAN_FIELDS = (VX, VY, HV, H, PRES, DPB, SPEED, AX, AY, HS, HW, POR, SAT, DPM, QB)
+#: The fields of a 1P node that a merged one takes as the volume-weighted mean of its pair's (the rest are
+#: recomputed: position, terrain, smoothing length; summed: volume; or alike in a 1P run).
+MEAN_FIELDS = (VX, VY, HV, H, PRES, SPEED, AX, AY)
 
 
 #: A node merges only while it flows at a Froude number of at least this, ``|v| >= F sqrt(g h)``: a deposit at
@@ -150,7 +113,7 @@ def _flowing(nodes, i, g):
 
 
 @kernel
-def merge_rows(nodes, n, nbr, nown, par, dim, bed, sample, taken):
+def merge_rows(nodes, n, nbr, nown, par, bed, sample, taken):
     """Merge pairs of compressed nodes of ``nodes[:n]`` (docs/model.md §8.11): a live node whose
     ``ℓ`` is below ``par.merge_ell`` (m) and that flows (:data:`MERGE_FROUDE`; ``par`` the ``records.Params``)
     takes in its nearest own-phase neighbour on the neighbour list ``nbr``, ``nown`` (the current evaluation's)
@@ -159,8 +122,7 @@ def merge_rows(nodes, n, nbr, nown, par, dim, bed, sample, taken):
     its centre of volume as position (terrain sampled there; a pair whose centre is off the terrain stays
     apart), the volume-weighted means of velocity, heights, pressures and accelerations, and the smoothing length
     of its volume, ``κ sqrt(m / hv)`` within ``[par.ell_min, par.ell_max]``. The other node leaves the run with no volume
-    (``ALIVE = VOL = 0``; the next resort drops its row). One-phase runs without pore-pressure columns only (a
-    column's profile belongs to its node's height; ``simulation._build``). ``taken`` a scratch of ``n`` flags.
+    (``ALIVE = VOL = 0``; the next resort drops its row). On the plan, at the 1P level (``simulation._build``). ``taken`` a scratch of ``n`` flags.
     Returns the number of merges."""
     merge_ell = par.merge_ell
     max_vol = par.merge_vol
@@ -196,18 +158,15 @@ def merge_rows(nodes, n, nbr, nown, par, dim, bed, sample, taken):
         m = mi + mj
         wi = mi / m
         wj = mj / m
-        # written from node I so that a pair on one line (a flume) stays on it exactly
         x = nodes[i, X] + wj * (nodes[j, X] - nodes[i, X])
         y = nodes[i, Y] + wj * (nodes[j, Y] - nodes[i, Y])
-        if not _place(nodes, i, x, y, bed, sample):
+        if not place_node(nodes, i, x, y, bed, sample):
             continue  # the pair's centre is off the terrain: it stays apart
         for c in MEAN_FIELDS:
             nodes[i, c] = wi * nodes[i, c] + wj * nodes[j, c]
         nodes[i, VOL] = m
         hv = max(nodes[i, HV], 1e-9)
-        share = m / hv
-        ell = kappa * (math.sqrt(share) if dim == 2 else share)
-        nodes[i, ELL] = min(max(ell, ell_min), ell_max)
+        nodes[i, ELL] = min(max(kappa * math.sqrt(m / hv), ell_min), ell_max)
         nodes[j, VOL] = 0.0
         nodes[j, ALIVE] = 0.0
         taken[i] = True

@@ -44,14 +44,13 @@ def bytes_per_column(points: int) -> int:
 
 def bytes_per_release_node(model: str, points: int) -> int:
     """Memory per release node of a level (bytes): one row (1P) or a solid and a fluid row (2P), each with a
-    column when the level carries pore pressure (the fluid rows' columns stay empty but allocated); the one-phase
-    levels keep ``Numerics().split_reserve`` free rows per row for the nodes that split at fronts
-    (``refine.split_rows``)."""
+    column when the level carries pore pressure (the fluid rows' columns stay empty but allocated); 1P keeps
+    ``Numerics().split_reserve`` free rows per row for the nodes that split at fronts (``refine.split_rows``)."""
     from .config import Numerics
 
     two = model.startswith("2P")
     per_row = bytes_per_node(two) + (bytes_per_column(points) if model.endswith("+pwp") else 0)
-    return int(per_row * (2 if two else 1.0 + Numerics().split_reserve))
+    return int(per_row * (2 if two else 1.0 + (Numerics().split_reserve if model == "1P" else 0.0)))
 
 
 def bytes_per_grid_cell(erosion: bool = False) -> int:

@@ -429,11 +429,11 @@ def _build(terrain, nodes, material, end_time, numerics, output, stopping, pore_
     else:
         ero = Entrainment(False, np.zeros((1, 1)), np.zeros((1, 1)), 0.0)
     table, rh = _rheology_table(rows, nodes, inflow, material, rheologies, n_block, first, per_node, two)
-    # Free rows for the nodes that split at thin fronts (refine.split_rows), between the live block and the
-    # waiting inflow rows; each has its own ID after all the others.
+    # Refinement on the plan at the 1P level (docs/model.md §8.11): a flume's ℓ follows its node spacing along the
+    # flow already; a pore-pressure column belongs to its node's height; the two node sets of 2P would split and
+    # merge apart; periodic cases are uniform. Free rows for the daughters of splits (refine.split_rows) lie
+    # between the live block and the waiting inflow rows.
     n_live = first
-    # Refinement on the plan, in the one-phase levels (docs/model.md §8.11): a flume's ℓ follows its node spacing
-    # along the flow already; the two node sets of 2P would split and merge apart; periodic cases are uniform.
     refine = numerics.dimension == 2 and level == "1P" and not any(terrain.periodic)
     reserve = split_reserve(rows.shape[0], numerics) if refine else 0  # the release's and the inflow's rows
     if reserve:
@@ -441,9 +441,6 @@ def _build(terrain, nodes, material, end_time, numerics, output, stopping, pore_
         spare[:, ID] = -1.0  # a daughter takes the next free ID (counters C_NEXT_ID)
         rows = np.asfortranarray(np.concatenate([rows[:first], spare, rows[first:]]))
         entry = np.concatenate([entry[:first], np.zeros(reserve), entry[first:]])
-        if pwp:
-            dp = np.concatenate([dp[:first], np.zeros((reserve, dp.shape[1])), dp[first:]])
-            col = np.concatenate([col[:, :first], np.zeros((col.shape[0], reserve)), col[:, first:]], axis=1)
         first += reserve
         n_total = rows.shape[0]
     split_ell, split_vol, split_h = split_limits(rows[:n_live], ell_min, numerics) if refine else (0.0, 0.0, 0.0)
@@ -487,10 +484,10 @@ def split_reserve(rows: int, numerics: Numerics) -> int:
     return int(math.ceil(numerics.split_reserve * rows))
 
 
-def split_limits(rows: np.ndarray, ell_min: float, numerics: Numerics) -> tuple[float, float]:
+def split_limits(rows: np.ndarray, ell_min: float, numerics: Numerics) -> tuple[float, float, float]:
     """The smoothing length above which a node splits (m; ``split_ratio`` times the release's median ℓ, 0 for
-    never) and the least volume a daughter may have (m³; the release's median volume halved
-    ``split_generations`` times)."""
+    never), the least volume a daughter may have (m³; the release's median volume halved ``split_generations``
+    times) and the height below which a node splits (m; ``split_height`` times the release's median)."""
     if numerics.split_ratio <= 0.0 or numerics.split_generations == 0 or rows.shape[0] == 0:
         return 0.0, 0.0, 0.0
     ell_ref = ell_min / numerics.min_smoothing_ratio

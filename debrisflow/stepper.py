@@ -459,8 +459,8 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
         waiting = first + int(counters[C_INFLOW_NODES]) < cap
         if par.split_ell > 0.0 and fresh:
             # the neighbour list names the rows of the last evaluation: not after a resort
-            n = split_rows(nodes, listed, n, first + int(counters[C_INFLOW_NODES]), par, dom.dim, lists.nbr,
-                           lists.nown, bed, cols, entering, counters)
+            n = split_rows(nodes, listed, n, first + int(counters[C_INFLOW_NODES]), par, lists.nbr, lists.nown,
+                           bed, entering, counters)
         live += n - n_before
         if pwp:
             column_start(nodes, n, cw)
@@ -495,7 +495,7 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
             else:
                 if par.merge_ell > 0.0:
                     # the rows and the neighbour list are this step's evaluation's until the resort
-                    counters[C_MERGES] += merge_rows(nodes, n, lists.nbr, lists.nown, par, dom.dim, bed, entering,
+                    counters[C_MERGES] += merge_rows(nodes, n, lists.nbr, lists.nown, par, bed, entering,
                                                      merge_flags)
                 n = resort(nodes, cl, cols, scratch, dp_scratch, col_scratch_rows)
                 fresh = False

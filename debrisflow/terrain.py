@@ -25,6 +25,7 @@ import numpy as np
 
 from ._jit import kernel
 from .errors import InputError, check_finite_positive
+from .sph import X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY
 
 
 @dataclass(frozen=True, eq=False)
@@ -340,3 +341,22 @@ def sample_surface(grids, x0, y0, dx, dy, periodic_x, periodic_y, xs, ys, out):
     """``sample_point`` for arrays of points; ``out`` has shape (n, 7)."""
     for k in range(xs.shape[0]):
         sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, xs[k], ys[k], out[k])
+
+
+@kernel
+def place_node(nodes, i, x, y, bed, sample):
+    """Node row ``i`` to plan ``(x, y)`` with the terrain sampled there (``bed`` a ``records.Bed``, ``sample`` a
+    scratch of 7): position, elevation, slopes and curvatures. Returns False, and writes nothing, off the terrain
+    (outside it or on a nodata cell)."""
+    sample_point(bed.grids, bed.x0, bed.y0, bed.dx, bed.dy, bed.periodic_x, bed.periodic_y, x, y, sample)
+    if sample[6] < 0.5:
+        return False
+    nodes[i, X] = x
+    nodes[i, Y] = y
+    nodes[i, Z] = sample[0]
+    nodes[i, ZX] = sample[1]
+    nodes[i, ZY] = sample[2]
+    nodes[i, ZXX] = sample[3]
+    nodes[i, ZXY] = sample[4]
+    nodes[i, ZYY] = sample[5]
+    return True

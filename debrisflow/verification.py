@@ -187,15 +187,6 @@ def _threshold_front(xi, h, ref: dict) -> float:
     return (front - exact) / exact
 
 
-def granular_dam_break_threshold_front(spacing: float) -> float:
-    """The front at ``h >= 1 % h0`` along the centre line of :func:`case_granular_dam_break`'s run, its error as a
-    fraction of the exact one's travel from the dam (signed; issue 9's measure)."""
-    res, ref = granular_dam_break_run(spacing)
-    xi = np.linspace(ref["shift"] - 2.0 * ref["c0"] * ref["t"], ref["shift"] + 3.0 * ref["c0"] * ref["t"], 4001)
-    h = res.field_at(xi * ref["cos"], np.zeros_like(xi))["height"]
-    return _threshold_front(xi, h, ref)
-
-
 def case_lake_at_rest(level: int):
     """Still water (surface 1 m) over a doubly periodic bumpy bed, no friction, 20 s."""
     spacing = (1.0, 0.5, 0.25)[level]

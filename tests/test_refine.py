@@ -10,7 +10,6 @@ from debrisflow import Material, NodeSet, Numerics, Output, Rheology, Stopping, 
 from debrisflow.errors import InputError
 from debrisflow.records import Bed, Params
 from debrisflow.refine import C_NEXT_ID, C_SPLITS, C_SPLITS_REFUSED, merge_rows, split_rows
-from debrisflow.simulation import _no_columns
 from debrisflow.sph import ALIVE, AX, ELL, H, HV, ID, NCOL, SPEED, VOL, VX, VY, X, Y
 from debrisflow.stepper import NCOUNTER
 
@@ -18,13 +17,6 @@ from debrisflow.stepper import NCOUNTER
 def _bed(terrain):
     grids, x0, y0, dx, dy, px, py = terrain.kernel_args()
     return Bed(grids, float(x0), float(y0), float(dx), float(dy), bool(px), bool(py), float(min(dx, dy)))
-
-
-def _columns():
-    from debrisflow.records import Columns
-
-    dp, col, basis, eig, scheme = _no_columns()
-    return Columns(False, dp, col, np.zeros((1, 1), dtype=np.int64), 1000.0, scheme, basis, eig, np.zeros(1))
 
 
 def _rows(points, *, ell, vol, v=(3.0, 0.0), cap=8):
@@ -66,7 +58,7 @@ def _split(rows, n, free_end):
     counters = np.zeros(NCOUNTER)
     counters[C_NEXT_ID] = 100.0
     nbr, nown = _list(rows, n)
-    m = split_rows(rows, n, n, free_end, _par(), 2, nbr, nown, _bed(PLANE), _columns(), np.empty(7), counters)
+    m = split_rows(rows, n, n, free_end, _par(), nbr, nown, _bed(PLANE), np.empty(7), counters)
     return m, counters
 
 
@@ -118,7 +110,7 @@ def test_a_split_without_a_free_row_is_refused_and_counted():
 
 def _merge(rows, n, *, max_vol=10.0):
     nbr, nown = _list(rows, n)
-    return merge_rows(rows, n, nbr, nown, _par(merge_vol=max_vol), 2, _bed(PLANE), np.empty(7),
+    return merge_rows(rows, n, nbr, nown, _par(merge_vol=max_vol), _bed(PLANE), np.empty(7),
                       np.zeros(rows.shape[0], dtype=np.bool_))
 
 
