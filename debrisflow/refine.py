@@ -117,8 +117,10 @@ def merge_rows(nodes, n, nbr, nown, par, bed, sample, taken):
     """Merge pairs of compressed nodes of ``nodes[:n]`` (docs/model.md §8.11): a live node whose
     ``ℓ`` is below ``par.merge_ell`` (m) and that flows (:data:`MERGE_FROUDE`; ``par`` the ``records.Params``)
     takes in its nearest own-phase neighbour on the neighbour list ``nbr``, ``nown`` (the current evaluation's)
-    that is compressed and flows too, untouched in this pass, of the same basal law, with the pair's volume at
-    most ``par.merge_vol`` (m³). The merged node has the pair's volume and momentum exactly,
+    that flows too, untouched in this pass, of the same basal law, with the pair's volume at most
+    ``par.merge_vol`` (m³). The neighbour need not be narrow itself: a front's daughter that has run into a deep
+    part of the flow is narrow for its small volume among nodes of the release's size, and would otherwise keep
+    its short ``ℓ`` (and the run's step) to the end. The merged node has the pair's volume and momentum exactly,
     its centre of volume as position (terrain sampled there; a pair whose centre is off the terrain stays
     apart), the volume-weighted means of velocity, heights, pressures and accelerations, and the smoothing length
     of its volume, ``κ sqrt(m / hv)`` within ``[par.ell_min, par.ell_max]``. The other node leaves the run with no volume
@@ -140,7 +142,7 @@ def merge_rows(nodes, n, nbr, nown, par, bed, sample, taken):
         best_r2 = 0.0
         for k in range(nown[i]):
             j = nbr[i, k]
-            if j == i or taken[j] or nodes[j, ALIVE] == 0.0 or nodes[j, ELL] >= merge_ell or not _flowing(nodes, j, g):
+            if j == i or taken[j] or nodes[j, ALIVE] == 0.0 or not _flowing(nodes, j, g):
                 continue
             if nodes[j, RH] != nodes[i, RH] or nodes[i, VOL] + nodes[j, VOL] > max_vol:
                 continue

@@ -267,8 +267,12 @@ def test_nodata_hole_and_spike_in_the_path(tmp_path, monkeypatch):
         last_seen.update(zip(s["id"].tolist(), zip(s["x"] - hs.X0, s["y"] - hs.Y0)))
     final = set(sim.final_nodes()["id"].tolist())
     gone = [xy for i, xy in last_seen.items() if i not in final]
-    # a node goes when it leaves the terrain or is merged into another (debrisflow.refine)
-    assert len(gone) == sim.volume["nodes_left_terrain"] + sim.attrs["merges"]
+    # a node goes when it leaves the terrain or is merged into another (debrisflow.refine): every ID the run gave
+    # (the release's and the daughters') is at the end, off the terrain or merged; a daughter may be given and
+    # merged between two observations, so the watch sees at most that many go
+    ended = sim.volume["nodes_left_terrain"] + sim.attrs["merges"]
+    assert result.summary["nodes"]["count"] + sim.attrs["splits"] - len(final) == ended
+    assert sim.volume["nodes_left_terrain"] <= len(gone) <= ended
     reach = 3 * hs.CELL  # the last observation was at most 0.25 s before, at most ~10 m/s
     near = [(x, y) for x, y in gone
             if HOLE[0] - reach < x < HOLE[1] + reach and HOLE[2] - reach < y < HOLE[3] + reach]

@@ -139,6 +139,18 @@ def test_nodes_that_are_not_compressed_or_move_not_stay_apart(case):
     assert rows[0, VOL] == rows[1, VOL] == 0.2 and rows[1, ALIVE] == 1.0
 
 
+def test_a_narrow_node_takes_in_a_wide_flowing_neighbour():
+    """A small daughter among nodes of the release's size is narrow for its volume, not for crowding: it merges
+    with its nearest flowing neighbour whatever that one's width (a front's daughter in a deep pile would
+    otherwise keep its short smoothing length, and the run's step, to the end)."""
+    rows = _rows([(20.0, 0.0), (20.3, 0.1), (21.5, 0.0)], ell=0.5, vol=0.2)
+    rows[1, ELL] = 1.5
+    rows[2, ELL] = 1.5
+    assert _merge(rows, 3) == 1
+    assert rows[1, ALIVE] == 0.0 and rows[2, ALIVE] == 1.0  # the nearest one of the two
+    assert rows[0, VOL] == pytest.approx(0.4, rel=1e-15)
+
+
 def test_a_run_that_splits_and_merges_keeps_its_volume_books():
     """A heap released on a 30° slope that runs out onto a flat (Coulomb 25°): its front stretches and splits, its
     deposit compresses and merges; released = final + left the terrain to round-off, node IDs stay unique, and
