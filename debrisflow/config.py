@@ -111,7 +111,9 @@ class Numerics:
 
     cfl : Courant number C of the signal speed, ``dt = C min_I ℓI / (sqrt(g hI) + aI)`` with ``aI`` the fastest
         approach speed of a neighbour of node I (Monaghan's signal velocity; ``stepper.stable_step``),
-        0 < C <= 0.5. The bulk speed is not in it: a Lagrangian node carries its state with it.
+        0 < C <= 0.5; default 0.4. The bulk speed is not in it: a Lagrangian node carries its state with it.
+        Every verification case passes at 0.3 and at 0.4 with errors of the same size (the steps 20-25 % fewer
+        at 0.4; docs/model.md §8.5); on Kot (Coulomb, 2.25 m) 0.4 takes 1,455 steps, 0.3 took 1,734.
     cell_crossing : the farthest a node moves across the plan in one step, as a fraction f of a DTM cell (the
         smaller of its sides) or of the node's smoothing length where that is longer; 0 < f <= 1. Keeps the
         bed slopes and curvatures a fast node samples resolved (``stepper.stable_step``). Default 0.5: two
@@ -152,14 +154,14 @@ class Numerics:
         times (8). A run keeps ``split_reserve`` (0.5) times its rows free for the daughters. Without it a
         granular dam break's front at 1 % of h0 was 7-10 % short at every spacing; with it 6.2 / 2.6 / 0.2 % at
         1 / 0.7 / 0.5 m.
-    merge_ratio, merge_volume : node merging in compressed piles (``refine.merge_rows``, 1P): flowing nodes narrower
-        than ``merge_ratio`` (in [0, 1), 0 for never; default 0.7) times the release's median ℓ merge in pairs of
-        at most ``merge_volume`` (8) times its median volume, volume and momentum kept. On Kot (Coulomb, 2.25 m),
-        with splitting, 31 % fewer steps and 2.9 times less stepping time; the area above 0.1 m changes 2.1 %
-        between 3.18 and 2.25 m (docs/model.md §8.11).
+    merge_ratio, merge_volume : node merging in compressed piles (``refine.merge_rows``, 1P): a flowing node
+        narrower than ``merge_ratio`` (in [0, 1), 0 for never; default 0.7) times the release's median ℓ takes in
+        its nearest flowing neighbour, the pair at most ``merge_volume`` (8) times the median volume, volume and
+        momentum kept. On Kot (Coulomb, 2.25 m), with splitting, 3,377 -> 1,734 steps at C = 0.3 (1,455 at the
+        default C); the area above 0.1 m changes -0.2 % between 3.18 and 2.25 m (docs/model.md §8.11).
     """
 
-    cfl: float = 0.3
+    cfl: float = 0.4
     cell_crossing: float = 0.5
     smoothing: float = 1.2
     max_smoothing_growth: float | None = None

@@ -645,7 +645,10 @@ def case_stiff_drag(level: int):
     energies: list = []
     stiff, r_stiff = seed_chapter4_run(terminal_velocity=1e-5, pore_pressure=False, dx=dx,
                                        observer=_energy_observer(energies), observe_interval=0.1)
-    loose, _ = seed_chapter4_run(terminal_velocity=1.0, pore_pressure=False, dx=dx)
+    # observed alike: an observation time ends a step early, so a run observed every 0.1 s takes more steps
+    # (at dx = 0.5 m 244 against 179) and the ratio would measure the observer, not the drag
+    loose, _ = seed_chapter4_run(terminal_velocity=1.0, pore_pressure=False, dx=dx, observer=_energy_observer([]),
+                                 observe_interval=0.1)
     locked, r_locked = seed_chapter4_run(terminal_velocity=1e-7, pore_pressure=False, dx=dx)
     e = np.array([v for _, v in energies])
     rise = float(np.max(np.diff(e)) / e[0]) if e.size > 1 else 0.0

@@ -248,8 +248,8 @@ class RunSection:
                                       "pos")
     model: str = _key("auto", "-", "model level (docs/model.md §2): " + ", ".join(MODELS) + "; auto picks from the "
                       "inputs", "model")
-    cfl: float = _key(0.3, "-", "Courant number of the time step, 0..0.5", "pos")
-    min_smoothing_ratio: float = _key(0.25, "-", "floor on the smoothing length as a fraction of the release's "
+    cfl: float = _key(debrisflow.Numerics.cfl, "-", "Courant number of the time step, 0..0.5", "pos")
+    min_smoothing_ratio: float = _key(debrisflow.Numerics.min_smoothing_ratio, "-", "floor on the smoothing length as a fraction of the release's "
                                       "median, 0..1: higher takes fewer steps in deep piles and smooths them more "
                                       "(docs/model.md §8.4)", "pos")
     arrival_threshold: float = _key(0.05, "m", "flow height that defines the arrival time", "pos")
@@ -819,7 +819,7 @@ def _consistency_problems(scene: Scene, bad_sections=frozenset()) -> list[Hazard
         try:
             debrisflow.Numerics(cfl=scene.run.cfl)
         except debrisflow.InputError as exc:
-            problem("[run] cfl", str(exc), "give a Courant number in (0, 0.5], e.g. 0.3")
+            problem("[run] cfl", str(exc), f"give a Courant number in (0, 0.5], e.g. {debrisflow.Numerics.cfl:g}")
         try:
             debrisflow.Numerics(min_smoothing_ratio=scene.run.min_smoothing_ratio)
         except debrisflow.InputError as exc:
