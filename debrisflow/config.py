@@ -113,7 +113,7 @@ class Numerics:
         approach speed of a neighbour of node I (Monaghan's signal velocity; ``stepper.stable_step``),
         0 < C <= 0.5; default 0.4. The bulk speed is not in it: a Lagrangian node carries its state with it.
         Every verification case passes at 0.3 and at 0.4 with errors of the same size (the steps 20-25 % fewer
-        at 0.4; docs/model.md §8.5); on Kot (Coulomb, 2.25 m) 0.4 takes 1,455 steps, 0.3 took 1,734.
+        at 0.4; docs/model.md §8.5); on Kot (Coulomb, 2.25 m, 8 split generations) 0.3 -> 0.4 took 1,734 -> 1,455 steps.
     cell_crossing : the farthest a node moves across the plan in one step, as a fraction f of a DTM cell (the
         smaller of its sides) or of the node's smoothing length where that is longer; 0 < f <= 1. Keeps the
         bed slopes and curvatures a fast node samples resolved (``stepper.stable_step``). Default 0.5: two
@@ -151,14 +151,15 @@ class Numerics:
         ``split_ratio`` times the release's median ℓ (>= 1, or 0 for never; default 1) and thinner than
         ``split_height`` times the release's median height (1) splits in two, its daughters ``± split_offset``
         ℓ apart along its velocity (0.25), down to the release's median volume halved ``split_generations``
-        times (8). A run keeps ``split_reserve`` (0.5) times its rows free for the daughters. Without it a
-        granular dam break's front at 1 % of h0 was 7-10 % short at every spacing; with it 6.2 / 2.6 / 0.2 % at
-        1 / 0.7 / 0.5 m.
+        times (2: a quarter of it). A run keeps ``split_reserve`` (0.5) times its rows free for the daughters.
+        Without splitting a granular dam break's front at 1 % of h0 was 7-10 % short at every spacing; with it
+        1.8 / 0.67 / 0.38 % at 1 / 0.7 / 0.5 m (at 8 generations 6.4 / 1.7 / 0.8 %, and on Kot a third of the
+        final nodes were daughters of 1/16-1/256 of the median in thin trails holding 1.4 % of the volume).
     merge_ratio, merge_volume : node merging in compressed piles (``refine.merge_rows``, 1P): a flowing node
         narrower than ``merge_ratio`` (in [0, 1), 0 for never; default 0.7) times the release's median ℓ takes in
         its nearest flowing neighbour, the pair at most ``merge_volume`` (8) times the median volume, volume and
-        momentum kept. On Kot (Coulomb, 2.25 m), with splitting, 3,377 -> 1,734 steps at C = 0.3 (1,455 at the
-        default C); the area above 0.1 m changes -0.2 % between 3.18 and 2.25 m (docs/model.md §8.11).
+        momentum kept. On Kot (Coulomb, 2.25 m), with splitting, 3,377 -> 1,734 steps at C = 0.3; at the defaults
+        1,435, the area above 0.1 m changing -1.2 % between 3.18 and 2.25 m (docs/model.md §8.11).
     """
 
     cfl: float = 0.4
@@ -173,7 +174,7 @@ class Numerics:
     max_dt: float = 1.0
     gravity: float = G
     split_ratio: float = 1.0
-    split_generations: int = 8
+    split_generations: int = 2
     split_offset: float = 0.25
     split_ahead: float = 0.5
     split_height: float = 1.0

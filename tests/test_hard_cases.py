@@ -68,7 +68,7 @@ def test_rock_face_deposit_stays_put(level):
     assert res.attrs["model"] == level
     _assert_stable(res, watch, watch.head)
     rest = [k for k, (t, s) in enumerate(watch.frames) if t > 0 and s["speed"].max() == 0.0]
-    assert rest and watch.frames[rest[0]][0] <= 10.0  # at rest at 8.75 s in both levels
+    assert rest and watch.frames[rest[0]][0] <= 12.0  # at rest at 10.75 s (1P) and 8.75 s (2P+pwp)
     first = rest[0]
     assert all(watch.frames[k][1]["speed"].max() == 0.0 for k in range(first, len(watch.frames)))
     a, b = watch.frames[first][1], watch.frames[-1][1]

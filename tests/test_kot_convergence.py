@@ -2,9 +2,11 @@
 AvaFrame's Kot case), run to rest at 4.5, 3.18 and 2.25 m (hazard.kot_convergence, docs/model.md §9.1).
 
 Asserted: every level at rest with its volume books closed, the area above 1 m converging, issue 9's step target
-at the finest level (at most 1,500 steps; 1,455 measured) and its two targets between the two finest levels: the
-area above 0.1 m within 5 % (-0.2 % measured), the runout angle within 0.3° (an expected failure: -0.72°; the
-farthest cell at the arrival threshold is a thin trail's tip, README "Convergence with the node spacing").
+at the finest level (at most 1,500 steps; 1,435 measured) and its two targets between the two finest levels: the
+area above 0.1 m within 5 % (-1.2 % measured) and the runout angle within 0.3° (-0.18° measured). The angle's
+holds at the defaults but is fragile: the runout takes one of two values, about 1,700-1,720 m or 1,755-1,770 m
+(a thin lobe over the channel's north bank reaches the valley floor or not), and a 5 % change of the Courant
+number flips it at a fixed spacing (README, "Convergence with the node spacing").
 """
 
 from __future__ import annotations
@@ -50,19 +52,15 @@ def test_the_area_above_1_m_converges(study):
 
 def test_issue_9_area_target_between_the_two_finest_levels(study):
     target = kot.targets(study.record)["area_above_0.1m_change_percent"]
-    assert target["holds"], target  # measured -0.2 %
+    assert target["holds"], target  # measured -1.2 %
 
 
 def test_issue_9_step_target_at_the_finest_level(study):
     finest = study.record["levels"][0]
     assert finest["spacing_m"] == kot.FINEST
-    assert finest["steps"] <= 1500, finest  # measured 1,455 (2,334 before the merge of narrow nodes and C = 0.4)
+    assert finest["steps"] <= 1500, finest  # measured 1,435 (2,334 before the merge of narrow nodes and C = 0.4)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 9: the farthest cell at the arrival threshold (0.05 m) is the tip "
-                   "of a thin trail 170 m off the path line whose height is 0.050-0.062 m, so the runout takes one of "
-                   "two values (about 1,700-1,720 or 1,755-1,770 m) at any spacing: -0.72 deg between 3.18 and "
-                   "2.25 m (README, 'Convergence with the node spacing')")
 def test_issue_9_runout_angle_target_between_the_two_finest_levels(study):
     target = kot.targets(study.record)["runout_angle_change_deg"]
-    assert target["holds"], target
+    assert target["holds"], target  # measured -0.18 deg (fragile: see the module's docstring)

@@ -161,8 +161,10 @@ def test_a_run_that_splits_and_merges_keeps_its_volume_books():
     nodes = NodeSet.from_thickness(terrain, lambda x, y: np.where((x - 20.0) ** 2 + y ** 2 < 36.0, 2.0, 0.0),
                                    spacing=1.0)
     material = Material(density=2000.0, rheology=Rheology(law="frictional", friction_angle=25.0))
+    # split down to 1/256 of the median (the default stops at a quarter): the deep cascade's small daughters run
+    # into the deposit and merge there, so both operations are booked in one run
     res = simulate(terrain, nodes, material, end_time=40.0, output=Output(maps=True, snapshot_times=(5.0, 20.0)),
-                   stopping=Stopping(at_rest=True))
+                   stopping=Stopping(at_rest=True), numerics=Numerics(split_generations=8))
     assert res.attrs["splits"] > 0 and res.attrs["merges"] > 0
     vol = res.volume
     assert vol["final"] + vol["left_terrain"] == pytest.approx(vol["released"], rel=1e-12)
