@@ -112,7 +112,7 @@ class Numerics:
     cfl : Courant number C of the signal speed, ``dt = C min_I ℓI / (sqrt(g hI) + aI)`` with ``aI`` the fastest
         approach speed of a neighbour of node I (Monaghan's signal velocity; ``stepper.stable_step``),
         0 < C <= 0.5; default 0.4. The bulk speed is not in it: a Lagrangian node carries its state with it.
-        Every verification case passes at 0.3 and at 0.4 with errors of the same size (the steps 20-25 % fewer
+        Every verification case passes at 0.3 and at 0.4 with errors of the same size (the steps 20-28 % fewer
         at 0.4; docs/model.md §8.5); on Kot (Coulomb, 2.25 m, 8 split generations) 0.3 -> 0.4 took 1,734 -> 1,455 steps.
     cell_crossing : the farthest a node moves across the plan in one step, as a fraction f of a DTM cell (the
         smaller of its sides) or of the node's smoothing length where that is longer; 0 < f <= 1. Keeps the
