@@ -443,8 +443,7 @@ def _build(terrain, nodes, material, end_time, numerics, output, stopping, pore_
         entry = np.concatenate([entry[:first], np.zeros(reserve), entry[first:]])
         first += reserve
         n_total = rows.shape[0]
-    split_ell, split_vol, split_h = split_limits(rows[:n_live], ell_min, numerics) if refine else (0.0, 0.0, 0.0)
-    merge_ell, merge_vol = merge_limits(rows[:n_live], ell_min, numerics) if refine else (0.0, 0.0)
+    split_ell, split_vol, split_h, merge_ell, merge_vol = refine_limits(rows[:n_live], ell_min, numerics, refine)
     acc = new_accumulator(terrain.shape) if output.maps else np.zeros((1, 1, NLAYER))
     par = Params(float(g), float(numerics.cfl), float(numerics.cell_crossing), float(numerics.smoothing),
                  float(ell_min), float(ell_max), bool(numerics.normalise_heights), int(numerics.resort_interval),
@@ -484,25 +483,26 @@ def split_reserve(rows: int, numerics: Numerics) -> int:
     return int(math.ceil(numerics.split_reserve * rows))
 
 
-def split_limits(rows: np.ndarray, ell_min: float, numerics: Numerics) -> tuple[float, float, float]:
-    """The smoothing length above which a node splits (m; ``split_ratio`` times the release's median ℓ, 0 for
-    never), the least volume a daughter may have (m³; the release's median volume halved ``split_generations``
-    times) and the height below which a node splits (m; ``split_height`` times the release's median)."""
-    if numerics.split_ratio <= 0.0 or numerics.split_generations == 0 or rows.shape[0] == 0:
-        return 0.0, 0.0, 0.0
-    ell_ref = ell_min / numerics.min_smoothing_ratio
-    vol = float(np.median(rows[:, VOL])) * 0.5 ** numerics.split_generations
-    return numerics.split_ratio * ell_ref, vol, numerics.split_height * float(np.median(rows[:, H]))
-
-
-def merge_limits(rows: np.ndarray, ell_min: float, numerics: Numerics) -> tuple[float, float]:
-    """The smoothing length below which a node may merge with a neighbour (m; ``merge_ratio`` times the
-    release's median ℓ, 0 for never) and the largest volume a merged node may have (m³; ``merge_volume`` times
-    the release's median volume)."""
-    if numerics.merge_ratio <= 0.0 or rows.shape[0] == 0:
-        return 0.0, 0.0
-    ell_ref = ell_min / numerics.min_smoothing_ratio
-    return numerics.merge_ratio * ell_ref, numerics.merge_volume * float(np.median(rows[:, VOL]))
+def refine_limits(rows: np.ndarray, ell_min: float, numerics: Numerics, refine: bool = True
+                  ) -> tuple[float, float, float, float, float]:
+    """The limits of node splitting and merging (``refine``, docs/model.md §8.11) from the release's rows, 0 for
+    what does not happen (nothing without ``refine`` or rows): the smoothing length above which a node splits (m;
+    ``split_ratio`` times the release's median ℓ), the least volume a daughter may have (m³; the median volume
+    halved ``split_generations`` times), the height below which a node splits (m; ``split_height`` times the
+    median), the smoothing length below which a node may merge (m; ``merge_ratio`` times the median ℓ) and the
+    largest volume a merged node may have (m³; ``merge_volume`` times the median volume)."""
+    split = merge = (0.0, 0.0)
+    split_h = 0.0
+    if not refine or rows.shape[0] == 0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    ell_ref = ell_min / numerics.min_smoothing_ratio  # the release's median ℓ (prepare_rows)
+    vol = float(np.median(rows[:, VOL]))
+    if numerics.split_ratio > 0.0 and numerics.split_generations > 0:
+        split = (numerics.split_ratio * ell_ref, vol * 0.5 ** numerics.split_generations)
+        split_h = numerics.split_height * float(np.median(rows[:, H]))
+    if numerics.merge_ratio > 0.0:
+        merge = (numerics.merge_ratio * ell_ref, numerics.merge_volume * vol)
+    return split[0], split[1], split_h, merge[0], merge[1]
 
 
 def _no_two_phase() -> np.ndarray:
