@@ -530,7 +530,7 @@ def format_table(res: FitResult) -> str:
     head = (["run", "round"] + keys + ["score", "1-Jaccard"] + [h for h, _ in extra] + ["status"])
     widths = [max(len(h), 9) for h in head]
     widths[0], widths[1] = 4, 5
-    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths))]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths, strict=True))]
     lines.append("-" * len(lines[0]))
     order = sorted(res.records, key=lambda r: (r["status"] != "ok", r.get("score", math.inf), r["run"]))
     for r in order:
@@ -540,7 +540,7 @@ def format_table(res: FitResult) -> str:
         cells += [(f"{r[v]:.1f}" if v == "runout_m" else f"{r[v]:.3f}") if ok and math.isfinite(r[v]) else "-"
                   for _, v in extra]
         cells.append(("best" if r["run"] == res.best_run else "ok") if ok else "failed")
-        lines.append("  ".join(c.rjust(w) for c, w in zip(cells, widths)))
+        lines.append("  ".join(c.rjust(w) for c, w in zip(cells, widths, strict=True)))
     if res.best:
         lines.append("")
         for k in keys:

@@ -153,7 +153,7 @@ class CrossingRecorder:
 
         if not self.screens or ids.size == 0:
             return
-        for k, (poly, (x0, y0, x1, y1)) in enumerate(zip(self.screens, self._bounds)):
+        for k, (poly, (x0, y0, x1, y1)) in enumerate(zip(self.screens, self._bounds, strict=True)):
             near = ~((np.maximum(a[:, 0], b[:, 0]) < x0) | (np.minimum(a[:, 0], b[:, 0]) > x1)
                      | (np.maximum(a[:, 1], b[:, 1]) < y0) | (np.minimum(a[:, 1], b[:, 1]) > y1))
             near &= ~np.isin(ids, self._seen[k])

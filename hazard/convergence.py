@@ -421,7 +421,7 @@ def difference_maps(prepared, results: dict):
             diffs, dims=("pair", "y", "x"), coords={**coords, "y": y, "x": x},
             attrs={"units": unit, "long_name": f"{layer} of the finer level minus that of the coarser",
                    "grid_mapping": "spatial_ref"})
-        means = [_mean_abs(d, [maps[k][layer].values, maps[k + 1][layer].values]) for d, k in zip(diffs, pairs)]
+        means = [_mean_abs(d, [maps[k][layer].values, maps[k + 1][layer].values]) for d, k in zip(diffs, pairs, strict=True)]
         fine_pair = pairs[0] == 0
         if not fine_pair:
             continue  # the finest level failed: no error map of it

@@ -288,7 +288,7 @@ def check_dam_candidates(base: Base, dams, own=None) -> dict[str, float]:
     below the ground ... raise :class:`HazardInputError`, naming the candidates' layer) and return each candidate's
     highest crest above the ground (m). Needs a prepared hazard base; otherwise the crests are the ``height``
     column (NaN where the line's Z is the crest)."""
-    heights = {str(n): float(h) for n, h in zip(dams["name"], dams["height"])}
+    heights = {str(n): float(h) for n, h in zip(dams["name"], dams["height"], strict=True)}
     if own is not None and len(own):
         own_by_height = bool(np.isfinite(own["height"].to_numpy(dtype=float)).all())
         if own_by_height != bool(np.isfinite(dams["height"].to_numpy(dtype=float)).all()):
@@ -314,7 +314,7 @@ def check_dam_candidates(base: Base, dams, own=None) -> dict[str, float]:
     section = DamsSection(**change, crest_width=own_section.crest_width if own_section is not None else 0.0)
     built, _ = prepare_dams(section, ground_grid(base.prepared), dams.attrs.get("source", "dam candidates"))
     crest = {d.name: d.crest_height[1] for d in built}
-    for label, geom in zip(dams["name"], dams.geometry.values):
+    for label, geom in zip(dams["name"], dams.geometry.values, strict=True):
         parts = lines_of(geom)
         names = [label] if len(parts) == 1 else [f"{label}_{j + 1}" for j in range(len(parts))]
         heights[str(label)] = max(crest[n] for n in names)
@@ -892,7 +892,7 @@ def scenario_dataset(records: Sequence[dict], parameters: Mapping[str, tuple] | 
                     {"long_name": "candidate measures in place (screens and dams), joined by '+' ('none': "
                                   "baseline)"}),
         "n_measures": ("scenario", n_measures, {"long_name": "number of measures", "units": "1"}),
-        "n_screens": ("scenario", [m - d for m, d in zip(n_measures, n_dams)],
+        "n_screens": ("scenario", [m - d for m, d in zip(n_measures, n_dams, strict=True)],
                       {"long_name": "number of screens", "units": "1"}),
         "n_dams": ("scenario", n_dams, {"long_name": "number of dams and walls", "units": "1"}),
         "dams": ("scenario", ["+".join(r.get("dams") or []) for r in records],
@@ -1347,7 +1347,7 @@ def notes_digest(ds: xr.Dataset, shown: int = 3) -> list[str]:
     scenarios have it and which, so a condition such as "still moving at the end time" is never hidden by the
     ranking."""
     kinds: dict[str, list[str]] = {}
-    for key, notes in zip(ds["scenario"].values, ds["notes"].values):
+    for key, notes in zip(ds["scenario"].values, ds["notes"].values, strict=True):
         for note in filter(None, str(notes).split(" | ")):
             kind = note.split(":", 1)[0].strip()
             kinds.setdefault(kind, []).append(str(key))

@@ -32,6 +32,7 @@ import os
 import re
 import tomllib
 from dataclasses import dataclass, field
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -244,7 +245,7 @@ def _parse(data: dict, origin: str) -> ClassTable:
                 bad(f"[probability] {key}", "unknown key", "use return_periods and names")
         rp = prob.get("return_periods")
         if (not isinstance(rp, list) or not rp or not all(_positive(t) for t in rp)
-                or any(b <= a for a, b in zip(rp, rp[1:]))):
+                or any(b <= a for a, b in pairwise(rp))):
             bad("[probability] return_periods", f"must be increasing return periods > 0 (years), got {rp!r}",
                 "give the upper bounds of the probability classes, most frequent first, e.g. [30, 100, 300]")
         else:
@@ -379,7 +380,7 @@ def _parse_class(raw: dict, where: str, bad) -> IntensityClass | None:
 def _check_monotone(classes: list[IntensityClass], bad) -> None:
     """A higher class must be harder to reach: its threshold on a variable not below a lower class's on the same
     variable (otherwise the order of the table, not the flow, decides)."""
-    for lower, upper in zip(classes, classes[1:]):
+    for lower, upper in pairwise(classes):
         lo, up = dict(lower.thresholds), dict(upper.thresholds)
         if lower.thresholds and not upper.thresholds:
             bad(f"[[intensity]] {upper.name}", f"has no thresholds, above the class {lower.name!r} which has",
@@ -449,7 +450,7 @@ def hazard_levels(intensity: list[np.ndarray] | np.ndarray, return_periods, tabl
     # lookup[k] = level code of intensity code k in this scenario's column (code 0: no flow, no level)
     out = np.zeros(maps[0].shape, dtype=np.uint8)
     nodata = np.zeros(maps[0].shape, dtype=bool)
-    for codes, t in zip(maps, periods):
+    for codes, t in zip(maps, periods, strict=True):
         j = table.probability_class(float(t))
         lookup = np.zeros(256, dtype=np.uint8)
         for k, row in enumerate(table.matrix, start=1):
@@ -619,7 +620,7 @@ def format_areas(summary: dict) -> str:
     lines += [f"    {name:<12} {area:>12,.0f} m²" for name, area in summary["intensity_area_m2"].items()]
     if "hazard_area_m2" in summary:
         periods = ", ".join(f"{p:g} a ({c})" for p, c in zip(summary["return_periods_a"],
-                                                             summary["probability_classes"]))
+                                                             summary["probability_classes"], strict=True))
         lines.append(f"  hazard level (return period {periods}):")
         lines += [f"    {name:<12} {area:>12,.0f} m²" for name, area in summary["hazard_area_m2"].items()]
     return "\n".join(lines)

@@ -203,7 +203,7 @@ def _fill_named(ax, polygons, names, style: dict, gid: str, corner: str, fontsiz
     """Fill ``polygons`` (shapely) in ``style`` and write each one's name at its bounding box's upper ``corner``
     (``"left"`` or ``"right"``)."""
     names = list(names) if names is not None else [None] * len(polygons)
-    for poly, name in zip(polygons, names):
+    for poly, name in zip(polygons, names, strict=True):
         for ring in _rings(poly):
             ax.fill(*ring.T, **style, gid=gid)
         if name:
@@ -227,7 +227,7 @@ def draw_resistance(ax, polygons, names=None, fontsize: float = 8) -> None:
 def draw_checkpoints(ax, lines, names=None, fontsize: float = 8) -> None:
     """Draw checkpoint lines (each an (n, 2) array of vertices or a shapely LineString) with their names."""
     names = list(names) if names is not None else [None] * len(lines)
-    for line, name in zip(lines, names):
+    for line, name in zip(lines, names, strict=True):
         v = np.asarray(line.coords if hasattr(line, "coords") else line, dtype=np.float64)[:, :2]
         ax.plot(*v.T, **CHECKPOINT)
         if name:
@@ -239,7 +239,7 @@ def draw_dams(ax, lines, names=None, fontsize: float = 8) -> None:
     """Draw dam and wall lines (each an (n, 2+) array of vertices or a shapely LineString) as thick black lines
     with their names."""
     names = list(names) if names is not None else [None] * len(lines)
-    for line, name in zip(lines, names):
+    for line, name in zip(lines, names, strict=True):
         v = np.asarray(line.coords if hasattr(line, "coords") else line, dtype=np.float64)[:, :2]
         ax.plot(*v.T, **DAM, gid="dam")
         if name:
@@ -250,7 +250,7 @@ def draw_dams(ax, lines, names=None, fontsize: float = 8) -> None:
 def draw_inflow(ax, lines, names=None, fontsize: float = 8) -> None:
     """Draw inflow entry lines (shapely LineStrings) as thick blue lines with their names."""
     names = list(names) if names is not None else [None] * len(lines)
-    for line, name in zip(lines, names):
+    for line, name in zip(lines, names, strict=True):
         v = np.asarray(line.coords, dtype=np.float64)[:, :2]
         ax.plot(*v.T, **INFLOW, gid="inflow")
         if name:
@@ -313,7 +313,7 @@ def class_handles(labels, colours) -> list:
     """Legend entries for classes: a filled patch per label in its colour."""
     from matplotlib.patches import Patch
 
-    return [Patch(fc=c, ec="0.3", lw=0.5, label=label) for label, c in zip(labels, colours)]
+    return [Patch(fc=c, ec="0.3", lw=0.5, label=label) for label, c in zip(labels, colours, strict=True)]
 
 
 # --------------------------------------------------------------------------------------------------- furniture

@@ -99,7 +99,7 @@ def design(n: int, b: Bounds, rng: np.random.Generator) -> list[dict]:
         raise HazardInputError("command line", "--coarse-runs", f"must be >= 1, got {n}", "give e.g. 24")
     counts = [n // b.k_max + (1 if k >= b.k_max - n % b.k_max else 0) for k in range(b.k_max)]
     out = []
-    for k, m in zip(range(1, b.k_max + 1), counts):
+    for k, m in zip(range(1, b.k_max + 1), counts, strict=True):
         if m == 0:
             continue
         lo = np.array([b.stations[0]] * k + [b.lengths[0]] * k)
@@ -121,7 +121,7 @@ def design(n: int, b: Bounds, rng: np.random.Generator) -> list[dict]:
 
 def name_of(p: Mapping) -> str:
     """A placement's name: its screens ``s<station>x<length>`` joined by ``+`` (m)."""
-    return "+".join(f"s{s:g}x{v:g}" for s, v in zip(p["stations"], p["lengths"]))
+    return "+".join(f"s{s:g}x{v:g}" for s, v in zip(p["stations"], p["lengths"], strict=True))
 
 
 def pareto(points: Sequence[tuple[float, float]]) -> list[int]:
@@ -144,7 +144,7 @@ def select(objectives: Sequence[float], costs: Sequence[float], n: int, *, best:
     going to the smaller ``tiebreak`` (e.g. the runout: the placement that stops the flow soonest keeps a margin
     the coarse objective, 0 for all of them, does not show), then the cost; then the Pareto front's other points,
     spread evenly over it by cost; then the next best objectives."""
-    pts = list(zip(objectives, costs))
+    pts = list(zip(objectives, costs, strict=True))
     ok = [i for i, (o, c) in enumerate(pts) if math.isfinite(o)]
     if not ok or n < 1:
         return []
@@ -171,7 +171,7 @@ def screens_of(p: Mapping, line, crs, width: float, offsets: Sequence[float], co
     from .placements import along_path
 
     parts = []
-    for s, v, off in zip(p["stations"], p["lengths"], offsets):
+    for s, v, off in zip(p["stations"], p["lengths"], offsets, strict=True):
         g = along_path(line, [s], length=v, width=width, crs=crs, offset=off, source="optimiser placement")
         g["name"] = f"s{s:g}x{v:g}"
         parts.append(g)
@@ -359,7 +359,7 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
                                    f"failed ({baseline['error']})", "fix the scene so that `debrisflow run` runs it")
         placements = []
         for i, p in enumerate(points):
-            offs = [flow_offsets(line, [s], height, length=v)[0] for s, v in zip(p["stations"], p["lengths"])]
+            offs = [flow_offsets(line, [s], height, length=v)[0] for s, v in zip(p["stations"], p["lengths"], strict=True)]
             placements.append({"index": i, "name": name_of(p), **p, "offsets": [round(o, 1) for o in offs],
                                "cost": bounds.cost(p["lengths"]), "screens": len(p["stations"])})
         gdfs = [screens_of(p, line, crs, width, p["offsets"], cond) for p in placements]
@@ -372,7 +372,7 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
                 print(f"  {name}: {len(idx)} placements x {members} member(s) at {spacing[name]:g} m",
                       file=sys.stderr, flush=True)
             recs = _submit_all(c, futs[name], tasks, progress, name)
-            for t, r in zip(tasks, recs):
+            for t, r in zip(tasks, recs, strict=True):
                 r["stage"], r["placement"] = name, int(t["key"].split(":")[1])
                 cpu[name] += float(r.get("process_cpu_time", 0.0))
             runs.extend(recs)
@@ -382,7 +382,7 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
         stage("coarse", list(range(len(placements))))
         co = [p["coarse"]["objective"] for p in placements]
         costs = [p["cost"] for p in placements]
-        coarse_front = pareto(list(zip(co, costs)))
+        coarse_front = pareto(list(zip(co, costs, strict=True)))
         # ties on the objective go to the shorter runout, as the ensemble's ranking breaks them
         runout = [_summarise([r for r in runs if r.get("stage") == "coarse" and r["placement"] == i],
                              "runout")["objective"] for i in range(len(placements))]
@@ -390,7 +390,7 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
         if chosen:
             stage("fine", chosen)
     fo = [placements[i]["fine"]["objective"] for i in chosen]
-    front = [chosen[j] for j in pareto(list(zip(fo, [costs[i] for i in chosen])))]
+    front = [chosen[j] for j in pareto(list(zip(fo, [costs[i] for i in chosen], strict=True)))]
     ok = [i for i in chosen if math.isfinite(placements[i]["fine"]["objective"])]
     best = min(ok, key=lambda i: (placements[i]["fine"]["objective"], costs[i], i)) if ok else -1
     res = OptimiseResult(placements=placements, runs=runs, confirmed=chosen, front=front, coarse_front=coarse_front,
@@ -430,10 +430,10 @@ def format_table(res: OptimiseResult) -> str:
     lines = [f"confirmed at {res.spacing['fine']:g} m (screened at {res.spacing['coarse']:g} m), objective {obj} "
              f"({'mean of ' + str(res.members) + ' members' if res.members > 1 else 'one member'}), cost = total "
              f"screen length x {res.bounds.cost_per_m:g} per m, budget {res.bounds.budget:g}:",
-             "  ".join(h.rjust(w) if k else h.ljust(w) for k, (h, w) in enumerate(zip(head, widths)))]
+             "  ".join(h.rjust(w) if k else h.ljust(w) for k, (h, w) in enumerate(zip(head, widths, strict=True)))]
     lines.append("-" * len(lines[-1]))
     for r in rows:
-        lines.append("  ".join(c.rjust(w) if k else c.ljust(w) for k, (c, w) in enumerate(zip(r, widths))).rstrip())
+        lines.append("  ".join(c.rjust(w) if k else c.ljust(w) for k, (c, w) in enumerate(zip(r, widths, strict=True))).rstrip())
     base = res.baseline.get(obj, math.nan)
     lines.append("")
     lines.append(f"no screens at {res.spacing['coarse']:g} m: {_f(base)} {unit}")

@@ -96,7 +96,7 @@ def along_path(path_line, stations: Sequence[float], *, length: float = 20.0, wi
         raise HazardInputError(source, "offset", f"{len(offsets)} finite offsets for {len(stations)} stations",
                                "give one offset (m) or one per station")
     rows = []
-    for s, off in zip(stations, offsets):
+    for s, off in zip(stations, offsets, strict=True):
         if not np.isfinite(s) or s < 0.0 or s > total:
             raise HazardInputError(source, "stations", f"station {s:g} m is outside the path line (0 to {total:.1f} m)",
                                    "give stations between 0 and the path length (m from its first vertex)")
@@ -186,7 +186,7 @@ def dam_candidates(source, *, crs=None, height: float | None = None, slope: floa
         gdf = from_layer(source, crs=crs, what="dam line", prefix="D", columns=DAM_NAMES)
         path, layer = split_layer_spec(source)
         name = f"{path}:{layer}" if layer else path
-    for i, (label, g) in enumerate(zip(gdf["name"], gdf.geometry.values)):
+    for i, (label, g) in enumerate(zip(gdf["name"], gdf.geometry.values, strict=True)):
         if g is None or g.is_empty or g.geom_type not in ("LineString", "MultiLineString"):
             kind = "an empty geometry" if g is None or g.is_empty else f"a {g.geom_type}"
             raise HazardInputError(name, f"feature {i} ({label}) geometry", f"is {kind}, not a line",
@@ -200,7 +200,7 @@ def dam_candidates(source, *, crs=None, height: float | None = None, slope: floa
             values = np.array([np.nan if v is None else float(v) for v in gdf[key]], dtype=float)
         else:
             values = np.full(n, default)
-        for label, v in zip(gdf["name"], values):
+        for label, v in zip(gdf["name"], values, strict=True):
             if (not np.isnan(default) or not np.isnan(v)) and not (np.isfinite(v) and lo < v < hi):
                 raise HazardInputError(name, f"dam {label} {key}", f"{float(v):g} {unit} is not in ({lo:g}, {hi:g})",
                                        f"give a {key} in {unit} between {lo:g} and {hi:g}")
@@ -209,7 +209,7 @@ def dam_candidates(source, *, crs=None, height: float | None = None, slope: floa
     heights = column("height", height, np.nan, 0.0, math.inf, "m")
     slopes = column("slope", slope, 60.0, 0.0, 90.0, "degrees")
     has_z = np.asarray(shapely.has_z(gdf.geometry.values), dtype=bool)
-    for label, h, z in zip(gdf["name"], heights, has_z):
+    for label, h, z in zip(gdf["name"], heights, has_z, strict=True):
         if not np.isfinite(h) and not z:
             raise HazardInputError(name, f"dam {label} height", "the line has no Z (crest elevation) and no height",
                                    "give --dam-height M (crest above the ground), a 'height' column, or draw the "
@@ -251,7 +251,7 @@ def named(gdf, *, crs=None, source: str = "candidates", prefix: str = "C", colum
 
 def check_polygons(gdf, source: str = "candidates") -> None:
     """Raise :class:`HazardInputError` unless every geometry of ``gdf`` is a valid, non-empty polygon with area."""
-    for name, geom in zip(gdf["name"], gdf.geometry):
+    for name, geom in zip(gdf["name"], gdf.geometry, strict=True):
         if geom is None or geom.is_empty:
             raise HazardInputError(source, f"screen {name}", "geometry is empty", "draw the screen polygon")
         if geom.geom_type not in ("Polygon", "MultiPolygon"):

@@ -186,7 +186,7 @@ def prepare(scene: Scene, *, memory_limit: float | None = None) -> PreparedScene
                 values = attribute_values(gdf, er.depth_attribute, name=name, what="erodible depth", unit="m")
             else:
                 values = np.full(len(gdf), float(er.depth))
-            depth = grid.rasterize(list(zip(gdf.geometry.values, values)))
+            depth = grid.rasterize(list(zip(gdf.geometry.values, values, strict=True)))
         if grid.terrain.nodata_mask is not None:
             depth = np.where(grid.terrain.nodata_mask, 0.0, depth)
         if bed_raise is not None:
@@ -228,7 +228,7 @@ def prepare(scene: Scene, *, memory_limit: float | None = None) -> PreparedScene
         gdf = read_layer(cp.path, layer=cp.layer, name=name, dtm_crs=crs, kinds=LINES, what="checkpoint lines")
         check_inside(gdf, grid, name=name, what="checkpoint line", data_required=True)
         names = feature_names(gdf, cp.name_attribute, "checkpoint", required=cp.name_attribute is not None, source=name)
-        for label, geom in zip(names, gdf.geometry.values):
+        for label, geom in zip(names, gdf.geometry.values, strict=True):
             parts = lines_of(geom)
             for j, part in enumerate(parts):
                 checkpoints.append(orient_checkpoint(label if len(parts) == 1 else f"{label}_{j + 1}", part,

@@ -50,7 +50,7 @@ def prepare_resistance(section, grid, name: str) -> tuple[list[ResistanceArea], 
         values = np.full(len(gdf), float(section.coefficient))
     coefficient = np.zeros(grid.shape)
     areas: list[ResistanceArea] = []
-    for k, (geom, c) in enumerate(zip(gdf.geometry.values, values)):
+    for k, (geom, c) in enumerate(zip(gdf.geometry.values, values, strict=True)):
         inside = grid.rasterize([(geom, 1)], dtype="uint8") > 0
         cells = int(inside.sum())
         if cells == 0:

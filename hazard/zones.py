@@ -101,11 +101,11 @@ def write_combined_zones(run_dirs, return_periods, out_dir, table: ClassTable | 
     table = load_table(None) if table is None else table
     folder = check_output_folder(out_dir, kind="zones", outputs=COMBINED_FILES, overwrite=overwrite)
     zones, grids = [], []
-    for d, t in zip(run_dirs, return_periods):
+    for d, t in zip(run_dirs, return_periods, strict=True):
         zones.append(write_run_zones(d, table, return_period=t))
         grids.append(_read_maps(Path(d).expanduser().resolve()))
     first = grids[0]
-    for d, g in zip(run_dirs[1:], grids[1:]):
+    for d, g in zip(run_dirs[1:], grids[1:], strict=True):
         if g.sizes != first.sizes or not (np.array_equal(g.x, first.x) and np.array_equal(g.y, first.y)):
             raise HazardInputError(d, "hazard.nc", "is on another grid than the first folder's",
                                    "combine runs of scenes on the same DTM")

@@ -39,10 +39,10 @@ class FakeScene:
         h = hashlib.sha256(json.dumps({"phi": self.friction_angle, "ru": self.pore_pressure_ratio,
                                        "v": self.released}).encode())
         if self.screens is not None:
-            for name, geom in zip(self.screens["name"], self.screens.geometry):
+            for name, geom in zip(self.screens["name"], self.screens.geometry, strict=True):
                 h.update(name.encode() + geom.wkb)
         if self.dams is not None:
-            for name, geom, height in zip(self.dams["name"], self.dams.geometry, self.dams["height"]):
+            for name, geom, height in zip(self.dams["name"], self.dams.geometry, self.dams["height"], strict=True):
                 h.update(b"dam" + name.encode() + geom.wkb + float(height).hex().encode())
         return h.hexdigest()
 

@@ -90,7 +90,7 @@ def test_convergence_through_the_command_line(tmp_path):
         assert np.nanmax(np.abs(want)) > 0.01  # the two levels do differ
         np.testing.assert_allclose(diffs[f"{layer}_error"].values, np.abs(want), atol=1e-5)
         assert diffs[f"{layer}_error"].attrs["method"] == "raw difference"
-    for lv, maps in zip(levels, (a, b)):
+    for lv, maps in zip(levels, (a, b), strict=True):
         h = np.nan_to_num(maps["max_flow_height"].values)
         assert lv["area_above_0.1m_m2"] == pytest.approx(np.count_nonzero(h > 0.1) * hs.CELL ** 2)
         assert lv["area_above_1m_m2"] == pytest.approx(np.count_nonzero(h > 1.0) * hs.CELL ** 2)

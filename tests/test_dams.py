@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+from itertools import pairwise
 from pathlib import Path
 
 import geopandas as gpd
@@ -188,7 +189,7 @@ def test_overtopping_falls_with_the_wall_height(plane):
     1, 2, 3, 4, 5, 6 m; the last 2 % are the split front's small nodes thrown over the 6 m wall)."""
     heights = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
     passed = [_passed(run_scene(plane.replace(dams={"path": _across(), "height": h}))) for h in heights]
-    assert all(a >= b for a, b in zip(passed, passed[1:])), passed
+    assert all(a >= b for a, b in pairwise(passed)), passed
     assert passed[0] > 0.95 and 0.3 < passed[2] < 0.85 and passed[-1] < 0.03, passed
 
 

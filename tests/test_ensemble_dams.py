@@ -76,10 +76,10 @@ def test_run_ensemble__a_dam_and_a_screen_combine_and_rank_alike(client, tmp_pat
     res = ensemble.run_ensemble(FakeScene(), _screens(), dams=_dams(), max_screens=1, max_measures=2,
                                 out_dir=tmp_path, runner=fake_run, client=client, progress=False)
     ds = res.scenarios
-    passed = dict(zip(ds["screens"].values, ds["volume_passed"].values))
+    passed = dict(zip(ds["screens"].values, ds["volume_passed"].values, strict=True))
     # every measure in place cuts the fake's passed volume by its strength: the dam reached the scene with both
     assert passed == {"none": 1000.0, "a": 900.0, "b": 700.0, "D": 550.0, "a+D": 450.0, "b+D": 250.0}
-    assert dict(zip(ds["screens"].values, ds["n_dams"].values.tolist())) == {
+    assert dict(zip(ds["screens"].values, ds["n_dams"].values.tolist(), strict=True)) == {
         "none": 0, "a": 0, "b": 0, "D": 1, "a+D": 1, "b+D": 1}
     assert list(ds["dams"].values) == ["", "", "", "D", "D", "D"]
     r = res.ranking
@@ -173,7 +173,7 @@ def test_a_dam_variant_recomputes_only_the_raised_bed_and_equals_a_full_preparat
     np.testing.assert_array_equal(cheap.bed_raise, full.bed_raise)
     assert cheap.bed_raise.max() > 3.9  # the wall is there
     assert [d.summary() for d in cheap.dams] == [d.summary() for d in full.dams]
-    for a, b in zip(cheap.checkpoints, full.checkpoints):
+    for a, b in zip(cheap.checkpoints, full.checkpoints, strict=True):
         assert a.name == b.name and np.array_equal(a.vertices, b.vertices) and np.array_equal(a.downstream,
                                                                                             b.downstream)
     np.testing.assert_array_equal(cheap.resistance_coefficient, full.resistance_coefficient)
@@ -296,7 +296,7 @@ def test_the_kot_dam_ranks_against_the_kot_screens(tmp_path, capsys):
                                 out_dir=tmp_path, n_workers=2, processes=False, progress=False)
     assert res.failed == 0
     r = res.ranking
-    assert dict(zip(r["placement"].values, r["n_dams"].values.tolist())) == {
+    assert dict(zip(r["placement"].values, r["n_dams"].values.tolist(), strict=True)) == {
         "none": 0, "screen_1300m": 0, "Dam": 1, "screen_1300m+Dam": 1}
     dam = r.sel(placement="Dam")
     assert dam["dam_crest_height"].item() == pytest.approx(17.02, abs=0.01)  # README: 6.6-17.0 m above ground

@@ -138,7 +138,7 @@ def test_counter_slope_coulomb_runs_up_below_the_energy_line_and_comes_back():
     margin = -math.inf
     for _, s in watch.frames:
         ids = s["id"].tolist()
-        for i, x, y in zip(ids, s["x"], s["y"]):  # a node split off another starts where it was first seen
+        for i, x, y in zip(ids, s["x"], s["y"], strict=True):  # a node split off another starts where it was first seen
             x0[0].setdefault(i, x)
             x0[1].setdefault(i, y)
         travel = np.hypot(s["x"] - [x0[0][i] for i in ids], s["y"] - [x0[1][i] for i in ids])
@@ -264,7 +264,7 @@ def test_nodata_hole_and_spike_in_the_path(tmp_path, monkeypatch):
     assert sim.volume["nodes_left_terrain"] > 0  # 12 nodes, 196 m³
     last_seen = {}
     for _, s in watch.frames:
-        last_seen.update(zip(s["id"].tolist(), zip(s["x"] - hs.X0, s["y"] - hs.Y0)))
+        last_seen.update(zip(s["id"].tolist(), zip(s["x"] - hs.X0, s["y"] - hs.Y0, strict=True), strict=True))
     final = set(sim.final_nodes()["id"].tolist())
     gone = [xy for i, xy in last_seen.items() if i not in final]
     # a node goes when it leaves the terrain or is merged into another (debrisflow.refine): every ID the run gave

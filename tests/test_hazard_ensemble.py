@@ -80,10 +80,10 @@ def test_run_ensemble__failure_recorded_and_the_rest_finish(client, tmp_path):
     res = ensemble.run_ensemble(FakeScene(), cands, max_screens=1, out_dir=tmp_path, runner=fake_run,
                                 client=client, progress=False)
     ds = res.scenarios
-    status = dict(zip(ds["screens"].values, ds["status"].values))
+    status = dict(zip(ds["screens"].values, ds["status"].values, strict=True))
     assert status == {"none": "ok", "a": "ok", "b": "ok", "c": "ok", "boom": "failed", "bad": "failed"}
     assert res.failed == 2
-    err = dict(zip(ds["screens"].values, ds["error"].values))
+    err = dict(zip(ds["screens"].values, ds["error"].values, strict=True))
     assert "SolverError" in err["boom"] and "fake failure" in err["boom"]
     assert "HazardInputError" in err["bad"] and "invalid polygon" in err["bad"]
     assert np.isnan(ds["volume_passed"].values[ds["status"].values == "failed"]).all()
@@ -302,14 +302,14 @@ def test_run_ensemble__a_killed_worker_costs_only_its_scenario(process_client, t
     res = ensemble.run_ensemble(FakeScene(), cands, max_screens=1, out_dir=out, runner=fake_run,
                                 client=process_client, progress=False)
     ds = res.scenarios
-    status = dict(zip(ds["screens"].values, ds["status"].values))
+    status = dict(zip(ds["screens"].values, ds["status"].values, strict=True))
     # kill -9 on every attempt: recorded as failed with the reason; killed once: retried on a new worker, ok
     assert status == {"none": "ok", "a": "ok", "b": "ok", "c": "ok", "kill": "failed", "killonce": "ok"}
-    err = dict(zip(ds["screens"].values, ds["error"].values))
+    err = dict(zip(ds["screens"].values, ds["error"].values, strict=True))
     assert "KilledWorker" in err["kill"]
     assert (tmp_path / "killed-once").exists()
     # the others lost nothing: their metrics are those of the fake runner's formula
-    passed = dict(zip(ds["screens"].values, ds["volume_passed"].values))
+    passed = dict(zip(ds["screens"].values, ds["volume_passed"].values, strict=True))
     assert passed == {"none": 1000.0, "a": 900.0, "b": 700.0, "c": 950.0, "kill": passed["kill"],
                       "killonce": 1000.0}
     assert np.isnan(passed["kill"])

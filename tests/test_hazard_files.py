@@ -89,7 +89,7 @@ def test_snapshots_and_checkpoints_open_with_the_crs(run):
 
 def test_geotiffs_keep_crs_transform_and_nan_nodata(run):
     out, result, dtm = run
-    for name, (units, _) in MAPS.items():
+    for name in MAPS:
         da = rioxarray.open_rasterio(out / f"{name}.tif").squeeze(drop=True)
         assert da.rio.crs == dtm["crs"] and da.rio.transform() == dtm["transform"], name
         assert da.dtype == np.float32 and np.isnan(da.rio.nodata), name

@@ -179,7 +179,7 @@ def test_wide_nodes_map_as_the_brute_force_sums_say():
     got = np.nan_to_num(res.maps["deposit_height"].values)
     assert np.allclose(got, expect, rtol=1e-9, atol=1e-12)
     # each lone node maps as a disc at its own (now thin) height, far wider than the block's spacing
-    for x, y in zip(lone_x, lone_y):
+    for x, y in zip(lone_x, lone_y, strict=True):
         near = np.hypot(gx - x, gy - y) < 3.0
         assert np.all(got[near] > 0.0) and got[near].max() < 0.05
 

@@ -4,6 +4,7 @@ the findings it prints on its ``FINDINGS {json}`` line."""
 from __future__ import annotations
 
 import json
+from itertools import pairwise
 import os
 from pathlib import Path
 
@@ -62,7 +63,7 @@ def test_notebook_runs_and_reports_findings(executed):
     # runout does not grow with screen length, within a node spacing (figs. 4.9, 4.10)
     for vt in ("1", "1e-5"):
         runouts = [f[f"runout_by_screen_vt{vt}"][k] for k in ("0", "5", "10", "20", "40")]
-        assert all(b <= a + DX for a, b in zip(runouts, runouts[1:])), (vt, runouts)
+        assert all(b <= a + DX for a, b in pairwise(runouts)), (vt, runouts)
         assert runouts[-1] < runouts[0], (vt, runouts)
     # the screen works better for low permeability
     assert f["drop_20m_screen_vt1e-5"] > f["drop_20m_screen_vt1"]

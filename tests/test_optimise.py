@@ -39,7 +39,7 @@ def test_pareto_and_selection_on_hand_made_points():
     # (objective, cost): 0 dominates 1; 2 and 3 are cheaper with more passing; 4 is equal to 3; 5 has no objective
     pts = [(10.0, 20.0), (12.0, 25.0), (50.0, 10.0), (30.0, 15.0), (30.0, 15.0), (math.nan, 5.0), (0.0, 40.0)]
     assert opt.pareto(pts) == [2, 3, 4, 0, 6]
-    obj, cost = zip(*pts)
+    obj, cost = zip(*pts, strict=True)
     assert opt.select(obj, cost, 1) == [6]
     assert opt.select(obj, cost, 3) == [6, 0, 2]        # the best two, then the front's cheapest end
     assert opt.select(obj, cost, 3, best=1) == [6, 2, 0]  # the best, then the front spread by cost

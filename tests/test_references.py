@@ -118,7 +118,7 @@ def test_savage_hutter_shape_array_matches_scalar():
     ts = np.array([10.0, 0.0, 5.0, 0.2, 7.5])
     gs, fs = ref.savage_hutter_shape(ts, **SH)
     assert gs.shape == ts.shape
-    for t, gi, fi in zip(ts, gs, fs):
+    for t, gi, fi in zip(ts, gs, fs, strict=True):
         g1, f1 = ref.savage_hutter_shape(float(t), **SH)
         assert gi == pytest.approx(g1, rel=1e-9)
         assert fi == pytest.approx(f1, rel=1e-9)

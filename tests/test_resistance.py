@@ -229,7 +229,7 @@ def test_kot_layer_rasterised_with_the_default_coefficient(kot):
     assert [a.name for a in p.resistance_areas] == ["resistance_1", "resistance_2"]
     assert [a.coefficient for a in p.resistance_areas] == [0.02, 0.02]
     cell = p.grid.terrain.dx * p.grid.terrain.dy
-    for a, poly in zip(p.resistance_areas, layer.geometry.values):
+    for a, poly in zip(p.resistance_areas, layer.geometry.values, strict=True):
         assert a.cells * cell == pytest.approx(poly.area, rel=0.02)
     assert set(np.unique(p.resistance_coefficient)) == {0.0, 0.02}
     assert result.simulation.attrs["resistance"]["cells"] == int(np.sum(p.resistance_coefficient > 0))

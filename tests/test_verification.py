@@ -12,7 +12,7 @@ from debrisflow import verification as v
 def test_case_at_cheapest_resolution(case):
     rows, measures = v.run_case(case, 0)
     assert rows, "a case reports at least one metric"
-    for row, m in zip(rows, measures):
+    for row, m in zip(rows, measures, strict=True):
         assert math.isfinite(m.error), row.metric
         tol = m.tol if m.coarse_tol is None else m.coarse_tol
         assert m.holds(tol), f"{case}: {row.metric} = {m.error:.4g}, rule {m.rule} {tol}"

@@ -150,7 +150,7 @@ def test_polygons_areas_equal_the_class_cells():
     names = ["a", "b", "c"]
     gdf = zi.class_polygons(codes, names, maps.rio.transform(), maps.rio.crs)
     assert gdf["name" if "name" in gdf else "class"].tolist() == names
-    for k, row in zip(gdf["code"], gdf.itertuples()):
+    for k, row in zip(gdf["code"], gdf.itertuples(), strict=True):
         cells = int((codes == k).sum())
         assert row.cells == cells
         assert row.geometry.area == pytest.approx(cells * CELL * CELL, rel=1e-12)
