@@ -5,13 +5,13 @@
   directory; default: the scene's ``[output] dir``, relative to the scene file); the two options override the
   scene's ``[run]`` keys of those names;
 - ``debrisflow run SCENE.toml --convergence [--levels 2|3]`` runs it at the node spacings ``s``, ``s √2`` (and
-  ``s · 2``) on Dask and compares them (:mod:`hazard.convergence`);
+  ``s · 2``) on Dask and compares them (:mod:`hazard.studies.convergence`);
 - ``debrisflow demo [--out DIR]`` runs the Kot scene shipped in ``data/kot`` (default ``debrisflow-out``);
 - ``debrisflow --version``;
 - ``debrisflow verify ...`` and ``debrisflow bench ...`` are the core's (``python -m debrisflow.cli``);
-- ``debrisflow ensemble ...`` when :mod:`hazard.ensemble` is installed: that module's ``add_parser(subparsers)``
-  registers it and its ``main(args) -> int`` runs it; ``debrisflow zones ...`` (:mod:`hazard.zones`) and
-  ``debrisflow fit ...`` (:mod:`hazard.backanalysis`, back-analysis of an observed event) the same way.
+- ``debrisflow ensemble ...`` when :mod:`hazard.studies.ensemble` is installed: that module's ``add_parser(subparsers)``
+  registers it and its ``main(args) -> int`` runs it; ``debrisflow zones ...`` (:mod:`hazard.studies.zones`) and
+  ``debrisflow fit ...`` (:mod:`hazard.studies.backanalysis`, back-analysis of an observed event) the same way.
 
 Exit codes: 0 done, 2 bad input (the message names the file, the field and the fix), 1 solver failure (what
 failed, where and when in simulated time).
@@ -31,12 +31,14 @@ import textwrap
 import time
 from pathlib import Path
 
+from .common.options import OVERWRITE_HELP
+
 #: Subcommands that belong to the core; their arguments go to ``debrisflow.cli`` unchanged.
 CORE_SUBCOMMANDS = ("verify", "bench")
 #: Optional subcommands: module name -> subcommand. The module provides ``add_parser(subparsers)`` and
 #: ``main(args) -> int``; it is registered when it can be imported.
-PLUGIN_SUBCOMMANDS = {"hazard.ensemble": "ensemble", "hazard.zones": "zones", "hazard.backanalysis": "fit",
-                      "hazard.optimise": "optimise"}
+PLUGIN_SUBCOMMANDS = {"hazard.studies.ensemble": "ensemble", "hazard.studies.zones": "zones",
+                      "hazard.studies.backanalysis": "fit", "hazard.studies.optimise": "optimise"}
 #: The one-line help ``debrisflow --help`` shows for a plugin subcommand without importing its module (a test
 #: checks it against the module's own).
 PLUGIN_HELP = {"ensemble": "rank placements of screens and dams (and pairs ...) over many runs on Dask",
@@ -141,8 +143,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--end-time", type=_number, default=None, metavar="S",
                    help="simulated time at which the run ends, s, > 0; overrides the scene's [run] end_time "
                    "(default: the scene's, else 300)")
-    p.add_argument("--overwrite", action="store_true", help="also write into a folder that holds other files "
-                   "(they are kept: only files this program wrote are ever replaced)")
+    p.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
     p.add_argument("--memory-limit", default=None, metavar="SIZE", help="refuse a scene whose memory estimate "
                    "exceeds SIZE (e.g. 8G; 'none': no check; default: the memory available now)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -201,9 +202,9 @@ def build_parser(plugins: dict | None = None) -> argparse.ArgumentParser:
 
 def scene_overrides(args) -> dict:
     """The scene keys set on the command line, as :meth:`hazard.Scene.replace` takes them (``run_end_time=``),
-    each checked as the scene file's key (a :class:`~hazard.errors.HazardInputError` naming the option); with
+    each checked as the scene file's key (a :class:`~hazard.common.errors.HazardInputError` naming the option); with
     ``--out`` also the output folder (absolute), so that the summary's scene content names the real one."""
-    from .scene import check_key
+    from .scene.checks import check_key
 
     out = {}
     for dest, (section, key) in SCENE_OVERRIDES.items():
@@ -226,7 +227,7 @@ def main(argv=None) -> int:
     args = build_parser(plugins).parse_args(argv)
     import debrisflow
 
-    from .interrupts import EXIT_CODE, handled, interruption
+    from .common.interrupts import EXIT_CODE, handled, interruption
 
     try:
         with handled():
@@ -237,7 +238,7 @@ def main(argv=None) -> int:
                 return _run(Path(args.scene), args.out, progress=not args.quiet, overrides=scene_overrides(args),
                             overwrite=args.overwrite, memory_limit=args.memory_limit)
             if args.command == "demo":
-                from .demo import scene_path
+                from .scene.demo import scene_path
 
                 return _run(scene_path(), args.out, progress=not args.quiet, label="demo",
                             overrides=scene_overrides(args), overwrite=args.overwrite,
@@ -284,7 +285,7 @@ STUDY_OPTIONS = {"levels": "--levels", "scheduler": "--scheduler", "workers": "-
 
 def _no_study_options(args) -> None:
     """Refuse the study's options on a plain run (they would be silently ignored)."""
-    from .errors import HazardInputError
+    from .common.errors import HazardInputError
 
     for dest, option in STUDY_OPTIONS.items():
         if getattr(args, dest, None) not in (None, False):
@@ -293,10 +294,10 @@ def _no_study_options(args) -> None:
 
 
 def _convergence(args) -> int:
-    """``debrisflow run SCENE --convergence``: the scene at two or three node spacings (hazard.convergence)."""
-    from .convergence import main as study
-    from .resources import parse_size
-    from .scene import Scene
+    """``debrisflow run SCENE --convergence``: the scene at two or three node spacings (hazard.studies.convergence)."""
+    from .pipeline.resources import parse_size
+    from .scene.scene import Scene
+    from .studies.convergence import main as study
 
     scene_file = Path(args.scene)
     scene = Scene.from_toml(scene_file)
@@ -316,9 +317,9 @@ def _run(scene_file: Path, out, *, progress: bool, label: str = "run", overrides
          overwrite: bool = False, memory_limit: str | None = None) -> int:
     import logging
 
-    from .outputs import format_table
-    from .run import run_scene
-    from .scene import Scene
+    from .pipeline.outputs import format_table
+    from .pipeline.run import run_scene
+    from .scene.scene import Scene
 
     # the "reprojecting ... to the DTM's CRS" lines and other notes of the GIS layer
     handler = logging.StreamHandler(sys.stdout)
@@ -328,7 +329,7 @@ def _run(scene_file: Path, out, *, progress: bool, label: str = "run", overrides
         log.addHandler(handler)
     log.setLevel(logging.INFO)
     t0 = time.perf_counter()
-    from .resources import parse_size
+    from .pipeline.resources import parse_size
 
     limit = parse_size(memory_limit) if memory_limit is not None else None
     scene = Scene.from_toml(scene_file)
@@ -341,7 +342,7 @@ def _run(scene_file: Path, out, *, progress: bool, label: str = "run", overrides
     for note in result.summary.get("notes", []):
         print(f"  note: {note}")
     if "zones" in result.summary:
-        from .intensity import format_areas
+        from .scene.intensity import format_areas
 
         print(format_areas(result.summary["zones"]))
     print(f"outputs written to {out_dir.resolve()} ({time.perf_counter() - t0:.1f} s)")

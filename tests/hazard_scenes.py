@@ -156,7 +156,7 @@ def prepare_error(scene) -> str:
 
     import debrisflow
     from hazard import HazardInputError
-    from hazard.prepare import prepare
+    from hazard.pipeline.prepare import prepare
 
     with pytest.raises(HazardInputError) as e:
         prepare(scene)

@@ -1,4 +1,5 @@
-"""Back-analysis (hazard.backanalysis, docs/model.md §9.2): the score on hand-built footprints, the search's design,
+"""Back-analysis (hazard.studies.backanalysis, docs/model.md §9.2): the score on hand-built footprints, the search's
+design,
 the recovery of a synthetic observed run's friction angle within the fit's own uncertainty, and bad input."""
 
 import json
@@ -11,7 +12,7 @@ import xarray as xr
 
 import hazard
 import hazard_scenes as hs
-from hazard import backanalysis as ba
+from hazard.studies import backanalysis as ba
 from hazard import cli
 
 TRUTH = 22.0  # degrees: the synthetic event's friction angle (the scene's own is 18)
@@ -84,8 +85,8 @@ def test_design_latin_hypercube_budget_and_refined_box():
 
 @pytest.fixture(scope="module")
 def plane(tmp_path_factory):
-    from hazard.prepare import prepare
-    from hazard.variants import run_variant
+    from hazard.pipeline.prepare import prepare
+    from hazard.studies.variants import run_variant
 
     folder = tmp_path_factory.mktemp("plane")
     scene_file = hs.write_scene(folder)
@@ -182,6 +183,7 @@ def test_fit_is_listed_without_importing_it_and_its_help_matches():
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     assert {a.dest: a.help for a in sub._choices_actions}["fit"] == cli.PLUGIN_HELP["fit"] == ba.HELP
     code = ("import sys\nfrom hazard import cli\ntry:\n    cli.main(['--help'])\nexcept SystemExit:\n    pass\n"
-            "print(sorted(m for m in ('numba', 'xarray', 'hazard.backanalysis') if m in sys.modules), file=sys.stderr)")
+            "print(sorted(m for m in ('numba', 'xarray', 'hazard.studies.backanalysis') if m in sys.modules), "
+            "file=sys.stderr)")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert p.returncode == 0 and "fit " in p.stdout and p.stderr.strip().splitlines()[-1] == "[]", p.stderr

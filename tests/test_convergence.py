@@ -1,4 +1,4 @@
-"""``debrisflow run SCENE --convergence`` (hazard.convergence): the observed order and the error estimate on
+"""``debrisflow run SCENE --convergence`` (hazard.studies.convergence): the observed order and the error estimate on
 hand-made numbers, and a two-level study of a small synthetic scene through the command line."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from hazard import convergence as cv
+from hazard.studies import convergence as cv
 
 R = math.sqrt(2.0)
 
@@ -151,7 +151,7 @@ def test_an_interrupted_study_says_the_finished_levels_are_kept():
     import argparse
 
     from hazard import cli
-    from hazard.interrupts import RunInterrupted
+    from hazard.common.interrupts import RunInterrupted
 
     args = argparse.Namespace(command="run", convergence=True, out="study")
     line = cli._interrupted_line(args, RunInterrupted("SIGINT"))

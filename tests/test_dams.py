@@ -1,4 +1,4 @@
-"""Dams and walls ([dams], hazard.dams): the raised bed as the method says, retention behind a high wall,
+"""Dams and walls ([dams], hazard.inputs.dams): the raised bed as the method says, retention behind a high wall,
 overtopping of a low one, deflection by a wall at 45° to the chute, the bad inputs, and the Kot scene's own dam.
 
 The plane scene of tests/hazard_scenes.py: a 25° plane falling in +x to x = 200 m, then a flat; 2,648 m³ released
@@ -21,7 +21,7 @@ import shapely
 
 from debrisflow.sph import VOL, X
 from hazard import HazardInputError, Scene, run_scene
-from hazard.prepare import prepare
+from hazard.pipeline.prepare import prepare
 
 WALL_X = 160.0  # m from the DTM's west edge: on the lower slope, 40 m above the break
 KOT = Path(__file__).resolve().parent.parent / "data" / "kot"
@@ -137,7 +137,7 @@ def test_the_core_wall_refuses_bad_geometry():
 
 
 def test_dams_enter_the_scene_hash_and_an_ensemble_variant(plane):
-    from hazard.variants import prepare_variant
+    from hazard.studies.variants import prepare_variant
 
     dammed = plane.replace(dams={"path": _across(), "height": 4.0})
     assert dammed.hash() != plane.hash()
@@ -349,7 +349,7 @@ def test_kot_summary_and_measures_list_the_dam(kot):
 
 
 def test_quicklook_draws_the_dam(kot):
-    from hazard.quicklook import quicklook_figure
+    from hazard.pipeline.quicklook import quicklook_figure
 
     result, out = kot
     fig = quicklook_figure(result)

@@ -24,9 +24,9 @@ from shapely.geometry import box
 import hazard
 import hazard_scenes as hs
 from _ensemble_fakes import FakeScene, fake_run
-from hazard import ensemble, placements, variants
-from hazard.errors import HazardInputError
-from hazard.prepare import prepare
+from hazard.studies import ensemble, placements, variants
+from hazard.common.errors import HazardInputError
+from hazard.pipeline.prepare import prepare
 
 
 @pytest.fixture(scope="module")

@@ -211,9 +211,9 @@ def test_hazard_imports_only_the_public_api():
     for name in debrisflow.PUBLIC_MODULES:
         importlib.import_module(f"debrisflow.{name}")
     used: dict[str, set[str]] = {}
-    for path in sorted((ROOT / "hazard").glob("*.py")):
+    for path in sorted((ROOT / "hazard").rglob("*.py")):
         for name in debrisflow_names(ast.parse(path.read_text(encoding="utf-8"))):
-            used.setdefault(name, set()).add(path.name)
+            used.setdefault(name, set()).add(str(path.relative_to(ROOT)))
     assert {"simulate", "Terrain", "resources"} <= set(used)  # hazard uses the core; none found: the scan broke
     private = {name: sorted(files) for name, files in used.items() if name not in public}
     assert not private, f"hazard uses debrisflow internals: {private}"

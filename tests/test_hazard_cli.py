@@ -48,8 +48,8 @@ def test_core_subcommands_are_delegated(tmp_path):
 
 
 def test_ensemble_is_registered_when_importable(monkeypatch, capsys):
-    module = types.ModuleType("hazard.ensemble")
-    module.__spec__ = importlib.machinery.ModuleSpec("hazard.ensemble", loader=None)
+    module = types.ModuleType("hazard.studies.ensemble")
+    module.__spec__ = importlib.machinery.ModuleSpec("hazard.studies.ensemble", loader=None)
 
     def add_parser(subparsers):
         e = subparsers.add_parser("ensemble", help="screen-placement ensembles")
@@ -57,7 +57,7 @@ def test_ensemble_is_registered_when_importable(monkeypatch, capsys):
 
     module.add_parser = add_parser
     module.main = lambda args: 7 if args.members == 3 else 0
-    monkeypatch.setitem(sys.modules, "hazard.ensemble", module)
+    monkeypatch.setitem(sys.modules, "hazard.studies.ensemble", module)
     assert cli.main(["ensemble", "--members", "3"]) == 7
 
 
@@ -89,12 +89,12 @@ def test_kot_demo_writes_georeferenced_maps_a_user_can_open(tmp_path):
 
 def test_solver_failure_exits_1(tmp_path, monkeypatch, capsys):
     import debrisflow
-    import hazard.run
+    import hazard.pipeline.run
 
     def fail(scene, out_dir=None, progress=False, **options):
         raise debrisflow.SolverError("non-finite state at t = 12.5 s, step 900, near x = 1.0, y = 2.0 m")
 
-    monkeypatch.setattr(hazard.run, "run_scene", fail)
+    monkeypatch.setattr(hazard.pipeline.run, "run_scene", fail)
     assert cli.main(["run", str(hs.write_scene(tmp_path)), "--out", str(tmp_path / "o")]) == 1
     err = capsys.readouterr().err
     assert "solver failure: non-finite state at t = 12.5 s" in err
@@ -139,7 +139,7 @@ def test_help_shows_defaults_examples_and_the_output_rules(capsys):
 def test_help_and_version_import_neither_the_core_nor_the_gis_stack(argv):
     code = ("import sys\nfrom hazard import cli\ntry:\n    cli.main(%r)\nexcept SystemExit:\n    pass\n"
             "print(sorted(m for m in ('numba', 'numpy', 'xarray', 'dask', 'geopandas', 'debrisflow', "
-            "'hazard.ensemble', 'hazard.scene') if m in sys.modules), file=sys.stderr)" % argv)
+            "'hazard.studies.ensemble', 'hazard.scene.scene') if m in sys.modules), file=sys.stderr)" % argv)
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert p.returncode == 0, p.stderr
     assert p.stderr.strip().splitlines()[-1] == "[]"
@@ -148,7 +148,7 @@ def test_help_and_version_import_neither_the_core_nor_the_gis_stack(argv):
 def test_plugin_help_matches_the_plugin_own():
     import argparse
 
-    from hazard import ensemble
+    from hazard.studies import ensemble
 
     parser = cli.build_parser({"ensemble": ensemble})
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))

@@ -1,4 +1,4 @@
-"""hazard.dtm: reading GeoTIFF DTMs, their checks, and the conversion to the core's Terrain convention."""
+"""hazard.inputs.dtm: reading GeoTIFF DTMs, their checks, and the conversion to the core's Terrain convention."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from rasterio.crs import CRS
 from rasterio.transform import from_origin
 
 import debrisflow
-from hazard.dtm import read_dtm, terrain_from_dtm
-from hazard.errors import HazardInputError
+from hazard.inputs.dtm import read_dtm, terrain_from_dtm
+from hazard.common.errors import HazardInputError
 
 NY, NX = 20, 30
 DX, DY = 5.0, 4.0

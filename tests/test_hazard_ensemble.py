@@ -11,8 +11,8 @@ import xarray as xr
 from shapely.geometry import LineString, Polygon, box
 
 from _ensemble_fakes import FakeScene, fake_run
-from hazard import ensemble, placements, probability, sampling
-from hazard.errors import HazardInputError
+from hazard.studies import ensemble, placements, probability, sampling
+from hazard.common.errors import HazardInputError
 
 
 @pytest.fixture(scope="module")
@@ -112,7 +112,8 @@ def test_run_ensemble__resume_skips_done_scenarios(client, tmp_path):
                                   client=client, progress=False)
     assert sorted(log.read_text().split("\n")[:-1]) == ["a+b 30.0", "c 30.0"]
     assert again.ran == 2 and again.skipped == 5
-    xr.testing.assert_identical(first.scenarios.drop_vars(["wall_time", "cpu_time"]), again.scenarios.drop_vars(["wall_time", "cpu_time"]))
+    times = ["wall_time", "cpu_time"]
+    xr.testing.assert_identical(first.scenarios.drop_vars(times), again.scenarios.drop_vars(times))
     # A changed base scene changes every scenario hash: nothing is reused.
     log.write_text("")
     ensemble.run_ensemble(FakeScene(friction_angle=31.0), _candidates(), max_screens=2, out_dir=out,
@@ -141,7 +142,7 @@ def test_run_ensemble__one_scenario_equals_a_direct_run(client, tmp_path):
     direct = fake_run(scene.replace(screens=None))
     stored = res.load_maps("none#m000")
     for name, var in direct.maps.data_vars.items():
-        assert stored[name].dtype == np.float32  # the store keeps maps as float32 (hazard.grid.write_netcdf)
+        assert stored[name].dtype == np.float32  # the store keeps maps as float32 (hazard.inputs.grid.write_netcdf)
         assert np.array_equal(stored[name].values, var.values.astype(np.float32))  # bit for bit after that
     assert res.scenarios["volume_passed"].item() == direct.summary["checkpoints"]["cp"]["volume_passed_m3"]
 
@@ -237,7 +238,7 @@ def test_from_layer__reads_names_and_rejects_a_layer_without_crs(tmp_path):
 
 
 def test_bench__prints_rows_for_each_configuration():
-    from hazard import ensemble_bench
+    from hazard.studies import ensemble_bench
 
     lines = []
     rows = ensemble_bench.run_bench(FakeScene(), n=2, runner=fake_run, configs=((1, False, 1), (2, False, 1)),
@@ -286,7 +287,7 @@ def process_client(monkeypatch, tmp_path):
     import distributed
 
     monkeypatch.setenv("DEBRISFLOW_TEST_KILL_FLAG", str(tmp_path / "killed-once"))
-    # as hazard.ensemble.connect makes its own clusters: one task on a worker at a time, so a worker's death is
+    # as hazard.common.cluster.connect makes its own clusters: one task on a worker at a time, so a worker's death is
     # charged to its own scenario only
     with dask.config.set({"distributed.scheduler.allowed-failures": 1,
                           "distributed.scheduler.worker-saturation": 1.0}), \

@@ -9,7 +9,7 @@ import pytest
 
 import hazard
 import hazard_scenes as hs
-from hazard import ensemble, placements
+from hazard.studies import ensemble, placements
 
 
 @pytest.fixture(scope="module")

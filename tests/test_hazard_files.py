@@ -13,8 +13,9 @@ import rioxarray
 import xarray as xr
 
 import hazard
-from hazard import MAPS, Scene, ensemble, placements, run_scene
-from hazard.grid import write_netcdf
+from hazard import MAPS, Scene, run_scene
+from hazard.studies import ensemble, placements
+from hazard.inputs.grid import write_netcdf
 
 SNAPSHOTS = {"flow_height": "m", "flow_speed": "m s-1"}
 
@@ -185,7 +186,7 @@ def test_probability_ensemble_and_ranking_files_open_as_a_user_would(ensemble_ru
 def test_checkpoints_without_a_crs_open_without_one(tmp_path):
     import shapely
 
-    from hazard.checkpoints import CrossingRecorder, orient_checkpoint
+    from hazard.inputs.checkpoints import CrossingRecorder, orient_checkpoint
 
     rec = CrossingRecorder(checkpoints=[orient_checkpoint("c", shapely.LineString([(1.0, -1.0), (1.0, 1.0)]))])
     for t in (0.0, 1.0):

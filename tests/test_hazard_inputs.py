@@ -11,7 +11,7 @@ import shapely
 
 import debrisflow
 from hazard import HazardInputError, Scene, run_scene
-from hazard.prepare import prepare
+from hazard.pipeline.prepare import prepare
 
 
 def _scene(tmp_path, **changes) -> Scene:

@@ -1,4 +1,5 @@
-"""hazard.prepare: release from a thickness raster, erodible depth and screen labels on the grid, orientation."""
+"""hazard.pipeline.prepare: release from a thickness raster, erodible depth and screen labels on the grid,
+orientation."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import numpy as np
 import pytest
 
 from hazard import Scene
-from hazard.prepare import prepare
+from hazard.pipeline.prepare import prepare
 
 
 def _base(**changes):

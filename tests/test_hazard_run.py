@@ -13,8 +13,8 @@ import xarray as xr
 
 from debrisflow.sph import VOL, X
 from hazard import MAPS, Scene, run_scene
-from hazard.checkpoints import Checkpoint, CrossingRecorder, crossings
-from hazard.errors import HazardInputError
+from hazard.inputs.checkpoints import Checkpoint, CrossingRecorder, crossings
+from hazard.common.errors import HazardInputError
 
 
 @pytest.fixture(scope="module")
@@ -116,7 +116,7 @@ def test_crossings_are_signed_along_the_path():
                     downstream=np.array([1.0, 1.0]))  # set below
     import shapely
 
-    from hazard.checkpoints import orient_checkpoint
+    from hazard.inputs.checkpoints import orient_checkpoint
 
     cp = orient_checkpoint("c", shapely.LineString(cp.vertices), shapely.LineString([(-5, 0.2), (5, 0.2)]))
     a = np.array([[-1.0, 0.5], [1.0, 0.5], [-1.0, 0.0], [-1.0, 3.0], [-1.0, -0.5]])
@@ -127,7 +127,7 @@ def test_crossings_are_signed_along_the_path():
 def test_recorder_integrates_a_steady_stream():
     import shapely
 
-    from hazard.checkpoints import orient_checkpoint
+    from hazard.inputs.checkpoints import orient_checkpoint
 
     cp = orient_checkpoint("c", shapely.LineString([(10.0, -5.0), (10.0, 5.0)]),
                            shapely.LineString([(0.0, 0.0), (20.0, 0.0)]))
@@ -147,7 +147,7 @@ def test_recorder_integrates_a_steady_stream():
 
 
 def test_write_keeps_files_it_did_not_write(run, tmp_path):
-    from hazard.errors import HazardInputError
+    from hazard.common.errors import HazardInputError
 
     _, _, result = run
     out = tmp_path / "o"
@@ -229,7 +229,7 @@ def test_release_areas_with_their_own_friction_angle():
 def test_result_table_formats_counts_and_spacing():
     """The printed table: thousands separators and the node spacing to the centimetre (issue 11: it printed
     ``6243 at 4.99768 m``)."""
-    from hazard.outputs import format_table
+    from hazard.pipeline.outputs import format_table
 
     summary = {
         "model": {"level": "1P", "reason": "no pore pressure"},

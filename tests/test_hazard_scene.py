@@ -1,4 +1,4 @@
-"""hazard.scene: scene files, the Python API, replace() and hash()."""
+"""hazard.scene.scene: scene files, the Python API, replace() and hash()."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import hazard_scenes as hs
 import pytest
 
 from hazard import HazardInputError, Scene
-from hazard.scene import SECTIONS, MaterialSection, ReleaseSection, reference_table
+from hazard.scene.sections import MaterialSection, ReleaseSection, SECTIONS, reference_table
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 
@@ -94,7 +94,7 @@ def test_every_scene_problem_is_reported_at_once(tmp_path):
     _with(path, "end_time = 25.0", "end_time = 0.0\nend_tme = 3.0")
     with pytest.raises(HazardInputError) as e:
         Scene.from_toml(path)
-    from hazard.errors import HazardInputErrors
+    from hazard.common.errors import HazardInputErrors
 
     assert isinstance(e.value, HazardInputErrors)
     fields = [x.field for x in e.value.errors]

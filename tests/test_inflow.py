@@ -1,4 +1,5 @@
-"""Inflow hydrographs (debrisflow.inflow, [inflow], hazard.inflow): the rows carry ∫ Q dt to round-off, enter over
+"""Inflow hydrographs (debrisflow.inflow, [inflow], hazard.inputs.inflow): the rows carry ∫ Q dt to round-off, enter
+over
 the hydrograph's span at the critical-flow state of their discharge, feed a chute whose flow reaches the bottom in
 1P and 2P (with Ru and the solid fraction), and the scene section's bad inputs exit 2 naming the field and the fix."""
 
@@ -210,7 +211,7 @@ def test_inflow_running_back_up_the_path_is_refused(tmp_path):
     import geopandas as gpd
 
     from hazard import HazardInputError
-    from hazard.prepare import prepare
+    from hazard.pipeline.prepare import prepare
 
     path = _inflow_scene(tmp_path, '[inflow]\npath = "inflow.gpkg"\nvolume = 1000.0\npeak_discharge = 50.0\n')
     # the path drawn from the flat up the plane: the inflow, down the gradient, runs against it
@@ -229,7 +230,7 @@ def test_a_point_with_a_width_enters_across_the_fall_line(tmp_path):
     import geopandas as gpd
     import shapely
 
-    from hazard.prepare import prepare
+    from hazard.pipeline.prepare import prepare
 
     path = _inflow_scene(tmp_path, '[inflow]\npath = "pt.gpkg"\nwidth = 30.0\ndischarge = [[0, 0], [20, 40], '
                          '[50, 0]]\n')

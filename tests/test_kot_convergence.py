@@ -1,5 +1,5 @@
 """Issue 9's convergence study on real terrain (slow): the shipped Kot scene as a dry 1P Coulomb flow (μ = 0.4,
-AvaFrame's Kot case), run to rest at 4.5, 3.18 and 2.25 m (hazard.kot_convergence, docs/model.md §9.1).
+AvaFrame's Kot case), run to rest at 4.5, 3.18 and 2.25 m (hazard.studies.kot_convergence, docs/model.md §9.1).
 
 Asserted: every level at rest with its volume books closed, the area above 1 m converging, issue 9's step target
 at the finest level (at most 1,500 steps; 1,435 measured) and its two targets between the two finest levels: the
@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from hazard import kot_convergence as kot
-from hazard.convergence import run_convergence
+from hazard.studies import kot_convergence as kot
+from hazard.studies.convergence import run_convergence
 
 pytestmark = pytest.mark.slow
 

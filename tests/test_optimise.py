@@ -9,9 +9,10 @@ import pytest
 
 import hazard
 import hazard_scenes as hs
-from hazard import cli, ensemble
-from hazard import optimise as opt
-from hazard.errors import HazardInputError
+from hazard import cli
+from hazard.studies import ensemble, scenarios
+from hazard.studies import optimise as opt
+from hazard.common.errors import HazardInputError
 
 
 def test_design_keeps_to_bounds_and_budget():
@@ -129,14 +130,15 @@ def test_optimise_is_listed_without_importing_it_and_its_help_matches():
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     assert {a.dest: a.help for a in sub._choices_actions}["optimise"] == cli.PLUGIN_HELP["optimise"] == opt.HELP
     code = ("import sys\nfrom hazard import cli\ntry:\n    cli.main(['--help'])\nexcept SystemExit:\n    pass\n"
-            "print(sorted(m for m in ('numba', 'xarray', 'hazard.optimise') if m in sys.modules), file=sys.stderr)")
+            "print(sorted(m for m in ('numba', 'xarray', 'hazard.studies.optimise') if m in sys.modules), "
+            "file=sys.stderr)")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert p.returncode == 0 and "optimise " in p.stdout and p.stderr.strip().splitlines()[-1] == "[]", p.stderr
 
 
 def test_members_spread_and_a_failed_run_is_reported_and_the_rest_kept(scene_file, client, tmp_path, monkeypatch):
     scene = hazard.Scene.from_toml(scene_file)
-    real = ensemble.run_scenario
+    real = scenarios.run_scenario
 
     def flaky(base, task, *args, **kwargs):
         rec = real(base, task, *args, **kwargs)
@@ -144,7 +146,7 @@ def test_members_spread_and_a_failed_run_is_reported_and_the_rest_kept(scene_fil
             rec.update(status="failed", error="RuntimeError: injected")
         return rec
 
-    monkeypatch.setattr(ensemble, "run_scenario", flaky)
+    monkeypatch.setattr(scenarios, "run_scenario", flaky)
     b = opt.Bounds(stations=(120.0, 170.0), lengths=(10.0, 30.0), k_max=1, budget=30.0)
     res = opt.optimise(scene, bounds=b, width=100.0, n_coarse=3, confirm=1, checkpoint="lower", client=client,
                        members=2, parameters={"friction_angle": ("uniform", 16.0, 20.0)}, progress=False, seed=5)

@@ -16,9 +16,9 @@ import hazard_scenes as hs
 import pytest
 
 from hazard import cli
-from hazard.errors import HazardInputError
-from hazard.interrupts import RunInterrupted, interruption
-from hazard.outdir import MARKER, check_output_folder, read_marker
+from hazard.common.errors import HazardInputError
+from hazard.common.interrupts import RunInterrupted, interruption
+from hazard.pipeline.outdir import MARKER, check_output_folder, read_marker
 
 
 _cli = hs.run_cli
@@ -284,7 +284,7 @@ def test_cli_main_maps_an_interrupt_to_130(monkeypatch, tmp_path, capsys):
     def interrupted(*a, **k):
         raise RunInterrupted("SIGINT")
 
-    monkeypatch.setattr("hazard.run.run_prepared", interrupted)
+    monkeypatch.setattr("hazard.pipeline.run.run_prepared", interrupted)
     assert cli.main(["run", str(scene), "--out", str(tmp_path / "o"), "--quiet"]) == 130
     err = capsys.readouterr().err
     assert err.strip().splitlines()[-1].startswith("interrupted (SIGINT): the run stopped and nothing was written")
@@ -330,7 +330,7 @@ def test_ctrl_c_on_an_ensemble_keeps_finished_scenarios_and_says_how_to_resume(t
 
 
 def test_a_signal_during_the_final_renames_waits_until_they_are_done(tmp_path):
-    from hazard.interrupts import handled
+    from hazard.common.interrupts import handled
 
     out = tmp_path / "o"
     folder = check_output_folder(out)

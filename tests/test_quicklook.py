@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from hazard import Scene, run_scene
-from hazard import mapstyle as ms
-from hazard.quicklook import quicklook, quicklook_figure
+from hazard.pipeline import mapstyle as ms
+from hazard.pipeline.quicklook import quicklook, quicklook_figure
 
 SCENE = hs.saturated_scene(screens=True, sections="""[erosion]
 path = "layers.gpkg"

@@ -1,4 +1,5 @@
-"""Resistance areas (debrisflow.Resistance, [resistance], hazard.resistance): the drag against its closed form, the
+"""Resistance areas (debrisflow.Resistance, [resistance], hazard.inputs.resistance): the drag against its closed
+form, the
 implicit update that never reverses a node, bit-identical runs outside the areas, the scene section's bad inputs, the
 outputs, and the Kot scene's shipped layer.
 
@@ -21,7 +22,7 @@ import debrisflow as df
 from debrisflow.rheology import BINGHAM, FRICTIONAL, FRICTIONLESS, NEWTONIAN, implicit_speed
 from debrisflow.sph import VOL, X
 from hazard import HazardInputError, Scene, run_scene
-from hazard.prepare import prepare
+from hazard.pipeline.prepare import prepare
 
 KOT = Path(__file__).resolve().parent.parent / "data" / "kot"
 G = 9.81
@@ -236,7 +237,7 @@ def test_kot_layer_rasterised_with_the_default_coefficient(kot):
 
 
 def test_kot_summary_measures_and_quicklook_list_the_areas(kot):
-    from hazard.quicklook import quicklook_figure
+    from hazard.pipeline.quicklook import quicklook_figure
 
     result, out = kot
     summary = json.loads((out / "summary.json").read_text())

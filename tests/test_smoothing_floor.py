@@ -64,8 +64,8 @@ def test_floor_above_one_says_the_range_and_the_fix():
 def test_scene_key_reaches_the_solver_and_enters_the_hash_only_when_set(tmp_path, monkeypatch):
     import hazard_scenes as hs
     from hazard import Scene
-    from hazard.prepare import prepare
-    from hazard.run import run_prepared
+    from hazard.pipeline.prepare import prepare
+    from hazard.pipeline.run import run_prepared
 
     scene = Scene.from_toml(hs.write_scene(tmp_path))
     assert scene.run.min_smoothing_ratio == 0.25

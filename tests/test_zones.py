@@ -1,4 +1,5 @@
-"""Intensity classes and hazard zones (hazard.intensity, hazard.zones): the class tables on hand-built maps, the
+"""Intensity classes and hazard zones (hazard.scene.intensity, hazard.studies.zones): the class tables on hand-built
+maps, the
 matrix, the class rasters' colour table, the polygons' areas, the flag variables, and bad tables (exit 2)."""
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import rioxarray  # noqa: F401
 import xarray as xr
 
 from hazard import HazardInputError
-from hazard import intensity as zi
+from hazard.scene import intensity as zi
 
 CELL = 5.0
 NAN = np.nan
@@ -160,7 +161,7 @@ def test_polygons_areas_equal_the_class_cells():
 
 
 def test_flag_variables_in_netcdf(tmp_path):
-    from hazard.grid import write_netcdf
+    from hazard.inputs.grid import write_netcdf
 
     maps = hand_maps([[0.0, 0.5, 2.0]], [[0.0, 2.0, 2.0]])
     maps["max_flow_height"].attrs["grid_mapping"] = "spatial_ref"
@@ -213,8 +214,8 @@ def test_bad_matrix_rows():
 
 def _fake_run(folder: Path, maps) -> Path:
     """A run's output folder as `debrisflow run` leaves it (marker, hazard.nc, summary.json), from hand maps."""
-    from hazard.grid import write_netcdf
-    from hazard.outdir import write_marker
+    from hazard.inputs.grid import write_netcdf
+    from hazard.pipeline.outdir import write_marker
 
     folder.mkdir(parents=True)
     for name in maps.data_vars:
@@ -257,7 +258,7 @@ def test_cli_zones_on_a_run_folder_and_bad_table_exit_2(tmp_path, capsys):
 
 
 def test_several_runs_with_return_periods_into_one_map(tmp_path):
-    from hazard.zones import write_combined_zones
+    from hazard.studies.zones import write_combined_zones
 
     frequent = _fake_run(tmp_path / "r30", hand_maps([[0.5, 0.0, 0.0]], [[0.5, 0.0, 0.0]]))
     rare = _fake_run(tmp_path / "r300", hand_maps([[2.0, 2.0, 0.5]], [[2.0, 2.0, 0.5]]))
@@ -269,10 +270,11 @@ def test_several_runs_with_return_periods_into_one_map(tmp_path):
 
 
 def test_ensemble_store_probabilities_per_placement(tmp_path):
-    from hazard.ensemble import INDEX_VERSION, _file_name
-    from hazard.grid import write_netcdf
-    from hazard.outdir import write_marker
-    from hazard.zones import write_ensemble_zones
+    from hazard.studies.ensemble import INDEX_VERSION
+    from hazard.studies.scenarios import file_name
+    from hazard.inputs.grid import write_netcdf
+    from hazard.pipeline.outdir import write_marker
+    from hazard.studies.zones import write_ensemble_zones
 
     store = tmp_path / "ens"
     (store / "scenarios").mkdir(parents=True)
@@ -283,8 +285,8 @@ def test_ensemble_store_probabilities_per_placement(tmp_path):
         maps = hand_maps([h], [v])
         for name in maps.data_vars:
             maps[name].attrs["grid_mapping"] = "spatial_ref"
-        write_netcdf(maps, store / "scenarios" / _file_name(key))
-        index["scenarios"][key] = {"status": "ok", "file": _file_name(key)}
+        write_netcdf(maps, store / "scenarios" / file_name(key))
+        index["scenarios"][key] = {"status": "ok", "file": file_name(key)}
     (store / "index.json").write_text(json.dumps(index))
     write_marker(store, "ensemble", ["index.json", "scenarios"])
     summary = write_ensemble_zones(store, confidence=0.5)
@@ -319,7 +321,7 @@ def test_scene_zones_section_checks_its_table(tmp_path):
 
 def test_run_with_a_zones_section_writes_the_zones(tmp_path):
     from hazard import Scene, run_scene
-    from hazard.quicklook import quicklook_figure
+    from hazard.pipeline.quicklook import quicklook_figure
 
     text = hs.SCENE_TOML.replace("end_time = 25.0", "end_time = 8.0") + "\n[zones]\nreturn_period = 30\n"
     result = run_scene(Scene.from_toml(hs.write_scene(tmp_path, text)), out_dir=tmp_path / "out")
@@ -343,7 +345,8 @@ def test_run_with_a_zones_section_writes_the_zones(tmp_path):
 def test_zones_help_matches_the_listed_one():
     import argparse
 
-    from hazard import cli, zones
+    from hazard import cli
+    from hazard.studies import zones
 
     parser = cli.build_parser({"zones": zones})
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))

@@ -1,0 +1,138 @@
+"""Seeding the release: SPH nodes over the release polygons or thickness raster (docs/model.md §8).
+
+Nodes sit on the core's hexagonal lattice (``debrisflow.NodeSet.from_thickness``) at the scene's node spacing.
+Thicknesses are bed-normal (m), as in the core, so a node's volume is ``h / cos θ`` times its plan area.
+
+Over polygons, every node of polygon ``p`` stands for an equal share ``A_p / N_p`` of the polygon's plan area
+(``A_p`` from the geometry, ``N_p`` the nodes that fell inside it), so the released volume is the polygon's
+``A_p h_p / cos θ`` (averaged over its nodes) whatever the lattice's fit to the outline: a lattice alone misses or
+adds up to half a spacing along the whole perimeter, several per cent on a small polygon. Overlapping polygons:
+the later one wins where they overlap.
+
+Over a thickness raster the node volumes are the lattice's, ``h / cos θ`` times the lattice cell.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+import debrisflow
+
+from ..common.errors import HazardInputError
+
+
+@dataclass(frozen=True)
+class Release:
+    """The seeded nodes and what they stand for: ``polygon_of_node`` (index of the polygon, -1 for a raster),
+    ``area_m2`` (plan area of the release), ``expected_volume_m3`` (polygon areas × thickness / cos θ, or the
+    raster's integral), ``thickness_m`` per polygon."""
+
+    nodes: debrisflow.NodeSet
+    polygon_of_node: np.ndarray
+    area_m2: float
+    expected_volume_m3: float
+    thickness_m: list
+
+    rheologies: list | None = None  # the core's Rheology per index of ``nodes.rheology_index``
+
+    def with_initial_ratio(self, ratio: np.ndarray) -> Release:
+        """The same release with a per-node initial pore-pressure ratio Ru (the core's ``NodeSet.initial_ratio``)."""
+        n = self.nodes
+        nodes = debrisflow.NodeSet(x=n.x, y=n.y, volume=n.volume, height=n.height, initial_ratio=ratio,
+                                   rheology_index=n.rheology_index)
+        return dataclasses.replace(self, nodes=nodes)
+
+    def with_rheologies(self, rheologies: list, index: np.ndarray) -> Release:
+        """The same release with a basal law per node: node ``i`` uses ``rheologies[index[i]]`` (release areas of
+        their own material; the core's ``simulate(rheologies=...)``)."""
+        n = self.nodes
+        nodes = debrisflow.NodeSet(x=n.x, y=n.y, volume=n.volume, height=n.height, initial_ratio=n.initial_ratio,
+                                   rheology_index=index)
+        return dataclasses.replace(self, nodes=nodes, rheologies=list(rheologies))
+
+    def summary(self) -> dict:
+        return {"nodes": int(self.nodes.count), "volume_m3": float(self.nodes.total_volume),
+                "expected_volume_m3": float(self.expected_volume_m3), "area_m2": float(self.area_m2),
+                "polygons": len(self.thickness_m), "thickness_m": [float(t) for t in self.thickness_m]}
+
+
+def seed_polygons(terrain: debrisflow.Terrain, polygons: list, thickness: np.ndarray, *, spacing: float,
+                  name: str) -> Release:
+    """Nodes over ``polygons`` (shapely, DTM CRS) with bed-normal ``thickness`` per polygon (m)."""
+    import shapely
+
+    effective = []
+    for k, poly in enumerate(polygons):
+        later = [p for p in polygons[k + 1:] if shapely.intersects(p, poly)]
+        effective.append(poly.difference(shapely.union_all(later)) if later else poly)
+    xmin, ymin, xmax, ymax = shapely.total_bounds(np.array(effective, dtype=object))
+    pad = spacing
+    bounds = (xmin - pad, xmax + pad, ymin - pad, ymax + pad)
+
+    def owner(x, y):
+        which = np.full(np.size(x), -1, dtype=np.int64)
+        for k, poly in enumerate(effective):
+            which[shapely.contains_xy(poly, x, y)] = k
+        return which
+
+    def h_of(x, y):
+        which = owner(x, y)
+        return np.where(which >= 0, thickness[np.maximum(which, 0)], 0.0)
+
+    try:
+        nodes = debrisflow.NodeSet.from_thickness(terrain, h_of, spacing=spacing, bounds=bounds)
+    except debrisflow.InputError as exc:
+        raise HazardInputError(name, "geometry", f"no node could be seeded ({exc})",
+                               "check that the release lies on the DTM, or refine [run] node_spacing") from None
+    which = owner(nodes.x, nodes.y)
+    volume = nodes.volume.copy()
+    expected = 0.0
+    for k, poly in enumerate(effective):
+        inside = which == k
+        n_k = int(inside.sum())
+        if n_k == 0:
+            raise HazardInputError(name, f"feature {k} geometry", f"polygon of {poly.area:.1f} m² holds no node "
+                                   f"at a node spacing of {spacing:g} m", "refine [run] node_spacing or enlarge it")
+        # The lattice gives h/cosθ × cell; each node of polygon k stands for A_k/N_k of plan area instead.
+        per_node_vertical = volume[inside] / _lattice_cell(spacing)
+        volume[inside] = per_node_vertical * poly.area / n_k
+        expected += float(volume[inside].sum())
+    nodes = debrisflow.NodeSet(x=nodes.x, y=nodes.y, volume=volume, height=nodes.height)
+    return Release(nodes=nodes, polygon_of_node=which, area_m2=float(sum(p.area for p in effective)),
+                   expected_volume_m3=expected, thickness_m=list(np.asarray(thickness, dtype=float)))
+
+
+def seed_raster(terrain: debrisflow.Terrain, thickness_grid: np.ndarray, *, spacing: float, name: str) -> Release:
+    """Nodes where the bed-normal thickness raster (terrain order, m) is > 0."""
+    grid = np.where(np.isfinite(thickness_grid), thickness_grid, 0.0)
+    if np.any(grid < 0):
+        raise HazardInputError(name, "values", f"thickness {grid.min():g} m is negative",
+                               "give thicknesses >= 0 (0 outside the release)")
+    if not np.any(grid > 0):
+        raise HazardInputError(name, "values", "no cell has a thickness > 0 on the DTM",
+                               "check the raster's values and its position on the DTM")
+    if terrain.nodata_mask is not None and np.any((grid > 0) & terrain.nodata_mask):
+        raise HazardInputError(name, "values", "release thickness over nodata cells of the DTM",
+                               "set the thickness to 0 there or fill the DTM")
+    try:
+        nodes = debrisflow.NodeSet.from_thickness(terrain, grid, spacing=spacing)
+    except debrisflow.InputError as exc:
+        raise HazardInputError(name, "values", f"no node could be seeded ({exc})",
+                               "refine [run] node_spacing") from None
+    s = terrain.surface_grids()
+    cos = 1.0 / np.sqrt(1.0 + s[..., 1] ** 2 + s[..., 2] ** 2)
+    expected = float(np.sum(grid / cos) * terrain.dx * terrain.dy)
+    area = float(np.sum(grid > 0) * terrain.dx * terrain.dy)
+    return Release(nodes=nodes, polygon_of_node=np.full(nodes.count, -1), area_m2=area,
+                   expected_volume_m3=expected, thickness_m=[float(grid.max())])
+
+
+def _lattice_cell(spacing: float) -> float:
+    """Plan area of one node of the core's hexagonal lattice (m²)."""
+    return spacing * spacing * np.sqrt(3.0) / 2.0
+
+
+__all__ = ["Release", "seed_polygons", "seed_raster"]
