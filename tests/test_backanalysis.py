@@ -1,6 +1,5 @@
 """Back-analysis (hazard.studies.backanalysis, docs/model.md §9.2): the score on hand-built footprints, the search's
-design,
-the recovery of a synthetic observed run's friction angle within the fit's own uncertainty, and bad input."""
+design, the recovery of a synthetic observed run's friction angle within the fit's own uncertainty, and bad input."""
 
 import json
 

@@ -1,7 +1,7 @@
 """Inflow hydrographs (debrisflow.inflow, [inflow], hazard.inputs.inflow): the rows carry ∫ Q dt to round-off, enter
-over
-the hydrograph's span at the critical-flow state of their discharge, feed a chute whose flow reaches the bottom in
-1P and 2P (with Ru and the solid fraction), and the scene section's bad inputs exit 2 naming the field and the fix."""
+over the hydrograph's span at the critical-flow state of their discharge, feed a chute whose flow reaches the bottom
+in 1P and 2P (with Ru and the solid fraction), and the scene section's bad inputs exit 2 naming the field and the
+fix."""
 
 from __future__ import annotations
 

@@ -1,7 +1,6 @@
-"""Resistance areas (debrisflow.Resistance, [resistance], hazard.inputs.resistance): the drag against its closed
-form, the
-implicit update that never reverses a node, bit-identical runs outside the areas, the scene section's bad inputs, the
-outputs, and the Kot scene's shipped layer.
+"""Resistance areas (debrisflow.Resistance, [resistance], hazard.inputs.resistance): the drag against its closed form,
+the implicit update that never reverses a node, bit-identical runs outside the areas, the scene section's bad inputs,
+the outputs, and the Kot scene's shipped layer.
 
 Closed form: a uniform layer sliding on a flat, frictionless, doubly periodic bed through a uniform area has
 dv/dt = -k v², k = (c_res / 2) min(h, h_eff) / h, so v(t) = v0 / (1 + k v0 t).

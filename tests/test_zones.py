@@ -1,6 +1,5 @@
 """Intensity classes and hazard zones (hazard.scene.intensity, hazard.studies.zones): the class tables on hand-built
-maps, the
-matrix, the class rasters' colour table, the polygons' areas, the flag variables, and bad tables (exit 2)."""
+maps, the matrix, the class rasters' colour table, the polygons' areas, the flag variables, and bad tables (exit 2)."""
 
 from __future__ import annotations
 

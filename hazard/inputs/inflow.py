@@ -143,8 +143,7 @@ def _point_ends(point, width: float, terrain):
 
 def prepare_inflow(section, grid, spacing: float, name: str, source: str, gravity: float = 9.81):
     """The entry lines of an ``[inflow]`` section on ``grid`` (a :class:`hazard.inputs.grid.DtmGrid`), each with its
-    nodes,
-    and all nodes as one :class:`debrisflow.inflow.Inflow` (sorted by entry time)."""
+    nodes, and all nodes as one :class:`debrisflow.inflow.Inflow` (sorted by entry time)."""
     hydrograph = read_hydrograph(section, source)
     gdf = read_layer(section.path, layer=section.layer, name=name, dtm_crs=grid.crs, kinds=LINES + POINTS,
                      what="inflow lines or points")

@@ -8,17 +8,15 @@ A run (or an ensemble) writes only into
   (a JSON record of the files it wrote).
 
 Any other folder is refused before the run, with a :class:`~hazard.common.errors.HazardInputError` (exit 2 on the
-command
-line), unless ``overwrite=True`` (``--overwrite``) is given; even then only files this program wrote are replaced:
-an output name that is already taken by a file the program did not write is refused, and no other file in the
-folder is touched. An existing path that is a file is always refused. Writability is probed before the run (a
-temporary file created and removed), so a read-only folder fails in seconds rather than after the run.
+command line), unless ``overwrite=True`` (``--overwrite``) is given; even then only files this program wrote are
+replaced: an output name that is already taken by a file the program did not write is refused, and no other file in the
+folder is touched. An existing path that is a file is always refused. Writability is probed before the run (a temporary
+file created and removed), so a read-only folder fails in seconds rather than after the run.
 
 Outputs are written into a hidden staging folder inside the output folder and moved into place file by file with
 ``os.replace`` only once all of them are complete (interrupts are held off for those few renames:
-:func:`hazard.common.interrupts.held`), so a failed or
-interrupted run leaves the previous outputs as they were. Files of an earlier run that the new run does not write
-again are removed only when the marker lists them as this program's.
+:func:`hazard.common.interrupts.held`), so a failed or interrupted run leaves the previous outputs as they were. Files
+of an earlier run that the new run does not write again are removed only when the marker lists them as this program's.
 """
 
 from __future__ import annotations

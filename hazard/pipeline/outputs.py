@@ -17,11 +17,10 @@
   and hazard levels (:mod:`hazard.scene.intensity`), also as flag variables in ``hazard.nc`` and areas in
   ``summary.json``.
 
-The output folder is checked before the run (:mod:`hazard.pipeline.outdir`): a run writes only into a folder it
-creates, an
-empty one, or one holding its own earlier outputs (its marker file ``.debrisflow-output.json`` lists them); with
-``overwrite`` also beside other files, which it never replaces. The files are written into a staging folder and
-moved into place only when all are complete, so a failed or interrupted run leaves the earlier outputs intact.
+The output folder is checked before the run (:mod:`hazard.pipeline.outdir`): a run writes only into a folder it creates,
+an empty one, or one holding its own earlier outputs (its marker file ``.debrisflow-output.json`` lists them); with
+``overwrite`` also beside other files, which it never replaces. The files are written into a staging folder and moved
+into place only when all are complete, so a failed or interrupted run leaves the earlier outputs intact.
 """
 
 from __future__ import annotations

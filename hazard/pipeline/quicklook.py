@@ -1,10 +1,8 @@
 """``quicklook.png``: the maximum flow height over a hillshade, as a map — the release, erodible bed, resistance
 areas (named), screens (named), dams (named), checkpoint lines (named) and path with a legend, a colour bar that says
-where its scale is
-clipped and the true maximum, a scale bar, a north arrow and the CRS; with a ``[zones]`` section, panels of the
-intensity classes and hazard levels in the class table's colours. The styling is :mod:`hazard.pipeline.mapstyle`'s,
-which
-the notebooks share."""
+where its scale is clipped and the true maximum, a scale bar, a north arrow and the CRS; with a ``[zones]`` section,
+panels of the intensity classes and hazard levels in the class table's colours. The styling is
+:mod:`hazard.pipeline.mapstyle`'s, which the notebooks share."""
 
 from __future__ import annotations
 

@@ -66,8 +66,7 @@ def run_scene(scene: Scene, out_dir=None, progress: bool = False, *, overwrite: 
     """Run ``scene`` and return its :class:`HazardResult`; with ``out_dir`` also write the outputs there.
 
     ``out_dir`` is checked before anything runs (:mod:`hazard.pipeline.outdir`: a new or empty folder, or one holding
-    this
-    program's earlier outputs; ``overwrite`` also allows other files beside them, which are never replaced).
+    this program's earlier outputs; ``overwrite`` also allows other files beside them, which are never replaced).
     ``memory_limit`` (bytes; None: the memory available now; ``math.inf``: no check) refuses a scene whose
     estimate exceeds it before any node is seeded (:mod:`hazard.pipeline.resources`).
 

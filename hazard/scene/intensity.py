@@ -21,9 +21,8 @@ Outputs (:func:`zone_files`, :func:`add_flag_variables`; written into a run's fo
 ``[zones]`` section or by ``debrisflow zones``, :mod:`hazard.studies.zones`): ``intensity_class.tif`` (and
 ``hazard_level.tif``), uint8 GeoTIFFs with a colour table that GDAL and QGIS show as paletted classes and the
 class names as GDAL category names (in ``<file>.aux.xml``), 255 over the DTM's nodata; the same as CF flag variables
-(``flag_values``,
-``flag_meanings``) in ``hazard.nc``; ``zones.gpkg`` with one dissolved polygon per class (layers ``intensity``
-and ``hazard``); the area of each class in ``summary.json`` (``zones``).
+(``flag_values``, ``flag_meanings``) in ``hazard.nc``; ``zones.gpkg`` with one dissolved polygon per class (layers
+``intensity`` and ``hazard``); the area of each class in ``summary.json`` (``zones``).
 """
 
 from __future__ import annotations

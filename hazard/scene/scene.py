@@ -23,9 +23,9 @@ A scene file groups its keys by concern::
     [zones]        table, return_period
 
 The one table of every key, with its unit, default and meaning, is the set of section dataclasses of
-:mod:`hazard.scene.sections` (their fields' metadata); :func:`reference_table` prints it as the README's Markdown
-table. Unknown sections and keys are
-rejected with their name. Relative paths in a scene file are relative to the file's folder.
+:mod:`hazard.scene.sections` (their fields' metadata); :func:`reference_table` prints it as the README's Markdown table.
+Unknown sections and keys are rejected with their name. Relative paths in a scene file are relative to the file's
+folder.
 
 In Python, a ``path`` may also be the data itself: an ``xarray.DataArray`` with a CRS for rasters, a
 ``geopandas.GeoDataFrame`` for vector layers (so notebooks and tests build scenes without files).

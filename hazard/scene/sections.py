@@ -110,8 +110,8 @@ class ScreensSection:
 @dataclass(frozen=True, kw_only=True)
 class InflowSection:
     """``[inflow]``: inflow hydrographs, material fed in across lines while the run goes on
-    (:mod:`hazard.inputs.inflow`,
-    docs/model.md §4.6). Every line (or point) of the layer takes the section's hydrograph."""
+    (:mod:`hazard.inputs.inflow`, docs/model.md §4.6). Every line (or point) of the layer takes the section's
+    hydrograph."""
 
     path: object = _key(None, "-", "entry lines drawn across the channel (straight; their length is the section "
                         "width), or points with `width`; in Python also a `GeoDataFrame`", "vector", required=True)

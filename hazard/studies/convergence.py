@@ -237,9 +237,8 @@ def run_convergence(scene, out_dir, *, levels: int = 3, client=None, scheduler: 
 
     ``s`` is the scene's ``[run] node_spacing`` (else the DTM's cell size). Every level is checked
     (:func:`hazard.pipeline.prepare.prepare`, with ``memory_limit`` in bytes) before anything runs, so bad input raises
-    :class:`~hazard.common.errors.HazardInputError` with nothing run. ``out_dir`` follows
-    :mod:`hazard.pipeline.outdir` (kind
-    ``"convergence"``). client / scheduler / n_workers / processes: where the levels run
+    :class:`~hazard.common.errors.HazardInputError` with nothing run. ``out_dir`` follows :mod:`hazard.pipeline.outdir`
+    (kind ``"convergence"``). client / scheduler / n_workers / processes: where the levels run
     (:func:`hazard.common.cluster.connect`; a ``LocalCluster`` by default). ``resume``: keep the levels already in
     ``out_dir`` for the same scene and spacing. ``progress``: True prints a line per finished level on stderr; a
     callable gets those lines instead.

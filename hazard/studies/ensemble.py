@@ -7,10 +7,9 @@ The pieces:
 - :func:`scenarios` lists what to run: every combination of up to ``max_measures`` candidates, at most
   ``max_screens`` of them screens (plus the baseline, no measure), times ``members`` samples of the uncertain
   parameters (:mod:`hazard.studies.sampling`). Screens are polygons (the scene's ``[screens]``), dams lines (its
-  ``[dams]``:
-  a wall is a dam line set to deflect; :func:`hazard.studies.placements.dam_candidates`); a dam scenario's scene has the
-  base's own dams and the candidates in one ``[dams]`` layer, and its raised bed is computed on the base's DTM in
-  the task (:mod:`hazard.studies.variants`).
+  ``[dams]``: a wall is a dam line set to deflect; :func:`hazard.studies.placements.dam_candidates`); a dam scenario's
+  scene has the base's own dams and the candidates in one ``[dams]`` layer, and its raised bed is computed on the base's
+  DTM in the task (:mod:`hazard.studies.variants`).
 - :func:`run_ensemble` runs them on a Dask cluster (a ``LocalCluster`` by default, or a scheduler address, or a
   ``distributed.Client`` — one code path), writing each scenario to the store as it finishes:
   ``OUT/scenarios/<file>.nc`` (its hazard maps, metrics in the attributes) and ``OUT/index.json`` (one record per
@@ -158,8 +157,7 @@ def run_ensemble(scene, candidates=None, *, max_screens: int | None = None, memb
         ``pressure_area``; thresholds : ``{layer: thresholds}`` for the probability maps.
     out_dir : the store (default ``ensemble-out``): a new or empty folder, or an ensemble store of this program
         (its marker file, :mod:`hazard.pipeline.outdir`); ``overwrite`` also allows other files beside it, never
-        replacing
-        them. resume : skip scenarios already done there.
+        replacing them. resume : skip scenarios already done there.
     client / scheduler / n_workers / processes : where it runs (:func:`connect`).
     runner : ``runner(scene) -> result`` (default :func:`hazard.run_scene`); must be picklable for processes.
     keep_maps : full maps are loaded for the baseline and this many best placements.

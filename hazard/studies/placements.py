@@ -1,11 +1,10 @@
 """Candidate measures: screen polygons from a layer or generated along a scene's path line, and dam lines.
 
-A candidate is one measure an ensemble may put in place: a drainage screen (a permeable bed patch, docs/model.md §6)
-or a dam (a line whose crest raises the bed, :mod:`hazard.inputs.dams`; a deflection wall is a dam line along or at
-an angle
-to the flow). Candidates are a ``GeoDataFrame`` with a unique ``name`` column (str), polygon geometries for screens
-and line geometries for dams; any other columns (a screen's own ``hydraulic_conductivity``, a dam's ``height`` or
-``slope``) travel with the geometry into the scene. :func:`dam_candidates` gives dams their crest height (or none:
+A candidate is one measure an ensemble may put in place: a drainage screen (a permeable bed patch, docs/model.md §6) or
+a dam (a line whose crest raises the bed, :mod:`hazard.inputs.dams`; a deflection wall is a dam line along or at an
+angle to the flow). Candidates are a ``GeoDataFrame`` with a unique ``name`` column (str), polygon geometries for
+screens and line geometries for dams; any other columns (a screen's own ``hydraulic_conductivity``, a dam's ``height``
+or ``slope``) travel with the geometry into the scene. :func:`dam_candidates` gives dams their crest height (or none:
 the line's Z) and flank slope in the columns ``height`` (m) and ``slope`` (degrees).
 
 Generated placements sit at *stations*: distances (m) along the path line from its first vertex. Each is a

@@ -183,9 +183,8 @@ DAM_COLUMNS = ("name", "height", "slope")
 
 def dams_change(scene, gdf, own=None):
     """The ``dams=`` change that puts the candidate dams ``gdf`` (:func:`hazard.studies.placements.dam_candidates`:
-    columns
-    ``name``, ``height`` m, ``slope`` degrees) in place beside the base scene's own dams ``own`` (the same columns,
-    :func:`own_dams`; None if it has none).
+    columns ``name``, ``height`` m, ``slope`` degrees) in place beside the base scene's own dams ``own`` (the same
+    columns, :func:`own_dams`; None if it has none).
 
     For a :class:`hazard.Scene` the new ``[dams]`` is one in-memory layer of both, its crest from the ``height``
     column (every line's height above the ground) or, when the candidates have no height, from the lines' Z; the

@@ -1,17 +1,15 @@
 """Scenes that differ from a prepared base scene only in their screens, dams and material parameters.
 
-An ensemble runs one base scene many times with other screens, other dams and other friction, ``Ru`` or
-permeability. Reading the DTM, checking the layers against it and seeding the release are the same every time, so
-they are done once (:func:`hazard.pipeline.prepare.prepare` on the base) and each scenario re-derives only what it
-changes:
-its screen masks (rasterised on the base's grid), its material and its pore-pressure configuration, and for other
-dams the raised bed (on the base's DTM as read: :func:`hazard.inputs.dams.prepare_dams`), the checkpoints'
-orientation on
-it and the erodible depth under it. The release is reused when the raised bed leaves the terrain the release nodes
-were seeded on exactly as it was (elevation, slopes and curvatures sampled at every node); a dam that reaches into
-the release area is prepared in full. Anything else that differs (the DTM, the resistance areas, the release
-geometry or thickness, the node spacing, erosion, checkpoints, the path line) falls back to a full
-:func:`~hazard.pipeline.prepare.prepare`, so the result is always what ``prepare(scene)`` would give.
+An ensemble runs one base scene many times with other screens, other dams and other friction, ``Ru`` or permeability.
+Reading the DTM, checking the layers against it and seeding the release are the same every time, so they are done once
+(:func:`hazard.pipeline.prepare.prepare` on the base) and each scenario re-derives only what it changes: its screen
+masks (rasterised on the base's grid), its material and its pore-pressure configuration, and for other dams the raised
+bed (on the base's DTM as read: :func:`hazard.inputs.dams.prepare_dams`), the checkpoints' orientation on it and the
+erodible depth under it. The release is reused when the raised bed leaves the terrain the release nodes were seeded on
+exactly as it was (elevation, slopes and curvatures sampled at every node); a dam that reaches into the release area is
+prepared in full. Anything else that differs (the DTM, the resistance areas, the release geometry or thickness, the node
+spacing, erosion, checkpoints, the path line) falls back to a full :func:`~hazard.pipeline.prepare.prepare`, so the
+result is always what ``prepare(scene)`` would give.
 """
 
 from __future__ import annotations
