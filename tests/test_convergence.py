@@ -1,4 +1,4 @@
-"""``debrisflow run SCENE --convergence`` (hazard.convergence): the observed order and the error estimate on
+"""``debrisflow run SCENE --convergence`` (hazard.studies.convergence): the observed order and the error estimate on
 hand-made numbers, and a two-level study of a small synthetic scene through the command line."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from hazard import convergence as cv
+from hazard.studies import convergence as cv
 
 R = math.sqrt(2.0)
 
@@ -90,7 +90,7 @@ def test_convergence_through_the_command_line(tmp_path):
         assert np.nanmax(np.abs(want)) > 0.01  # the two levels do differ
         np.testing.assert_allclose(diffs[f"{layer}_error"].values, np.abs(want), atol=1e-5)
         assert diffs[f"{layer}_error"].attrs["method"] == "raw difference"
-    for lv, maps in zip(levels, (a, b)):
+    for lv, maps in zip(levels, (a, b), strict=True):
         h = np.nan_to_num(maps["max_flow_height"].values)
         assert lv["area_above_0.1m_m2"] == pytest.approx(np.count_nonzero(h > 0.1) * hs.CELL ** 2)
         assert lv["area_above_1m_m2"] == pytest.approx(np.count_nonzero(h > 1.0) * hs.CELL ** 2)
@@ -151,7 +151,7 @@ def test_an_interrupted_study_says_the_finished_levels_are_kept():
     import argparse
 
     from hazard import cli
-    from hazard.interrupts import RunInterrupted
+    from hazard.common.interrupts import RunInterrupted
 
     args = argparse.Namespace(command="run", convergence=True, out="study")
     line = cli._interrupted_line(args, RunInterrupted("SIGINT"))

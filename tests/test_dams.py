@@ -1,4 +1,4 @@
-"""Dams and walls ([dams], hazard.dams): the raised bed as the method says, retention behind a high wall,
+"""Dams and walls ([dams], hazard.inputs.dams): the raised bed as the method says, retention behind a high wall,
 overtopping of a low one, deflection by a wall at 45° to the chute, the bad inputs, and the Kot scene's own dam.
 
 The plane scene of tests/hazard_scenes.py: a 25° plane falling in +x to x = 200 m, then a flat; 2,648 m³ released
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+from itertools import pairwise
 from pathlib import Path
 
 import geopandas as gpd
@@ -20,7 +21,7 @@ import shapely
 
 from debrisflow.sph import VOL, X
 from hazard import HazardInputError, Scene, run_scene
-from hazard.prepare import prepare
+from hazard.pipeline.prepare import prepare
 
 WALL_X = 160.0  # m from the DTM's west edge: on the lower slope, 40 m above the break
 KOT = Path(__file__).resolve().parent.parent / "data" / "kot"
@@ -136,7 +137,7 @@ def test_the_core_wall_refuses_bad_geometry():
 
 
 def test_dams_enter_the_scene_hash_and_an_ensemble_variant(plane):
-    from hazard.variants import prepare_variant
+    from hazard.studies.variants import prepare_variant
 
     dammed = plane.replace(dams={"path": _across(), "height": 4.0})
     assert dammed.hash() != plane.hash()
@@ -188,7 +189,7 @@ def test_overtopping_falls_with_the_wall_height(plane):
     1, 2, 3, 4, 5, 6 m; the last 2 % are the split front's small nodes thrown over the 6 m wall)."""
     heights = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
     passed = [_passed(run_scene(plane.replace(dams={"path": _across(), "height": h}))) for h in heights]
-    assert all(a >= b for a, b in zip(passed, passed[1:])), passed
+    assert all(a >= b for a, b in pairwise(passed)), passed
     assert passed[0] > 0.95 and 0.3 < passed[2] < 0.85 and passed[-1] < 0.03, passed
 
 
@@ -348,7 +349,7 @@ def test_kot_summary_and_measures_list_the_dam(kot):
 
 
 def test_quicklook_draws_the_dam(kot):
-    from hazard.quicklook import quicklook_figure
+    from hazard.pipeline.quicklook import quicklook_figure
 
     result, out = kot
     fig = quicklook_figure(result)

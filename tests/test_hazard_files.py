@@ -13,8 +13,9 @@ import rioxarray
 import xarray as xr
 
 import hazard
-from hazard import MAPS, Scene, ensemble, placements, run_scene
-from hazard.grid import write_netcdf
+from hazard import MAPS, Scene, run_scene
+from hazard.studies import ensemble, placements
+from hazard.inputs.grid import write_netcdf
 
 SNAPSHOTS = {"flow_height": "m", "flow_speed": "m s-1"}
 
@@ -89,7 +90,7 @@ def test_snapshots_and_checkpoints_open_with_the_crs(run):
 
 def test_geotiffs_keep_crs_transform_and_nan_nodata(run):
     out, result, dtm = run
-    for name, (units, _) in MAPS.items():
+    for name in MAPS:
         da = rioxarray.open_rasterio(out / f"{name}.tif").squeeze(drop=True)
         assert da.rio.crs == dtm["crs"] and da.rio.transform() == dtm["transform"], name
         assert da.dtype == np.float32 and np.isnan(da.rio.nodata), name
@@ -185,7 +186,7 @@ def test_probability_ensemble_and_ranking_files_open_as_a_user_would(ensemble_ru
 def test_checkpoints_without_a_crs_open_without_one(tmp_path):
     import shapely
 
-    from hazard.checkpoints import CrossingRecorder, orient_checkpoint
+    from hazard.inputs.checkpoints import CrossingRecorder, orient_checkpoint
 
     rec = CrossingRecorder(checkpoints=[orient_checkpoint("c", shapely.LineString([(1.0, -1.0), (1.0, 1.0)]))])
     for t in (0.0, 1.0):

@@ -1,6 +1,6 @@
-"""Resistance areas (debrisflow.Resistance, [resistance], hazard.resistance): the drag against its closed form, the
-implicit update that never reverses a node, bit-identical runs outside the areas, the scene section's bad inputs, the
-outputs, and the Kot scene's shipped layer.
+"""Resistance areas (debrisflow.Resistance, [resistance], hazard.inputs.resistance): the drag against its closed form,
+the implicit update that never reverses a node, bit-identical runs outside the areas, the scene section's bad inputs,
+the outputs, and the Kot scene's shipped layer.
 
 Closed form: a uniform layer sliding on a flat, frictionless, doubly periodic bed through a uniform area has
 dv/dt = -k v², k = (c_res / 2) min(h, h_eff) / h, so v(t) = v0 / (1 + k v0 t).
@@ -21,7 +21,7 @@ import debrisflow as df
 from debrisflow.rheology import BINGHAM, FRICTIONAL, FRICTIONLESS, NEWTONIAN, implicit_speed
 from debrisflow.sph import VOL, X
 from hazard import HazardInputError, Scene, run_scene
-from hazard.prepare import prepare
+from hazard.pipeline.prepare import prepare
 
 KOT = Path(__file__).resolve().parent.parent / "data" / "kot"
 G = 9.81
@@ -229,14 +229,14 @@ def test_kot_layer_rasterised_with_the_default_coefficient(kot):
     assert [a.name for a in p.resistance_areas] == ["resistance_1", "resistance_2"]
     assert [a.coefficient for a in p.resistance_areas] == [0.02, 0.02]
     cell = p.grid.terrain.dx * p.grid.terrain.dy
-    for a, poly in zip(p.resistance_areas, layer.geometry.values):
+    for a, poly in zip(p.resistance_areas, layer.geometry.values, strict=True):
         assert a.cells * cell == pytest.approx(poly.area, rel=0.02)
     assert set(np.unique(p.resistance_coefficient)) == {0.0, 0.02}
     assert result.simulation.attrs["resistance"]["cells"] == int(np.sum(p.resistance_coefficient > 0))
 
 
 def test_kot_summary_measures_and_quicklook_list_the_areas(kot):
-    from hazard.quicklook import quicklook_figure
+    from hazard.pipeline.quicklook import quicklook_figure
 
     result, out = kot
     summary = json.loads((out / "summary.json").read_text())
