@@ -159,7 +159,7 @@ def build_parser(plugins: dict | None = None) -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run a scene file and write its hazard maps", formatter_class=_HelpFormatter,
                        description="Check a scene file against its DTM, run it and write its hazard maps.",
                        epilog=_paragraph(f"output folder: {OUTPUT_RULE}") + "\n\n" + EXAMPLES)
-    r.add_argument("scene", help="scene file (TOML); see README.md, 'Scene files'")
+    r.add_argument("scene", help="scene file (TOML); every key in docs/scenes.md")
     r.add_argument("--out", default=None, metavar="DIR", help="output folder, relative to the working directory "
                    "(default: the scene's [output] dir, relative to the scene file); a new or empty folder, or one "
                    "holding this program's earlier outputs")
@@ -169,7 +169,7 @@ def build_parser(plugins: dict | None = None) -> argparse.ArgumentParser:
                    "s*2) on Dask, s the scene's (or --node-spacing), and write each level's outputs, the difference "
                    "maps and an error estimate (convergence.nc, convergence.json) into DIR (default: the scene's "
                    "[output] dir with '-convergence' appended); prints the results and their change next to the "
-                   "cost of each level (README.md, 'Convergence with the node spacing')")
+                   "cost of each level (docs/convergence.md)")
     c.add_argument("--levels", type=int, choices=(2, 3), default=None, help="spacings in the study: 2 (s, s*sqrt2) "
                    "or 3 (also s*2) (default: 3)")
     c.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running Dask scheduler to run the "

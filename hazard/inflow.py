@@ -90,7 +90,7 @@ def _text_and_fix(exc) -> tuple[str, str]:
     """The core's message ``"<name>: <what>; <fix>"`` as (what, fix) for a :class:`HazardInputError`."""
     text = str(exc).split(": ", 1)[-1]
     what, _, fix = text.rpartition("; ")
-    return (what, fix) if what else (text, "see README.md, 'Inflow hydrographs'")
+    return (what, fix) if what else (text, "see docs/measures.md, 'Inflow hydrographs'")
 
 
 def _series(times, flows, source, time_field: str, flow_field: str, unit: str, first: int) -> Hydrograph:

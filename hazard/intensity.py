@@ -1,4 +1,4 @@
-"""Intensity classes and hazard levels: from a run's maps to the zones of a hazard map (README "Intensity and
+"""Intensity classes and hazard levels: from a run's maps to the zones of a hazard map (docs/zones.md "Intensity and
 hazard zones", docs/model.md §9).
 
 A **class table** (:class:`ClassTable`, a TOML file or the built-in :data:`DEFAULT_TABLE_TOML`) holds
@@ -155,7 +155,7 @@ class ClassTable:
                                    "give the path of an existing .toml class table") from None
         except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
             raise HazardInputError(path, "file", f"not valid TOML ({exc})", "fix the syntax (the format is "
-                                   "hazard.intensity.DEFAULT_TABLE_TOML, shown in README.md)") from None
+                                   "hazard.intensity.DEFAULT_TABLE_TOML, shown in docs/zones.md)") from None
         return cls.from_mapping(data, origin=str(path))
 
     @classmethod
@@ -190,7 +190,7 @@ def load_table(path: str | os.PathLike | None) -> ClassTable:
 _TOP_KEYS = {"name", "source", "min_height", "intensity", "probability", "level", "matrix"}
 _CLASS_KEYS = {"name", "colour", "label", "combine"} | set(VARIABLES)
 _COLOUR = re.compile(r"^#[0-9a-fA-F]{6}$")
-_FORMAT = "see the class-table format in README.md (hazard.intensity.DEFAULT_TABLE_TOML)"
+_FORMAT = "see the class-table format in docs/zones.md (hazard.intensity.DEFAULT_TABLE_TOML)"
 
 
 def _parse(data: dict, origin: str) -> ClassTable:
@@ -441,7 +441,7 @@ def hazard_levels(intensity: list[np.ndarray] | np.ndarray, return_periods, tabl
     matrix; of several scenarios each cell keeps the highest level."""
     if not table.has_matrix:
         raise HazardInputError(table.origin, "[matrix]", "this class table has no hazard matrix",
-                               "add [probability], [[level]] and [matrix] (see the built-in table in README.md)")
+                               "add [probability], [[level]] and [matrix] (see the built-in table in docs/zones.md)")
     maps = [intensity] if isinstance(intensity, np.ndarray) else list(intensity)
     periods = [return_periods] if np.ndim(return_periods) == 0 else list(return_periods)
     if len(maps) != len(periods):

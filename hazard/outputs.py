@@ -49,7 +49,7 @@ class HazardResult:
     """The result of :func:`hazard.run_scene`.
 
     maps : ``xarray.Dataset`` on the DTM grid (dims ``y``, ``x``; the variables of :data:`MAPS`).
-    summary : JSON-ready dict (see ``summary.json`` in README.md).
+    summary : JSON-ready dict (see ``summary.json`` in docs/scenes.md).
     checkpoints : ``xarray.Dataset`` dims ``(checkpoint, time)`` (``None`` without checkpoint lines).
     snapshots : ``xarray.Dataset`` dims ``(time, y, x)`` of flow height and speed (``None`` unless asked for).
     prepared : the checked inputs (:class:`hazard.prepare.PreparedScene`), for plots.

@@ -144,7 +144,7 @@ def run_prepared(p: PreparedScene, progress: bool = False) -> HazardResult:
             raise
         # the core checks combinations the scene cannot see alone (e.g. a level the inputs do not support)
         raise HazardInputError(scene.source, "scene", str(exc), "change the scene keys the message names "
-                               "(README.md, 'Scene files')") from None
+                               "(docs/scenes.md)") from None
     if bar is not None:
         bar.update(sim.time, sim.node_count, force=True)
         bar.close()

@@ -23,7 +23,7 @@ A scene file groups its keys by concern::
     [zones]        table, return_period
 
 The one table of every key, with its unit, default and meaning, is the set of section dataclasses below (their
-fields' metadata); :func:`reference_table` prints it as the README's Markdown table. Unknown sections and keys are
+fields' metadata); :func:`reference_table` prints it as the Markdown table of docs/scenes.md. Unknown sections and keys are
 rejected with their name. Relative paths in a scene file are relative to the file's folder.
 
 In Python, a ``path`` may also be the data itself: an ``xarray.DataArray`` with a CRS for rasters, a
@@ -276,7 +276,7 @@ class ZonesSection:
     presence turns them on."""
 
     table: object = _key(None, "-", "class table (TOML: intensity classes, probability classes, hazard levels and "
-                         "their matrix; format in README.md); unset: the built-in Swiss debris-flow table "
+                         "their matrix; format in docs/zones.md); unset: the built-in Swiss debris-flow table "
                          "(BWW/BRP/BUWAL 1997)", "file")
     return_period: float | None = _key(None, "a", "return period of this scenario in years, > 0: adds the hazard "
                                        "levels through the table's matrix; unset: intensity classes only", "pos")
@@ -391,7 +391,7 @@ class Scene:
                                    "give the path of an existing .toml scene file") from None
         except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
             raise HazardInputError(path, "file", f"not valid TOML ({exc})",
-                                   "fix the syntax (see the scene file reference in README.md)") from None
+                                   "fix the syntax (see the scene file reference in docs/scenes.md)") from None
         return cls.from_mapping(data, source=str(path), base=path.resolve().parent)
 
     @classmethod
@@ -575,7 +575,7 @@ def _owner_or_error(key: str, source) -> tuple[str, str]:
         flat = list(SECTIONS) + list(UNIQUE_KEYS) + [f"{sec}_{f.name}" for sec, cls in SECTIONS.items()
                                                     for f in fields(cls)]
         raise HazardInputError(source, key, "no such scene key", f"{did_you_mean(key, flat)}use a section name, "
-                               "<section>_<key> or a key listed in README.md")
+                               "<section>_<key> or a key listed in docs/scenes.md")
     return section, name
 
 
@@ -596,7 +596,7 @@ def _section_from_mapping(section: str, values: dict, source: str, base: Path | 
         if k not in kinds:
             error = HazardInputError(source, f"[{section}] {k}", "unknown key",
                                      f"{did_you_mean(k, kinds)}use one of {sorted(kinds)} (see the scene file "
-                                     "reference in README.md)")
+                                     "reference in docs/scenes.md)")
             if problems is None:
                 raise error
             problems.append(error)
@@ -801,7 +801,7 @@ def _consistency_problems(scene: Scene, bad_sections=frozenset()) -> list[Hazard
                                 fluid_density=m.fluid_density)
         except debrisflow.InputError as exc:
             problem("[material]", str(exc), "set the keys the law needs and remove the others "
-                    "(see the scene file reference in README.md)")
+                    "(see the scene file reference in docs/scenes.md)")
             material_ok = False
     if scene.pore_pressure is not None and material_ok:
         if m.porosity is None:
@@ -814,7 +814,7 @@ def _consistency_problems(scene: Scene, bad_sections=frozenset()) -> list[Hazard
             try:
                 pore_pressure_of(scene)
             except debrisflow.InputError as exc:
-                problem("[pore_pressure]", str(exc), "see the scene file reference in README.md")
+                problem("[pore_pressure]", str(exc), "see the scene file reference in docs/scenes.md")
     if "[run]" not in bad_sections:
         try:
             debrisflow.Numerics(cfl=scene.run.cfl)
@@ -987,12 +987,12 @@ def reference_table() -> str:
     return "\n".join(rows)
 
 
-README_START = "<!-- scene-keys:start (generated: python -m hazard.scene --readme) -->"
+README_START = "<!-- scene-keys:start (generated: python -m hazard.scene --docs) -->"
 README_END = "<!-- scene-keys:end -->"
 
 
 def update_readme(path: str | os.PathLike) -> bool:
-    """Rewrite the scene-key table between the README's markers from :func:`reference_table`; True if changed."""
+    """Rewrite the scene-key table between the markers of docs/scenes.md from :func:`reference_table`; True if changed."""
     path = Path(path)
     text = path.read_text()
     start = text.index(README_START) + len(README_START)
@@ -1006,9 +1006,9 @@ def update_readme(path: str | os.PathLike) -> bool:
 if __name__ == "__main__":
     import sys
 
-    if sys.argv[1:] == ["--readme"]:
-        readme = Path(__file__).resolve().parent.parent / "README.md"
-        print(f"{readme}: {'updated' if update_readme(readme) else 'already up to date'}")
+    if sys.argv[1:] in (["--docs"], ["--readme"]):
+        doc = Path(__file__).resolve().parent.parent / "docs" / "scenes.md"
+        print(f"{doc}: {'updated' if update_readme(doc) else 'already up to date'}")
     else:
         print(reference_table())
 

@@ -238,7 +238,7 @@ def add_parser(subparsers, formatter_class=argparse.RawDescriptionHelpFormatter)
         "exit codes: 0 done, 2 bad input (the message names the file, the field and the fix).")
     p.add_argument("out_dir", nargs="+", metavar="OUT_DIR", help="a run's output folder (or several, one per "
                    "--return-period), or an ensemble's store")
-    p.add_argument("--table", default=None, metavar="FILE", help="class table (TOML; format in README.md, "
+    p.add_argument("--table", default=None, metavar="FILE", help="class table (TOML; format in docs/zones.md, "
                    "'Intensity and hazard zones'; default: the built-in Swiss debris-flow table)")
     p.add_argument("--return-period", type=float, nargs="+", default=None, metavar="T",
                    help="return period of each run's scenario, years: adds the hazard levels")

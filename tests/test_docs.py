@@ -172,3 +172,46 @@ def test_model_document_names_only_real_verification_cases_and_places_every_case
     named = set(CASE.findall(MODEL.read_text(encoding="utf-8")))
     assert named - set(CASES) == set(), f"unknown cases: {sorted(named - set(CASES))}"
     assert set(CASES) - named == set(), f"cases docs/model.md does not place: {sorted(set(CASES) - named)}"
+
+
+# ------------------------------------------------------------------------------------------------ the user guide
+#: The user documents: the front page and every page of the user guide (the changelog is history, by design).
+USER_DOCS = (ROOT / "README.md", *sorted(p for p in (ROOT / "docs").glob("*.md")))
+#: Pages the user guide links to that another change writes (docs/verification.md, generated from
+#: ``debrisflow verify``); a link to one is allowed while it is absent.
+PENDING_PAGES = {"verification.md"}
+HISTORY = re.compile(r"this stop|last stop|the stop before|\bissue [0-9]+\b|\b(?:at|on|against) (?:commit )?[0-9a-f]{7}\b",
+                     re.IGNORECASE)
+
+
+def test_readme_is_a_front_page():
+    lines = (ROOT / "README.md").read_text(encoding="utf-8").splitlines()
+    assert 100 < len(lines) < 400, f"README.md has {len(lines)} lines"
+
+
+@pytest.mark.parametrize("doc", USER_DOCS, ids=lambda p: p.name)
+def test_user_documents_hold_no_development_history(doc):
+    hits = [f"{doc.name}:{k}: {line.strip()[:80]}" for k, line in enumerate(doc.read_text(encoding="utf-8").splitlines(), 1)
+            if HISTORY.search(line)]
+    assert not hits, "development history belongs in CHANGELOG.md:\n" + "\n".join(hits)
+
+
+@pytest.mark.parametrize("doc", USER_DOCS, ids=lambda p: p.name)
+def test_user_documents_name_files_modules_and_pages_that_exist(doc):
+    text = doc.read_text(encoding="utf-8")
+    gone = sorted(p for p in set(PATH.findall(text)) if not (ROOT / p).exists())
+    gone += sorted(p for p in set(LINK.findall(text))
+                   if not (doc.parent / p).exists() and Path(p).name not in PENDING_PAGES)
+    for name in sorted(set(DOTTED.findall(text))):
+        try:
+            resolve(name)
+        except (ImportError, AttributeError) as exc:
+            gone.append(f"{name} ({type(exc).__name__})")
+    assert not gone, f"{doc.name} names what does not exist: {gone}"
+
+
+def test_the_history_pattern_catches_what_it_is_meant_to():
+    for text in ("measured at this stop", "as in issue 9", "the last stop's", "measured at fab64ef", "on commit 18ecea4"):
+        assert HISTORY.search(text), text
+    for text in ("the flow stops on the screens", "a tissue of 9 m", "stop_at_rest", "sha256 9f4e03e3619c98a6"):
+        assert not HISTORY.search(text), text

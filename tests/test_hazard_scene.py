@@ -12,6 +12,7 @@ from hazard import HazardInputError, Scene
 from hazard.scene import SECTIONS, MaterialSection, ReleaseSection, reference_table
 
 README = Path(__file__).resolve().parent.parent / "README.md"
+SCENES_DOC = README.parent / "docs" / "scenes.md"
 
 
 def test_from_toml_resolves_paths_relative_to_the_file(tmp_path):
@@ -62,13 +63,13 @@ def test_hash_is_stable_and_tracks_content(tmp_path):
     assert m1.hash() == m2.hash()
 
 
-def test_every_key_is_documented_in_the_readme():
-    text = README.read_text()
+def test_every_key_is_documented_in_the_scenes_page():
+    text = SCENES_DOC.read_text()
     table = text.split("<!-- scene-keys:start")[1].split("-->", 1)[1].split("<!-- scene-keys:end -->")[0]
-    assert table.strip() == reference_table(), "README's key table is stale: python -m hazard.scene --readme"
+    assert table.strip() == reference_table(), "docs/scenes.md's key table is stale: python -m hazard.scene --docs"
     for name, cls in SECTIONS.items():
         for f in cls.__dataclass_fields__.values():
-            assert f"| `[{name}]` | `{f.name}` |" in text, f"[{name}] {f.name} missing from README.md"
+            assert f"| `[{name}]` | `{f.name}` |" in text, f"[{name}] {f.name} missing from docs/scenes.md"
     assert reference_table().count("\n") > 40
 
 
@@ -181,11 +182,11 @@ def test_scene_docstring_example_runs_with_what_it_imports():
     assert scene.hash() == same.hash()
 
 
-def test_readme_summary_excerpt_has_the_demo_scene_hash():
-    """The README's summary.json excerpt shows the hash the demo writes (Scene.hash() of data/kot/scene.toml)."""
+def test_docs_summary_excerpt_has_the_demo_scene_hash():
+    """docs/scenes.md's summary.json excerpt shows the hash the demo writes (Scene.hash() of data/kot/scene.toml)."""
     import json as _json
 
-    text = README.read_text()
+    text = SCENES_DOC.read_text()
     start = text.index("`summary.json` of the demo")
     excerpt = text[text.index("```json", start) + len("```json"):text.index("```", text.index("```json", start) + 7)]
     shown = _json.loads(excerpt)["scene_hash"]

@@ -350,6 +350,6 @@ def test_zones_help_matches_the_listed_one():
     assert {a.dest: a.help for a in sub._choices_actions}["zones"] == cli.PLUGIN_HELP["zones"] == zones.HELP
 
 
-def test_readme_shows_the_built_in_table():
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+def test_zones_page_shows_the_built_in_table():
+    readme = (Path(__file__).resolve().parent.parent / "docs" / "zones.md").read_text()
     assert zi.DEFAULT_TABLE_TOML.strip() in readme
