@@ -202,6 +202,36 @@ def _is_hazard_scene(scene) -> bool:
     return isinstance(scene, Scene)
 
 
+#: The objectives measured at a checkpoint line: a scene without one cannot answer them.
+CHECKPOINT_OBJECTIVES = ("volume_passed", "passed_ratio", "checkpoint_peak_speed")
+
+
+def check_study_scene(scene, objective: str, *, screens: bool = True) -> None:
+    """Refuse, before anything runs, a scene that cannot answer ``objective`` (one measured at a checkpoint line,
+    and the scene has no ``[checkpoints]``), or one that ``debrisflow run`` would refuse once the placements'
+    screens are in it (screens without a ``[pore_pressure]`` section): :class:`HazardInputError`, exit 2 on the
+    command line. ``screens``: the placements hold screens. Scenes of other runners are left to them."""
+    if not _is_hazard_scene(scene):
+        return
+    if objective in CHECKPOINT_OBJECTIVES and scene.checkpoints is None:
+        raise HazardInputError(scene.source, "[checkpoints]", f"the objective {objective} is measured at a "
+                               "checkpoint line, and the scene has none, so every placement would score nothing",
+                               "add a [checkpoints] section (a line across the track below the placements), or "
+                               "choose --objective runout or pressure_area")
+    if screens and scene.screens is None:
+        import geopandas as gpd
+        import shapely
+
+        probe = gpd.GeoDataFrame({"name": ["probe"]}, geometry=[shapely.box(0.0, 0.0, 1.0, 1.0)])
+        try:
+            scene.replace(screens=probe)  # the scene's own checks, as `run` makes them on every placement
+        except HazardInputError as exc:
+            errors = getattr(exc, "errors", [exc])
+            first = next((e for e in errors if e.field.startswith("[screens]")), errors[0])
+            raise HazardInputError(scene.source, first.field, f"with the placements' screens in it, "
+                                   f"`debrisflow run` refuses the scene: {first.problem}", first.fix) from None
+
+
 def make_base(scene, runner=None) -> Base:
     """The base of an ensemble: ``scene`` without its screens, prepared once when the default runner will run it.
     Bad input in the base scene raises :class:`HazardInputError` here, before anything is submitted."""
@@ -661,6 +691,7 @@ def run_ensemble(scene, candidates=None, *, max_screens: int | None = None, memb
     if objective not in OBJECTIVES:
         raise HazardInputError("ensemble", "objective", f"unknown objective {objective!r}",
                                f"choose one of {', '.join(OBJECTIVES)}")
+    check_study_scene(scene, objective, screens=candidates is not None)
     from .outdir import check_output_folder
 
     folder = check_output_folder(out_dir or "ensemble-out", kind="ensemble", outputs=STORE_FILES,

@@ -299,6 +299,7 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
         raise HazardInputError("command line", "--members", f"{members} member(s) with "
                                f"{len(parameters or {})} uncertain parameter(s)",
                                "give --members >= 1, and --param KEY=DIST for more than one")
+    ens.check_study_scene(scene, objective)  # before the baseline: a scene no placement could answer, or run
     folder = None
     if out_dir is not None:
         from .outdir import check_output_folder

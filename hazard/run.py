@@ -329,6 +329,25 @@ def _summary(p: PreparedScene, sim, maps, checkpoints, recorder, level, reason) 
 MOVING_SPEED = 0.01
 
 
+def edge_cells(p: PreparedScene) -> np.ndarray:
+    """The cells on the DTM's border and those next to its nodata (bool, in the maps' order, the DTM's rows and
+    columns as read): a flow there is cut off by the edge of the terrain."""
+    nodata = p.grid.terrain.nodata_mask
+    if nodata is not None:  # the core's terrain order (rows south to north) into the maps' (the DTM's)
+        nodata = p.grid.to_dtm(nodata)
+    edge = np.zeros(p.grid.shape, dtype=bool)
+    edge[0, :] = edge[-1, :] = True
+    edge[:, 0] = edge[:, -1] = True
+    if nodata is not None:  # cells next to nodata are an edge too
+        near = nodata.copy()
+        near[1:, :] |= nodata[:-1, :]
+        near[:-1, :] |= nodata[1:, :]
+        near[:, 1:] |= nodata[:, :-1]
+        near[:, :-1] |= nodata[:, 1:]
+        edge |= near & ~nodata
+    return edge
+
+
 def _notes(p: PreparedScene, sim, maps, summary: dict, affected: np.ndarray) -> list[str]:
     """The conditions a reader must know to read the maps right: flow past the path's end, volume leaving the
     DTM or reaching its edge, flow still moving at the end time (the deposit map then says so), a step limit,
@@ -345,18 +364,7 @@ def _notes(p: PreparedScene, sim, maps, summary: dict, affected: np.ndarray) -> 
         notes.append(f"flow left the DTM: {v['left_terrain']:,.0f} m³ ({100 * v['left_terrain'] / released:.1f} % of "
                      f"released, {sim.volume.get('nodes_left_terrain', 0)} nodes); the maps miss where it went; "
                      "enlarge the DTM or check nodata holes in the path")
-    edge = np.zeros_like(affected)
-    edge[0, :] = edge[-1, :] = True
-    edge[:, 0] = edge[:, -1] = True
-    nodata = p.grid.terrain.nodata_mask
-    if nodata is not None:  # cells next to nodata are an edge too
-        near = nodata.copy()
-        near[1:, :] |= nodata[:-1, :]
-        near[:-1, :] |= nodata[1:, :]
-        near[:, 1:] |= nodata[:, :-1]
-        near[:, :-1] |= nodata[:, 1:]
-        edge |= near & ~nodata
-    if np.any(affected & edge):
+    if np.any(affected & edge_cells(p)):
         notes.append("flow at the DTM's edge: the flow reached the edge of the DTM (or of a nodata area), so the maps "
                      "are cut there; enlarge the DTM")
     final = sim.final_nodes()
