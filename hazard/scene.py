@@ -584,7 +584,11 @@ def _section_update(target: dict, key: str, value) -> None:
     if isinstance(value, dict):
         target.setdefault(key, {}).update(value)
     else:
-        target.setdefault(key, {})["path"] = value
+        update = target.setdefault(key, {})
+        update["path"] = value
+        if not isinstance(value, (str, os.PathLike)) and "layer" in {f.name for f in fields(SECTIONS[key])}:
+            # a layer name belongs to the file it named, not to a GeoDataFrame given in its place
+            update.setdefault("layer", None)
 
 
 def _section_from_mapping(section: str, values: dict, source: str, base: Path | None, problems: list | None = None):

@@ -96,3 +96,21 @@ def test_ensemble_in_python_refuses_an_objective_the_scene_cannot_answer(tmp_pat
         ensemble.run_ensemble(scene, hs.screen_gdf(), out_dir=tmp_path / "e")
     for objective in ("runout", "pressure_area"):  # these need no checkpoint line
         ensemble.check_study_scene(scene, objective)
+
+
+# ------------------------------------------------------------------------------------------------ 4
+def test_a_scene_takes_a_geodataframe_in_place_of_its_layer_file(tmp_path):
+    """``scene.replace(screens=res.best_screens)`` on a scene whose [screens] named a file and a layer: the
+    GeoDataFrame replaces both (the layer name belonged to the file)."""
+    from hazard.prepare import prepare
+    from hazard.scene import Scene
+
+    scene = Scene.from_toml(_scene(tmp_path, hs.saturated_scene(screens=True)))
+    assert scene.screens.layer == "screens"
+    gdf = hs.screen_gdf().assign(name=["best"])
+    changed = scene.replace(screens=gdf)
+    assert changed.screens.layer is None and changed.screens.permeability_attribute == "k"
+    p = prepare(changed)
+    assert list(p.screen_names) == ["best"] and p.screen_labels.max() == 1
+    assert scene.replace(checkpoints=hs.checkpoint_gdf()).checkpoints.layer is None
+    assert scene.replace(screens=str(tmp_path / "layers.gpkg")).screens.layer == "screens"  # a file keeps it
