@@ -522,9 +522,17 @@ def _dataset(records: Sequence[dict], keys: Sequence[str]):
     return xr.Dataset(data, coords=coords)
 
 
+def decimals(lo: float, hi: float) -> int:
+    """Decimals that show a value in the box ``[lo, hi]`` to about a thousandth of its width (friction angles
+    in 20..36 degrees to a tenth of a degree, a pore-pressure ratio in 0.6..1 to a thousandth)."""
+    width = abs(float(hi) - float(lo))
+    return max(0, 2 - math.floor(math.log10(width))) if width > 0 and math.isfinite(width) else 3
+
+
 def format_table(res: FitResult) -> str:
     """The runs by score (best first) and the estimate with its uncertainty."""
     keys = list(res.bounds)
+    dec = {k: decimals(*res.bounds[k]) for k in keys}
     extra = [("runout m", "runout_m")] + ([("depth rmse m", "depth_rmse_m")] if res.observed.depths is not None
                                           else [])
     head = (["run", "round"] + keys + ["score", "1-Jaccard"] + [h for h, _ in extra] + ["status"])
@@ -535,7 +543,7 @@ def format_table(res: FitResult) -> str:
     order = sorted(res.records, key=lambda r: (r["status"] != "ok", r.get("score", math.inf), r["run"]))
     for r in order:
         ok = r["status"] == "ok"
-        cells = [str(r["run"]), str(r["round"] + 1)] + [f"{r['parameters'][k]:.3f}" for k in keys]
+        cells = [str(r["run"]), str(r["round"] + 1)] + [f"{r['parameters'][k]:.{dec[k]}f}" for k in keys]
         cells += [f"{r['score']:.4f}" if ok else "-", f"{r['area_term']:.4f}" if ok else "-"]
         cells += [(f"{r[v]:.1f}" if v == "runout_m" else f"{r[v]:.3f}") if ok and math.isfinite(r[v]) else "-"
                   for _, v in extra]
@@ -545,7 +553,8 @@ def format_table(res: FitResult) -> str:
         lines.append("")
         for k in keys:
             a, b = res.uncertainty[k]
-            lines.append(f"best {k} = {res.best[k]:.3f}, range {a:.3f} .. {b:.3f} (runs within {res.tolerance:.4f} "
+            lines.append(f"best {k} = {res.best[k]:.{dec[k]}f}, range {a:.{dec[k]}f} .. {b:.{dec[k]}f} (runs within "
+                         f"{res.tolerance:.4f} "
                          f"of the best score {res.best_score:.4f}, widened by half the last round's step)")
     else:
         lines.append("\nno run succeeded: no estimate")

@@ -52,9 +52,43 @@ OUTPUT_RULE = ("--out DIR is taken relative to the working directory; without --
                "scene's [output] dir, which, like every path in a scene file, is relative to the scene file's "
                "folder. summary.json records the absolute folder the files were written to (output_dir).")
 
+EXIT_CODES = ("exit codes: 0 done, 2 bad input (the message names the file, the field and the fix; nothing runs), "
+              "1 solver failure (or a run of a study failed), 130 interrupted (Ctrl-C or SIGTERM; the output "
+              "folder is left as it was)")
+
+#: Examples for each plugin subcommand's --help (its own parser is the module's).
+PLUGIN_EXAMPLES = {
+    "ensemble": """\
+examples:
+  debrisflow ensemble kot/scene.toml --stations 1000,1100,1200,1300 --screen-length 20 --screen-width 90 \\
+      --max-screens 2 --out kot-ensemble       four stations and every pair
+  debrisflow ensemble kot/scene.toml --dams kot/features.gpkg:dam --max-measures 2 --max-screens 1
+                                               the Kot dam against its screens, and with each
+  debrisflow ensemble kot/scene.toml --members 8 --param friction_angle=normal:30:2 \\
+      --param pore_pressure_ratio=uniform:0.6:1.0 --out kot-uncertain
+                                               the scene's screens under uncertain friction and Ru
+""",
+    "optimise": """\
+examples:
+  debrisflow optimise kot/scene.toml --stations 950:1400 --lengths 10:40 --max-screens 2 --budget 40 \\
+      --screen-width 90 --coarse-runs 16 --confirm 4 --out kot-optimise
+                                               up to two screens, at most 40 m of screen in all
+  debrisflow optimise kot/scene.toml --stations 950:1400 --budget 30 --objective runout
+                                               the shortest runout for 30 m of screen
+""",
+    "fit": """\
+examples:
+  debrisflow fit kot/scene.toml --observed event.gpkg:affected --param friction_angle=20:36 --runs 16
+                                               the friction angle that best reproduces a mapped event
+  debrisflow fit kot/scene.toml --observed event.gpkg:affected --runout 1400 \\
+      --param friction_angle=20:36 --param turbulence=200:2000 --runs 32 --node-spacing 8
+                                               two keys, with the observed runout, on coarser nodes
+""",
+}
+
 EXAMPLES = """\
 examples:
-  debrisflow demo                              the Kot scene (data/kot), outputs in ./debrisflow-out
+  debrisflow demo                              the Kot scene shipped with the package, outputs in ./debrisflow-out
   debrisflow run scene.toml                    outputs in the scene's [output] dir
   debrisflow run scene.toml --out runs/coarse --node-spacing 8 --end-time 60
                                                a quick look: coarser nodes, 60 s simulated
@@ -69,8 +103,7 @@ examples:
                                                the friction angle that best reproduces an observed event
   debrisflow verify --quick                    the core's verification cases, smallest resolutions
 
-exit codes: 0 done, 2 bad input (the message names the file, the field and the fix), 1 solver failure.
-"""
+""" + "\n" + EXIT_CODES + "\n"
 
 
 def _paragraph(text: str) -> str:
@@ -193,7 +226,11 @@ def build_parser(plugins: dict | None = None) -> argparse.ArgumentParser:
         c.add_argument("rest", nargs=argparse.REMAINDER)
     for command, module in (plugins or {}).items():
         if module is not None:
-            module.add_parser(sub)
+            q = module.add_parser(sub)
+            if isinstance(q, argparse.ArgumentParser):  # defaults, examples and exit codes in its --help too
+                q.formatter_class = _HelpFormatter
+                q.epilog = "\n\n".join(x for x in (q.epilog, PLUGIN_EXAMPLES.get(command, "").rstrip(),
+                                                    EXIT_CODES) if x)
         else:
             sub.add_parser(command, help=PLUGIN_HELP.get(command, ""), add_help=False)
     return p

@@ -1227,6 +1227,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--no-resume", action="store_true", help="run every scenario again")
     p.add_argument("--overwrite", action="store_true", help="also use an --out folder that holds other files "
                    "(they are kept: only files this program wrote are ever replaced)")
+    p.add_argument("--quiet", action="store_true", help="no progress")
     return p
 
 
@@ -1356,7 +1357,7 @@ def main(args) -> int:
                            pressure_threshold=args.pressure_threshold, out_dir=args.out,
                            combinations=args.placements.split(",") if args.placements else None,
                            scheduler=args.scheduler, n_workers=args.workers, processes=not args.threads,
-                           resume=not args.no_resume, overwrite=args.overwrite)
+                           resume=not args.no_resume, overwrite=args.overwrite, progress=not args.quiet)
     except HazardInputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

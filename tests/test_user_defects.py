@@ -114,3 +114,61 @@ def test_a_scene_takes_a_geodataframe_in_place_of_its_layer_file(tmp_path):
     assert list(p.screen_names) == ["best"] and p.screen_labels.max() == 1
     assert scene.replace(checkpoints=hs.checkpoint_gdf()).checkpoints.layer is None
     assert scene.replace(screens=str(tmp_path / "layers.gpkg")).screens.layer == "screens"  # a file keeps it
+
+
+# ------------------------------------------------------------------------------------------------ 8
+def _help(command, capsys):
+    from hazard import cli
+
+    with pytest.raises(SystemExit) as e:
+        cli.main([command, "--help"])
+    assert e.value.code == 0
+    return capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command", ["ensemble", "optimise", "fit", "run"])
+def test_help_gives_examples_defaults_and_every_exit_code(command, capsys):
+    import argparse
+
+    from hazard import cli
+
+    text = _help(command, capsys)
+    assert "examples:" in text and "130 interrupted" in text and "2 bad input" in text
+    parser = cli.build_parser(cli._plugins([command]))
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices.get(command)
+    for action in sub._actions:
+        if action.option_strings and action.default not in (None, False, argparse.SUPPRESS, []) \
+                and action.help != argparse.SUPPRESS:
+            assert "default" in sub.formatter_class("x")._get_help_string(action), action.option_strings
+
+
+def test_ensemble_has_quiet(monkeypatch, tmp_path, capsys):
+    from hazard import cli, ensemble
+
+    seen = {}
+
+    def fake(scene, cands, **kw):
+        seen.update(kw)
+        raise ensemble.HazardInputError("x", "y", "stop here", "nothing")
+
+    monkeypatch.setattr(ensemble, "run_ensemble", fake)
+    scene = _scene(tmp_path, hs.saturated_scene(screens=True))
+    assert cli.main(["ensemble", str(scene), "--quiet", "--out", str(tmp_path / "e")]) == 2
+    assert seen["progress"] is False
+
+
+def test_fit_prints_values_to_the_precision_of_their_box():
+    from types import SimpleNamespace
+
+    from hazard import backanalysis as ba
+
+    rec = {"run": 0, "round": 0, "status": "ok", "parameters": {"friction_angle": 27.21334, "pore_pressure_ratio":
+           0.81234}, "score": 0.0735, "area_term": 0.061, "runout_m": 1398.1}
+    res = SimpleNamespace(bounds={"friction_angle": (20.0, 36.0), "pore_pressure_ratio": (0.6, 1.0)},
+                          observed=SimpleNamespace(depths=None), records=[rec], best_run=0,
+                          best=rec["parameters"], best_score=0.0735, tolerance=0.066,
+                          uncertainty={"friction_angle": (25.3604, 30.0651), "pore_pressure_ratio": (0.7512, 0.9)})
+    text = ba.format_table(res)
+    assert "best friction_angle = 27.2, range 25.4 .. 30.1" in text
+    assert "best pore_pressure_ratio = 0.812, range 0.751 .. 0.900" in text
+    assert " 27.2 " in text.splitlines()[2] + " " and "27.213" not in text
