@@ -8,3 +8,16 @@ from pathlib import Path
 # kernels tens of times slower. Passive waiting costs nothing measurable when the machine is idle.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def kot_demo(tmp_path_factory):
+    """``debrisflow demo`` run once per test session, as a user runs it: (the finished process, its output
+    folder). The demo's own tests and the check of the documents' figures (tests/test_docfigures.py) share it."""
+    import hazard_scenes as hs
+
+    out = tmp_path_factory.mktemp("kot-demo") / "demo"
+    return hs.run_cli("demo", "--out", str(out), "--quiet"), out

@@ -191,7 +191,10 @@ def test_readme_is_a_front_page():
 
 @pytest.mark.parametrize("doc", USER_DOCS, ids=lambda p: p.name)
 def test_user_documents_hold_no_development_history(doc):
-    hits = [f"{doc.name}:{k}: {line.strip()[:80]}" for k, line in enumerate(doc.read_text(encoding="utf-8").splitlines(), 1)
+    text = doc.read_text(encoding="utf-8")
+    # generated figure blocks carry the commit they were measured on: data, not prose (hazard.docfigures)
+    text = re.sub(r"<!-- figure:([\w-]+):start.*?<!-- figure:\1:end -->", "", text, flags=re.DOTALL)
+    hits = [f"{doc.name}:{k}: {line.strip()[:80]}" for k, line in enumerate(text.splitlines(), 1)
             if HISTORY.search(line)]
     assert not hits, "development history belongs in CHANGELOG.md:\n" + "\n".join(hits)
 

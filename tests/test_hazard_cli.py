@@ -70,20 +70,20 @@ def test_entry_point_is_the_hazard_cli():
     assert any(d.startswith("matplotlib") for d in project["project"]["dependencies"])
 
 
-def test_kot_demo_writes_georeferenced_maps_a_user_can_open(tmp_path):
+def test_kot_demo_writes_georeferenced_maps_a_user_can_open(kot_demo):
     import rioxarray
     import xarray as xr
 
-    p = _cli("demo", "--out", str(tmp_path / "demo"), "--quiet")
+    p, out = kot_demo
     assert p.returncode == 0, p.stderr
-    summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
+    summary = json.loads((out / "summary.json").read_text())
     assert summary["release"]["volume_m3"] == pytest.approx(summary["release"]["expected_volume_m3"], rel=0.01)
     assert len(summary["screens"]) == 2 and len(summary["checkpoints"]) == 1
-    assert summary["output_dir"] == str(tmp_path / "demo")
+    assert summary["output_dir"] == str(out)
     # opened as a user opens them, without decode_coords: the Tyrol DTM's CRS
-    with xr.open_dataset(tmp_path / "demo" / "hazard.nc") as ds:
+    with xr.open_dataset(out / "hazard.nc") as ds:
         assert ds.rio.crs == "EPSG:31287" and ds["max_flow_height"].rio.crs == "EPSG:31287"
-    with rioxarray.open_rasterio(tmp_path / "demo" / "max_flow_height.tif") as tif:
+    with rioxarray.open_rasterio(out / "max_flow_height.tif") as tif:
         assert tif.rio.crs == "EPSG:31287"
 
 
