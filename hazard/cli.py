@@ -217,6 +217,9 @@ def build_parser(plugins: dict | None = None) -> argparse.ArgumentParser:
                        formatter_class=_HelpFormatter, epilog=_paragraph(
                            "output folder: --out DIR is taken relative to the working directory. summary.json "
                            "records the absolute folder the files were written to (output_dir)."))
+    d.add_argument("--copy-scene", default=None, metavar="DIR", help="copy the demo's scene files (DTM, layers, "
+                   "scene files, credits) into DIR, a new or empty folder, to edit and run as your own; runs "
+                   "nothing")
     d.add_argument("--out", default="debrisflow-out", metavar="DIR",
                    help="output folder, relative to the working directory")
     _add_run_options(d)
@@ -273,6 +276,12 @@ def main(argv=None) -> int:
                 _no_study_options(args)
                 return _run(Path(args.scene), args.out, progress=not args.quiet, overrides=scene_overrides(args),
                             overwrite=args.overwrite, memory_limit=args.memory_limit)
+            if args.command == "demo" and args.copy_scene is not None:
+                from .demo import copy_scene
+
+                target = copy_scene(args.copy_scene)
+                print(f"copied the Kot scene into {target}: run it with `debrisflow run {target / 'scene.toml'}`")
+                return 0
             if args.command == "demo":
                 from .demo import scene_path
 
@@ -349,10 +358,26 @@ def _convergence(args) -> int:
                  progress=not args.quiet)
 
 
+def _named_as_given(exc, scene_file, out, overrides: dict):
+    """``exc`` naming what the user gave: the scene file's ``[output] dir`` when there was no ``--out``, the
+    ``--node-spacing`` option when it replaced the scene's ``[run] node_spacing``."""
+    from .errors import HazardInputError
+
+    if exc.field == "--out" and out is None and type(exc) is HazardInputError:
+        return HazardInputError(scene_file, "[output] dir", exc.problem, exc.fix.replace(
+            "give a new or empty folder", "give [output] dir (or --out DIR) a new or empty folder"))
+    if exc.field == "[run] node_spacing" and "run_node_spacing" in overrides and type(exc) is HazardInputError:
+        return HazardInputError("command line", "--node-spacing", exc.problem,
+                                "give a coarser --node-spacing (memory falls with its square), or raise the limit "
+                                "with --memory-limit (e.g. --memory-limit 64G, or none)")
+    return exc
+
+
 def _run(scene_file: Path, out, *, progress: bool, label: str = "run", overrides: dict | None = None,
          overwrite: bool = False, memory_limit: str | None = None) -> int:
     import logging
 
+    from .errors import HazardInputError
     from .outputs import format_table
     from .run import run_scene
     from .scene import Scene
@@ -373,7 +398,10 @@ def _run(scene_file: Path, out, *, progress: bool, label: str = "run", overrides
         scene = scene.replace(**overrides)
     out_dir = Path(out) if out is not None else Path(scene.output.dir)
     print(f"{label}: {scene.title or scene_file} -> {out_dir}", flush=True)
-    result = run_scene(scene, out_dir=out_dir, progress=progress, overwrite=overwrite, memory_limit=limit)
+    try:
+        result = run_scene(scene, out_dir=out_dir, progress=progress, overwrite=overwrite, memory_limit=limit)
+    except HazardInputError as exc:
+        raise _named_as_given(exc, scene_file, out, overrides or {}) from None
     print(format_table(result.summary))
     for note in result.summary.get("notes", []):
         print(f"  note: {note}")

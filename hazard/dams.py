@@ -98,7 +98,7 @@ def prepare_dams(section, grid, name: str) -> tuple[list[Dam], np.ndarray]:
     import shapely
 
     gdf = read_layer(section.path, layer=section.layer, name=name, dtm_crs=grid.crs, kinds=LINES,
-                     what="dam lines", keep_z=True)
+                     what="dam lines", keep_z=True, section="[dams]")
     plan = gdf.set_geometry(shapely.force_2d(gdf.geometry.values))
     check_inside(plan, grid, name=name, what="dam line", data_required=True)
     from .prepare import feature_names

@@ -42,6 +42,24 @@ def scene_path() -> Path:
     return data_dir() / "scene.toml"
 
 
+def copy_scene(target) -> Path:
+    """Copy the shipped Kot files (DTM, layers, scene files, their credits) into ``target``, a new or empty
+    folder (anything else is refused: no file of yours is replaced); returns the folder, absolute. The scene
+    files name their layers relative to themselves, so the copy runs as it is."""
+    import shutil
+
+    target = Path(target).expanduser().resolve()
+    if target.exists() and (not target.is_dir() or any(target.iterdir())):
+        raise HazardInputError(target, "--copy-scene", "exists and is not an empty folder",
+                               "give a new or empty folder for the copy (nothing was written)")
+    source = data_dir()
+    target.mkdir(parents=True, exist_ok=True)
+    for f in sorted(source.iterdir()):
+        if f.is_file():
+            shutil.copy2(f, target / f.name)
+    return target
+
+
 def _across(line, s: float, half_width: float, half_length: float = 0.0, offset: float = 0.0):
     """Corner points of a rectangle centred ``offset`` m left of the line at distance ``s``: ``half_length``
     along the line's tangent there, ``half_width`` across it (a segment when ``half_length`` is 0)."""

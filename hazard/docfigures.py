@@ -114,7 +114,7 @@ def fast_figures(folder) -> dict[str, str]:
     from .intensity import format_areas
     from .outputs import format_table
     from .resources import Estimate
-    from .zones import zones_of
+    from .zones import written_line, zones_of
 
     summary, maps = _read_run(Path(folder))
     table = "\n".join(line for line in format_table(summary).splitlines() if not line.lstrip().startswith("wall time"))
@@ -152,9 +152,9 @@ def fast_figures(folder) -> dict[str, str]:
         "demo-table": "```\n" + table + ("\n" + notes if notes else "") + "\n```\n",
         "demo-estimate": "```\n  " + estimate + "\n```\n",
         "demo-summary": "```json\n" + "\n".join(lines) + "\n```\n",
-        "zones-demo": ("```\nzones of " + DEMO_DIR_SHOWN + "\n" + format_areas(z.summary)
-                       + "\nwritten: intensity_class.tif, hazard_level.tif, zones.gpkg; hazard.nc and summary.json "
-                       "updated\n```\n"),
+        # the demo's folder holds its quicklook and its scene is there: the command redraws the quicklook
+        "zones-demo": ("```\nzones of " + DEMO_DIR_SHOWN + "\n" + format_areas(z.summary) + "\n"
+                       + written_line(z, True) + "\n```\n"),
         "zones-share": (f"Of the {reached:,.0f} m² the demo's flow reached, {high:,.0f} m² "
                         f"({100 * high / reached:.0f} %) is of high intensity — deeper than 1 m and faster than "
                         f"1 m/s at some time — and {areas.get('medium', 0.0):,.0f} m² medium, mostly the fringe of "

@@ -148,7 +148,7 @@ def prepare_inflow(section, grid, spacing: float, name: str, source: str, gravit
 
     hydrograph = read_hydrograph(section, source)
     gdf = read_layer(section.path, layer=section.layer, name=name, dtm_crs=grid.crs, kinds=LINES + POINTS,
-                     what="inflow lines or points")
+                     what="inflow lines or points", section="[inflow]")
     # the extent here; nodata along the line is the core's check, at the nodes' entry points
     check_inside(gdf, grid, name=name, what="inflow line", data_required=False)
     names = feature_names(gdf, "name", "inflow")

@@ -49,8 +49,8 @@ VARIABLES: dict[str, tuple[str | None, str, str]] = {
 #: Raster value over the DTM's nodata in the class rasters.
 NODATA = 255
 #: The files :func:`write_zones` may write into a run's folder.
-ZONE_FILES = ("intensity_class.tif", "intensity_class.tif.aux.xml", "hazard_level.tif", "hazard_level.tif.aux.xml",
-              "zones.gpkg")
+ZONE_FILES = ("intensity_class.tif", "intensity_class.tif.aux.xml", "intensity_class.qml", "hazard_level.tif",
+              "hazard_level.tif.aux.xml", "hazard_level.qml", "zones.gpkg")
 NONE_COLOUR = "#ffffff"
 
 #: The built-in table: the Swiss federal recommendations for debris flows (BWW/BRP/BUWAL 1997; README "Intensity
@@ -284,8 +284,10 @@ def _parse(data: dict, origin: str) -> ClassTable:
         if not isinstance(raw_matrix, dict):
             bad("[matrix]", "missing", "give one row per intensity class: <class> = [<level per probability class>]")
             raw_matrix = {}
+        # a class already reported (a bad colour, a bad threshold) is still a class the matrix may name
+        named = {raw.get("name") for raw in raw_classes if isinstance(raw, dict)}
         for key in raw_matrix:
-            if key not in names:
+            if key not in names and key not in named:
                 bad(f"[matrix] {key}", "is not an intensity class", f"{did_you_mean(key, names)}use the names of "
                     f"the [[intensity]] classes: {names}")
         for c in classes:
@@ -526,7 +528,25 @@ def write_class_raster(path, codes: np.ndarray, transform, crs, names, colours, 
            "    <CategoryNames>\n" + "".join(f"      <Category>{escape(c)}</Category>\n" for c in categories)
            + "    </CategoryNames>\n  </PAMRasterBand>\n</PAMDataset>\n")
     Path(str(path) + ".aux.xml").write_text(xml)
-    return [path.name, path.name + ".aux.xml"]
+    qml = path.with_suffix(".qml")
+    qml.write_text(qgis_style(names, colours))
+    return [path.name, path.name + ".aux.xml", qml.name]
+
+
+def qgis_style(names, colours) -> str:
+    """A QGIS layer style (``.qml``) for a class raster: the classes ``1..n`` in their colours and names, and
+    nothing else drawn — class 0 (not reached) and the nodata value stay transparent, so the map under the
+    zones shows. QGIS applies a ``.qml`` of the raster's name when it opens the raster. (A GeoTIFF palette
+    stores no alpha, so without it QGIS would paint class 0 opaque white.)"""
+    from xml.sax.saxutils import quoteattr
+
+    entries = "".join(f"        <paletteEntry value=\"{k}\" color={quoteattr(c)} alpha=\"255\" label={quoteattr(n)}/>\n"
+                      for k, (n, c) in enumerate(zip(names, colours), start=1))
+    return ("<!DOCTYPE qgis PUBLIC 'http://mrcc.com/qgis.dtd' 'SYSTEM'>\n"
+            "<qgis version=\"3.28\" styleCategories=\"AllStyleCategories\">\n  <pipe>\n"
+            "    <rasterrenderer type=\"paletted\" band=\"1\" opacity=\"1\" alphaBand=\"-1\" nodataColor=\"\">\n"
+            "      <rasterTransparency/>\n      <colorPalette>\n" + entries + "      </colorPalette>\n"
+            "    </rasterrenderer>\n  </pipe>\n</qgis>\n")
 
 
 def flag_variable(codes: np.ndarray, template, names, what: str, table: ClassTable):

@@ -18,7 +18,8 @@ The search (docs/model.md §9.3):
    answer. With ``members > 1`` every placement runs the same sampled members (common random numbers) at both
    stages; its objective is the members' mean and its spread their range.
 
-Outputs: ``optimise.json`` (every run, the selection, the fronts, CPU times), ``optimise.csv`` (one row per run)
+Outputs: ``optimise.json`` (every run, the selection, the fronts, CPU times), ``optimise.csv`` (one row per run), ``optimise.gpkg`` (layers ``best``, ``front`` and ``confirmed``: their
+screens as polygons, each with its placement's readable label)
 and ``optimise.txt`` (the table :func:`format_table` prints).
 """
 
@@ -40,7 +41,7 @@ import numpy as np
 from .errors import HazardInputError
 
 HELP = "search screen stations and lengths under a budget: coarse screening, fine confirmation, Pareto front"
-OPTIMISE_FILES = ("optimise.json", "optimise.csv", "optimise.txt")
+OPTIMISE_FILES = ("optimise.json", "optimise.csv", "optimise.txt", "optimise.gpkg")
 STAGES = ("coarse", "fine")
 
 
@@ -249,6 +250,7 @@ class OptimiseResult:
     out_dir: str | None = None
     best_screens: object = None
     parameters: dict = field(default_factory=dict)
+    placement_screens: list = field(default_factory=list)  # each placement's screens (GeoDataFrame), by index
 
     def table(self) -> str:
         return format_table(self)
@@ -397,7 +399,8 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
     res = OptimiseResult(placements=placements, runs=runs, confirmed=chosen, front=front, coarse_front=coarse_front,
                          best=best, baseline=baseline, objective=objective, bounds=bounds, spacing=spacing,
                          members=members, cpu_time=cpu, failed=sum(r["status"] != "ok" for r in runs),
-                         best_screens=gdfs[best] if best >= 0 else None, parameters=dict(parameters or {}))
+                         best_screens=gdfs[best] if best >= 0 else None, parameters=dict(parameters or {}),
+                         placement_screens=gdfs)
     res.wall_time = time.perf_counter() - t_start
     if folder is not None:
         write(res, folder)
@@ -405,6 +408,38 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
 
 
 # ------------------------------------------------------------------------------------------------- reporting
+
+def label_of(p: Mapping) -> str:
+    """A placement as a planner reads it: ``2 screens: 30 m at 1,196 m, 10 m at 1,284 m`` (length, and station
+    along the path line)."""
+    parts = [f"{v:,.0f} m at {s:,.0f} m" for s, v in zip(p["stations"], p["lengths"])]
+    return f"{len(parts)} screen{'s' if len(parts) != 1 else ''}: " + ", ".join(parts)
+
+
+def placement_layer(res: OptimiseResult, indices) -> object:
+    """The screens of the placements ``indices`` as one GeoDataFrame (the DTM's CRS), a row per screen: the
+    placement's ``placement`` name and readable ``label``, the screen's ``station_m``, ``length_m`` and
+    ``offset_m``, the placement's ``cost`` and its ``coarse_<objective>`` and ``fine_<objective>``."""
+    import geopandas as gpd
+    import pandas as pd
+
+    frames = []
+    for i in indices:
+        gdf = res.placement_screens[i] if i < len(res.placement_screens) else None
+        if gdf is None:
+            continue
+        p = res.placements[i]
+        f = gpd.GeoDataFrame(geometry=gdf.geometry.values, crs=gdf.crs)
+        f["placement"], f["label"] = p["name"], label_of(p)
+        f["station_m"], f["length_m"], f["offset_m"] = p["stations"], p["lengths"], p["offsets"]
+        f["cost"] = p["cost"]
+        for stage in STAGES:
+            f[f"{stage}_{res.objective}"] = p.get(stage, {}).get("objective", float("nan"))
+        frames.append(f)
+    if not frames:
+        return None
+    return gpd.GeoDataFrame(pd.concat(frames, ignore_index=True), crs=frames[0].crs)
+
 
 def _f(v, fmt="{:.1f}") -> str:
     return fmt.format(v) if isinstance(v, (int, float)) and math.isfinite(v) else "-"
@@ -495,7 +530,16 @@ def write(res: OptimiseResult, folder) -> None:
                        "cost": p["cost"] if p else 0.0, **r}
                 w.writerow(["" if row.get(k) is None else row.get(k, "") for k in CSV_COLUMNS])
         (tmp / "optimise.txt").write_text(res.table() + "\n")
-        folder.commit(tmp, list(OPTIMISE_FILES))
+        written = [f for f in OPTIMISE_FILES if f != "optimise.gpkg"]
+        # the placements as polygons for QGIS: the best, the confirmed runs' Pareto front, every confirmed one
+        for layer, idx in (("best", [res.best] if res.best >= 0 else []), ("front", res.front),
+                           ("confirmed", res.confirmed)):
+            gdf = placement_layer(res, idx)
+            if gdf is not None:
+                gdf.to_file(tmp / "optimise.gpkg", layer=layer)
+        if (tmp / "optimise.gpkg").exists():
+            written.append("optimise.gpkg")
+        folder.commit(tmp, written)
     res.out_dir = str(folder.path)
 
 

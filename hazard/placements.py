@@ -93,7 +93,9 @@ def along_path(path_line, stations: Sequence[float], *, length: float = 20.0, wi
     total = float(path_line.length)
     offsets = [float(offset)] * len(stations) if np.isscalar(offset) else [float(o) for o in offset]
     if len(offsets) != len(stations) or not all(np.isfinite(offsets)):
-        raise HazardInputError(source, "offset", f"{len(offsets)} finite offsets for {len(stations)} stations",
+        raise HazardInputError("command line" if source == "--stations" else source,
+                               "--offset" if source == "--stations" else "offset",
+                               f"{len(offsets)} finite offsets for {len(stations)} stations",
                                "give one offset (m) or one per station")
     rows = []
     for s, off in zip(stations, offsets):

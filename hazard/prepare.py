@@ -205,7 +205,7 @@ def prepare(scene: Scene, *, memory_limit: float | None = None) -> PreparedScene
     if scene.path is not None:
         name = source_name(scene.path.path, "path")
         gdf = read_layer(scene.path.path, layer=scene.path.layer, name=name, dtm_crs=crs, kinds=LINES,
-                         what="path line")
+                         what="path line", section="[path]")
         import shapely
 
         path_line = shapely.line_merge(gdf.geometry.values[0])
@@ -225,7 +225,8 @@ def prepare(scene: Scene, *, memory_limit: float | None = None) -> PreparedScene
     if scene.checkpoints is not None:
         cp = scene.checkpoints
         name = source_name(cp.path, "checkpoints")
-        gdf = read_layer(cp.path, layer=cp.layer, name=name, dtm_crs=crs, kinds=LINES, what="checkpoint lines")
+        gdf = read_layer(cp.path, layer=cp.layer, name=name, dtm_crs=crs, kinds=LINES, what="checkpoint lines",
+                         section="[checkpoints]")
         check_inside(gdf, grid, name=name, what="checkpoint line", data_required=True)
         names = feature_names(gdf, cp.name_attribute, "checkpoint", required=cp.name_attribute is not None, source=name)
         for label, geom in zip(names, gdf.geometry.values):
@@ -265,7 +266,7 @@ def _polygons(section, label: str, what: str, grid: DtmGrid, crs, *, data_requir
     the DTM (over data where ``data_required``); returns ``(name for messages, GeoDataFrame)``."""
     name = source_name(section.path, label)
     gdf = read_layer(section.path, layer=section.layer, name=name, dtm_crs=crs, kinds=POLYGONS,
-                     what=f"{what} polygons")
+                     what=f"{what} polygons", section=f"[{label}]")
     check_inside(gdf, grid, name=name, what=f"{what} polygon", data_required=data_required)
     return name, gdf
 

@@ -11,11 +11,12 @@ import numpy as np
 from .mapstyle import hillshade  # noqa: F401  (kept here: earlier code imported it from this module)
 
 
-def quicklook_figure(result, classes: bool | None = None):
+def quicklook_figure(result, classes: bool | None = None, zones=None):
     """The quicklook of ``result`` (a :class:`hazard.HazardResult` with its ``prepared`` scene) as a matplotlib
     ``Figure``, not saved; the flow height (m) is drawn where it reached the arrival threshold. With ``classes``
     (default: when the scene has a ``[zones]`` section) a panel of the intensity classes follows, and one of the
-    hazard levels when they were asked for (:meth:`hazard.HazardResult.zones`)."""
+    hazard levels when they were asked for (:meth:`hazard.HazardResult.zones`); ``zones`` (a
+    :class:`hazard.intensity.Zones`) draws those instead."""
     from matplotlib.figure import Figure
 
     from . import mapstyle as ms
@@ -30,7 +31,8 @@ def quicklook_figure(result, classes: bool | None = None):
     view = _view(result, extent, x, y, h)
     aspect = (view[3] - view[2]) / max(view[1] - view[0], 1e-9)
     # Figure, not pyplot: no backend is chosen here, so a notebook's inline display is left alone
-    zones = result.zones() if classes is None or classes else None
+    if zones is None:
+        zones = result.zones() if classes is None or classes else None
     if classes and zones is None:
         from .intensity import default_table
 
@@ -92,9 +94,9 @@ def _classes_panel(ax, result, zones, what: str, codes, view) -> None:
     ms.finish_map(ax, p.grid.crs, ms.class_handles(labels, [c.colour for c in items]))
 
 
-def quicklook(result, path) -> None:
+def quicklook(result, path, zones=None) -> None:
     """Draw ``result`` (a :class:`hazard.HazardResult`) into ``path`` (PNG); see :func:`quicklook_figure`."""
-    fig = quicklook_figure(result)
+    fig = quicklook_figure(result, zones=zones)
     fig.savefig(path, dpi=110, bbox_inches="tight")
 
 

@@ -38,7 +38,7 @@ def prepare_resistance(section, grid, name: str) -> tuple[list[ResistanceArea], 
     from .prepare import feature_names
 
     gdf = read_layer(section.path, layer=section.layer, name=name, dtm_crs=grid.crs, kinds=POLYGONS,
-                     what="resistance polygons")
+                     what="resistance polygons", section="[resistance]")
     # over nodata they do nothing (no node goes there), so only the DTM's extent is required
     check_inside(gdf, grid, name=name, what="resistance polygon", data_required=False)
     names = feature_names(gdf, section.name_attribute, "resistance", required=section.name_attribute is not None,

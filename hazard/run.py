@@ -26,34 +26,63 @@ from .scene import Scene
 __version__ = "0.1.0"
 
 
-class ProgressBar:
-    """Simulated time against wall time on one stderr line, with an estimate of the time left."""
+#: Wall time (s) after which a progress line goes into a log (not a terminal) even if no tenth was crossed.
+LOG_INTERVAL_S = 30.0
 
-    def __init__(self, end_time: float, width: int = 30):
+
+class ProgressBar:
+    """Simulated time against wall time on one stderr line, with an estimate of the time left. On a terminal
+    the line is redrawn in place; into a log or a pipe (not a terminal) a plain line is written at each tenth
+    of the end time (and at least every :data:`LOG_INTERVAL_S` of wall time), not a line of carriage returns."""
+
+    def __init__(self, end_time: float, width: int = 30, stream=None):
         self.end_time = end_time
         self.width = width
+        self.stream = stream
         self.start = time.perf_counter()
         self.last = -1.0
+        self.tenth = -1  # the last tenth of the end time written (not a terminal)
         self.first = None  # (wall, simulated) at the first observation after t = 0: the rate excludes compiling
+        out = self._out()
+        self.tty = bool(getattr(out, "isatty", lambda: False)())
 
-    def update(self, t: float, nodes: int, force: bool = False) -> None:
+    def _out(self):
+        return self.stream if self.stream is not None else sys.stderr
+
+    def update(self, t: float, nodes: int, force: bool = False, final: bool = False) -> None:
         now = time.perf_counter()
         if self.first is None and t > 0:
             self.first = (now, t)
-        if not force and now - self.last < 0.5:
-            return
-        self.last = now
         frac = min(max(t / self.end_time, 0.0), 1.0)
+        if self.tty:
+            if not force and now - self.last < 0.5:
+                return
+        else:
+            tenth = int(frac * 10)
+            if tenth <= self.tenth and not final and now - self.last < LOG_INTERVAL_S:
+                return
+            self.tenth = max(tenth, self.tenth)
+        self.last = now
         bar = "#" * round(frac * self.width)
         eta = ""
-        if self.first is not None and t > self.first[1] and now > self.first[0]:
+        if final:
+            eta = "   stepping done"
+        elif self.first is not None and t > self.first[1] and now > self.first[0]:
             left = (self.end_time - t) * (now - self.first[0]) / (t - self.first[1])
             eta = f"   ~{_duration(left)} left"
-        print(f"\r  [{bar:<{self.width}}] t = {t:7.1f} / {self.end_time:.0f} s   wall {now - self.start:6.1f} s"
-              f"   nodes {nodes:6d}{eta:<16}", end="", file=sys.stderr, flush=True)
+        line = (f"  [{bar:<{self.width}}] t = {t:7.1f} / {self.end_time:.0f} s   wall {now - self.start:6.1f} s"
+                f"   nodes {nodes:6d}")
+        if self.tty:
+            print(f"\r{line}{eta:<18}", end="", file=self._out(), flush=True)
+        else:
+            print(line + eta, file=self._out(), flush=True)
 
-    def close(self) -> None:
-        print(file=sys.stderr, flush=True)
+    def close(self, then: str | None = None) -> None:
+        """End the line; ``then`` says what follows (e.g. the outputs being written), on a line of its own."""
+        if self.tty:
+            print(file=self._out(), flush=True)
+        if then:
+            print(f"  {then}", file=self._out(), flush=True)
 
 
 def _duration(seconds: float) -> str:
@@ -146,8 +175,8 @@ def run_prepared(p: PreparedScene, progress: bool = False) -> HazardResult:
         raise HazardInputError(scene.source, "scene", str(exc), "change the scene keys the message names "
                                "(docs/scenes.md)") from None
     if bar is not None:
-        bar.update(sim.time, sim.node_count, force=True)
-        bar.close()
+        bar.update(sim.time, sim.node_count, force=True, final=True)
+        bar.close("stepping done; the maps, the summary and the outputs follow ...")
     level = sim.attrs["model"]
     reason = str(sim.attrs["model_choice"]["reason"])
     maps = _maps(p, sim)

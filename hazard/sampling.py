@@ -29,8 +29,12 @@ def check_distributions(parameters: Mapping[str, tuple], source: str = "paramete
     out = {}
     for name, dist in parameters.items():
         if not isinstance(dist, (tuple, list)) or not dist or dist[0] not in _ARITY:
-            raise HazardInputError(source, name, f"distribution {dist!r} is not (kind, numbers...)",
-                                   f"use one of {sorted(_ARITY)}, e.g. ('normal', 30.0, 2.0)")
+            head = dist[0] if isinstance(dist, (tuple, list)) and dist else None
+            raise HazardInputError(source, name, f"unknown distribution {head!r}" if isinstance(head, str)
+                                   else f"distribution {dist!r} is not (kind, numbers...)",
+                                   f"use one of {sorted(_ARITY)}: on the command line KEY=KIND:NUMBERS, e.g. "
+                                   f"{name}=normal:30:2 (mean, sd) or {name}=uniform:24:36; in Python "
+                                   "('normal', 30.0, 2.0)")
         kind, nums = dist[0], dist[1:]
         if len(nums) not in _ARITY[kind]:
             raise HazardInputError(source, name, f"{kind} takes {' or '.join(map(str, _ARITY[kind]))} numbers, "

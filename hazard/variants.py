@@ -85,7 +85,8 @@ def _screens(grid, scene) -> dict:
     if sc is None:
         return out
     name = source_name(sc.path, "screens")
-    gdf = read_layer(sc.path, layer=sc.layer, name=name, dtm_crs=grid.crs, kinds=POLYGONS, what="screen polygons")
+    gdf = read_layer(sc.path, layer=sc.layer, name=name, dtm_crs=grid.crs, kinds=POLYGONS, what="screen polygons",
+                     section="[screens]")
     check_inside(gdf, grid, name=name, what="screen polygon", data_required=True)
     polygons = list(gdf.geometry.values)
     permeability = []

@@ -20,12 +20,13 @@ LINES = ("LineString", "MultiLineString")
 
 
 def read_layer(source, *, layer: str | None, name: str, dtm_crs, kinds: tuple[str, ...], what: str,
-               keep_z: bool = False):
+               keep_z: bool = False, section: str | None = None):
     """A checked GeoDataFrame in the DTM's CRS, 2-D geometries (with ``keep_z`` their Z as read, e.g. a dam
     line's crest elevation), index 0..n-1.
 
     ``source`` a path or a GeoDataFrame; ``name`` how messages call it; ``kinds`` the allowed geometry types;
-    ``what`` the layer's role ("release polygons") for messages.
+    ``what`` the layer's role ("release polygons") for messages; ``section`` the scene section that names the
+    layer (``"[screens]"``), which a wrong layer name's message names too.
     """
     import geopandas as gpd
     import shapely
@@ -42,7 +43,8 @@ def read_layer(source, *, layer: str | None, name: str, dtm_crs, kinds: tuple[st
         except Exception as exc:  # pyogrio/GDAL errors
             layers = layer_names(path) if layer is not None else None
             if layers is not None and layer not in layers:
-                raise HazardInputError(name, f"layer {layer!r}", "no such layer in the file",
+                raise HazardInputError(name, f"{section + ' ' if section else ''}layer {layer!r}",
+                                       f"no such layer in the file (the layer of {what})",
                                        f"{_did_you_mean(layer, layers)}give one of its layers: "
                                        f"{', '.join(repr(n) for n in layers) or '(none)'}") from None
             field = f"layer {layer!r}" if layer is not None else "file"

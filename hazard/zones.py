@@ -60,6 +60,41 @@ def _read_maps(folder: Path):
     return maps.drop_vars([v for v in ("intensity_class", "hazard_level") if v in maps])
 
 
+def written_line(z: Zones, redrawn: bool) -> str:
+    """The last line ``debrisflow zones`` prints on a run's folder."""
+    written = "intensity_class.tif" + (", hazard_level.tif" if z.hazard is not None else "")
+    return (f"written: {written}, zones.gpkg (and their QGIS styles, .qml); hazard.nc and summary.json updated"
+            + (", quicklook.png redrawn with the zones" if redrawn else ""))
+
+
+def _quicklook_with_zones(summary: dict, maps, z: Zones, target: Path) -> bool:
+    """Redraw a run's ``quicklook.png`` with the panels of ``z`` into ``target``. It needs the run's scene again
+    (the release, screens and lines it draws): False, and nothing drawn, when the scene file is gone or has
+    changed since the run (its hash differs from the summary's)."""
+    import math
+
+    from .outputs import HazardResult
+    from .prepare import prepare
+    from .quicklook import quicklook
+    from .scene import Scene
+
+    path = summary.get("scene")
+    if not path or not Path(path).is_file():
+        return False
+    try:
+        scene = Scene.from_toml(path)
+        run = summary.get("scene_content", {}).get("run", {})
+        scene = scene.replace(**{f"run_{k}": run[k] for k in ("node_spacing", "end_time") if k in run})
+        if scene.hash() != summary.get("scene_hash"):
+            return False
+        p = prepare(scene, memory_limit=math.inf)
+    except HazardInputError:
+        return False
+    quicklook(HazardResult(maps=maps, summary=summary, checkpoints=None, snapshots=None, prepared=p,
+                           simulation=None), target, zones=z)
+    return True
+
+
 def write_run_zones(run_dir, table: ClassTable | None = None, *, return_period: float | None = None) -> Zones:
     """Classify the maps of a run's output folder and add the zones to it (replacing those of an earlier call):
     the class rasters, ``zones.gpkg``, the flag variables in ``hazard.nc``, ``zones`` in ``summary.json``. The
@@ -75,9 +110,13 @@ def write_run_zones(run_dir, table: ClassTable | None = None, *, return_period: 
     z = zones_of(maps, table, return_period=return_period)
     summary_path = folder / "summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
-    out = OutputFolder(folder, "run", created=False, own_files=list(read_marker(folder).get("files", [])))
+    own = list(read_marker(folder).get("files", []))
+    out = OutputFolder(folder, "run", created=False, own_files=own)
     with out.staged() as tmp:
         files = zone_files(z, maps, tmp)
+        if "quicklook.png" in own and _quicklook_with_zones(summary, maps, z, tmp / "quicklook.png"):
+            files.append("quicklook.png")
+            z.quicklook_redrawn = True  # for the command's last line (not part of the zones' summary)
         write_netcdf(add_flag_variables(maps, z), tmp / "hazard.nc")
         stale = [f for f in ZONE_FILES if f not in files]
         summary["zones"] = z.summary
@@ -291,8 +330,7 @@ def main(args) -> int:
     z = write_run_zones(folder, table, return_period=period)
     print(f"zones of {folder}")
     print(format_areas(z.summary))
-    written = "intensity_class.tif" + (", hazard_level.tif" if z.hazard is not None else "")
-    print(f"written: {written}, zones.gpkg; hazard.nc and summary.json updated")
+    print(written_line(z, getattr(z, "quicklook_redrawn", False)))
     return 0
 
 

@@ -118,6 +118,21 @@ def test_confirmed_best_is_a_real_fine_run(scene_file, client, tmp_path):
     assert len((tmp_path / "o" / "optimise.csv").read_text().splitlines()) == 1 + 1 + 3 + 2
     table = res.table()
     assert best["name"] in table and "fine-coarse" in table
+    # the placements as polygons a planner opens in QGIS, with a label that reads
+    import geopandas as gpd
+
+    layer = gpd.read_file(tmp_path / "o" / "optimise.gpkg", layer="best")
+    assert len(layer) == len(res.best_screens) == best["screens"]
+    import shapely
+
+    assert layer.crs == res.best_screens.crs
+    assert shapely.equals_exact(layer.geometry.values, res.best_screens.geometry.values, tolerance=1e-6).all()
+    assert list(layer["station_m"]) == best["stations"] and list(layer["length_m"]) == best["lengths"]
+    assert layer["label"][0] == opt.label_of(best) and layer["label"][0].startswith("1 screen: ")
+    assert layer["fine_volume_passed"][0] == best["fine"]["objective"]
+    front = gpd.read_file(tmp_path / "o" / "optimise.gpkg", layer="front")
+    assert set(front["placement"]) == {res.placements[i]["name"] for i in res.front}
+    assert len(gpd.read_file(tmp_path / "o" / "optimise.gpkg", layer="confirmed")["placement"].unique()) == 2
 
 
 def test_optimise_is_listed_without_importing_it_and_its_help_matches():

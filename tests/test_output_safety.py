@@ -204,7 +204,7 @@ def test_signal_ends_a_run_in_one_line_and_keeps_the_earlier_outputs(tmp_path, s
     assert _tree(out) == before
 
 
-def _wait_for_progress(proc, timeout=300):
+def _wait_for_progress(proc, timeout=300):  # a log gets a progress line at least every 30 s
     """Block until the run prints its progress bar past t = 0 (the solver is stepping)."""
     fd = proc.stderr.fileno()
     os.set_blocking(fd, False)
@@ -217,7 +217,8 @@ def _wait_for_progress(proc, timeout=300):
             except BlockingIOError:
                 chunk = b""
             seen += chunk or b""
-            bar = seen.split(b"\r")[-1]
+            lines = [ln for ln in seen.replace(b"\r", b"\n").split(b"\n") if ln.strip()]
+            bar = lines[-1] if lines else b""  # a terminal's bar redrawn in place, or a log's last line
             if b"/ 100000 s" in bar and b"t =     0.0" not in bar:
                 return
             if proc.poll() is not None:

@@ -172,3 +172,146 @@ def test_fit_prints_values_to_the_precision_of_their_box():
     assert "best friction_angle = 27.2, range 25.4 .. 30.1" in text
     assert "best pore_pressure_ratio = 0.812, range 0.751 .. 0.900" in text
     assert " 27.2 " in text.splitlines()[2] + " " and "27.213" not in text
+
+
+# ------------------------------------------------------------------------------------------------ 10
+def _error(argv, capsys):
+    from hazard import cli
+
+    code = cli.main(argv)
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err, err
+    return err
+
+
+def test_messages_name_what_the_user_gave(tmp_path, capsys, nothing_runs):
+    scene = _scene(tmp_path, hs.saturated_scene(screens=True))
+    err = _error(["ensemble", str(scene), "--stations", "150,170", "--offset", "1,2,3", "--out",
+                  str(tmp_path / "e")], capsys)
+    assert "command line: --offset: 3 finite offsets for 2 stations" in err and "--stations" not in err
+    err = _error(["ensemble", str(scene), "--param", "friction_angle=gauss:30:2", "--out", str(tmp_path / "e")],
+                 capsys)
+    assert "unknown distribution 'gauss'" in err and "friction_angle=normal:30:2" in err
+    assert "('gauss'" not in err
+    dot = tmp_path / "dot.toml"
+    dot.write_text(scene.read_text().replace('dir = "out"', 'dir = "."'))
+    err = _error(["run", str(dot)], capsys)
+    assert f"{dot}: [output] dir: is a folder that holds files" in err and "--out:" not in err
+    err = _error(["run", str(scene), "--node-spacing", "0.005", "--out", str(tmp_path / "o")], capsys)
+    assert "command line: --node-spacing: about" in err and "[run] node_spacing" not in err
+    layer = tmp_path / "layer.toml"
+    layer.write_text(scene.read_text().replace('layer = "checkpoints"', 'layer = "checkpoint"'))
+    err = _error(["run", str(layer), "--out", str(tmp_path / "o")], capsys)
+    assert "[checkpoints] layer 'checkpoint': no such layer" in err and "did you mean 'checkpoints'?" in err
+
+
+def test_a_bad_colour_is_one_problem_not_a_cascade(tmp_path):
+    from hazard.errors import HazardInputError
+    from hazard.intensity import DEFAULT_TABLE_TOML, load_table
+
+    table = tmp_path / "table.toml"
+    table.write_text(DEFAULT_TABLE_TOML.replace('colour = "#3d7dd8"', 'colour = "blue"', 1))
+    with pytest.raises(HazardInputError) as e:
+        load_table(table)
+    assert "must be a colour #rrggbb, got 'blue'" in str(e.value)
+    assert "[matrix]" not in str(e.value) and len(getattr(e.value, "errors", [e.value])) == 1
+
+
+# ------------------------------------------------------------------------------------------------ 9
+def test_progress_into_a_log_is_lines_not_carriage_returns(capsys, monkeypatch):
+    """stderr captured (not a terminal, as a log file): a line per tenth of the end time, no ``\\r``; the last
+    says stepping is done, and a line says what follows."""
+    from hazard import run
+
+    clock = iter(float(k) for k in range(10_000))
+    monkeypatch.setattr(run.time, "perf_counter", lambda: next(clock))
+    bar = run.ProgressBar(150.0)
+    for k in range(301):
+        bar.update(0.5 * k, 1097)
+    bar.update(150.0, 1097, force=True, final=True)
+    bar.close("stepping done; the maps, the summary and the outputs follow ...")
+    err = capsys.readouterr().err
+    lines = err.splitlines()
+    assert "\r" not in err
+    assert 10 <= len(lines) <= 13, lines
+    assert "stepping done" in lines[-2] and "left" not in lines[-2] and "outputs follow" in lines[-1]
+
+
+def test_progress_on_a_terminal_redraws_one_line():
+    import io
+
+    from hazard import run
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    out = Tty()
+    bar = run.ProgressBar(10.0, stream=out)
+    bar.update(5.0, 10, force=True)
+    bar.update(10.0, 10, force=True, final=True)
+    bar.close()
+    assert out.getvalue().count("\r") == 2 and out.getvalue().endswith("\n")
+
+
+# ------------------------------------------------------------------------------------------------ 11
+def test_the_zones_notebook_draws_maps_not_pictures():
+    """Every panel of notebooks/hazard_zones.ipynb that draws a hillshade is finished as a map (scale bar, north
+    arrow, CRS, axis labels: hazard.mapstyle.finish_map) with its x ticks thinned; its text quotes no area."""
+    import json
+    import re
+    from pathlib import Path
+
+    nb = json.loads((Path(__file__).resolve().parent.parent / "notebooks" / "hazard_zones.ipynb").read_text())
+    maps = [("".join(c["source"])) for c in nb["cells"] if c["cell_type"] == "code"
+            and "draw_hillshade" in "".join(c["source"])]
+    assert len(maps) == 2
+    for src in maps:
+        assert "ms.finish_map(ax, dtm.rio.crs" in src and "locator_params(axis=\"x\"" in src
+    text = "".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "markdown")
+    assert not re.search(r"\d[\d,]{3,} m²", text), "a figure typed into the notebook's text goes stale"
+
+
+# ------------------------------------------------------------------------------------------------ 5
+def test_zones_redraw_the_quicklook_and_leave_class_0_transparent(tmp_path, capsys):
+    """``debrisflow zones --return-period T`` on a run's folder draws the classes and levels into its quicklook,
+    and each class raster has a QGIS style that draws the classes only (class 0, not reached, transparent)."""
+    import xml.etree.ElementTree as ET
+
+    from matplotlib.image import imread
+
+    from hazard import cli
+
+    scene = _scene(tmp_path, hs.SCENE_TOML)
+    out = tmp_path / "run"
+    assert cli.main(["run", str(scene), "--out", str(out), "--quiet"]) == 0
+    before = imread(out / "quicklook.png").shape
+    assert cli.main(["zones", str(out), "--return-period", "100"]) == 0
+    printed = capsys.readouterr().out
+    after = imread(out / "quicklook.png").shape
+    assert after[1] > 2 * before[1] * 0.9, (before, after)  # the map and two panels: intensity, hazard level
+    assert "quicklook.png redrawn with the zones" in printed
+    for name, n in (("intensity_class", 2), ("hazard_level", 4)):
+        style = ET.parse(out / f"{name}.qml").getroot()
+        entries = style.findall(".//paletteEntry")
+        assert [e.get("value") for e in entries] == [str(k) for k in range(1, n + 1)]  # no 0, no 255
+        assert all(e.get("color", "").startswith("#") for e in entries)
+    marker = (out / ".debrisflow-output.json").read_text()
+    assert "intensity_class.qml" in marker and "quicklook.png" in marker
+
+
+# ------------------------------------------------------------------------------------------------ the demo from any install
+def test_copy_scene_gives_a_scene_that_runs_where_it_lands(tmp_path, capsys):
+    from hazard import cli
+    from hazard.demo import data_dir
+    from hazard.scene import Scene
+
+    target = tmp_path / "my-kot"
+    assert cli.main(["demo", "--copy-scene", str(target)]) == 0
+    assert "copied the Kot scene into" in capsys.readouterr().out
+    assert {f.name for f in data_dir().iterdir() if f.is_file()} == {f.name for f in target.iterdir()}
+    copied = Scene.from_toml(target / "scene.toml")
+    assert copied.hash() == Scene.from_toml(data_dir() / "scene.toml").hash()  # the same bytes, found there
+    assert str(copied.dtm.path).startswith(str(target))
+    assert cli.main(["demo", "--copy-scene", str(target)]) == 2  # never over a folder of files
+    assert "is not an empty folder" in capsys.readouterr().err
