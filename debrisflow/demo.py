@@ -1,6 +1,6 @@
 """``debrisflow demo``: a debris flow down a synthetic chute onto its fan, on terrain shipped in ``data/``.
 
-The scene (``data/chute_fan.npz``) is synthetic: a 5 m grid, a channel falling at 32° that flattens to 3° on
+The scene (``debrisflow/data/chute_fan.npz``) is synthetic: a 5 m grid, a channel falling at 32° that flattens to 3° on
 the fan, with a 2 m thick elliptical release near the top. It is made by :func:`make_chute_fan` (run this
 module with ``--write-data`` to regenerate it). The run uses a Voellmy law and writes the hazard maps as NetCDF.
 """
@@ -40,11 +40,11 @@ def make_chute_fan() -> dict:
 
 
 def data_dir() -> Path:
-    """The repository's ``data/`` folder (the package is installed in place, ``pip install -e .``)."""
-    here = Path(__file__).resolve().parent.parent / "data"
+    """The core demo's data folder, shipped inside the package (``debrisflow/data``, package data)."""
+    here = Path(__file__).resolve().parent / "data"
     if not (here / DATA_NAME).exists():
-        raise InputError(f"demo data {here / DATA_NAME} not found; install the package from its repository "
-                         "checkout with `pip install -e .` so that data/ sits beside the package")
+        raise InputError(f"demo data {here / DATA_NAME} not found; reinstall the package (`pip install .` from a "
+                         "checkout): its data files are missing")
     return here
 
 
@@ -76,7 +76,7 @@ def run_demo(out_dir: str | Path = "debrisflow-out", *, spacing: float = 3.0, pr
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="debrisflow demo", description=__doc__)
     p.add_argument("--out", default="debrisflow-out", help="output folder (default: debrisflow-out)")
-    p.add_argument("--write-data", action="store_true", help="regenerate data/chute_fan.npz and exit")
+    p.add_argument("--write-data", action="store_true", help="regenerate debrisflow/data/chute_fan.npz and exit")
     a = p.parse_args(argv)
     if a.write_data:
         target = Path(__file__).resolve().parent.parent / "data" / DATA_NAME

@@ -6,7 +6,7 @@
   scene's ``[run]`` keys of those names;
 - ``debrisflow run SCENE.toml --convergence [--levels 2|3]`` runs it at the node spacings ``s``, ``s √2`` (and
   ``s · 2``) on Dask and compares them (:mod:`hazard.convergence`);
-- ``debrisflow demo [--out DIR]`` runs the Kot scene shipped in ``data/kot`` (default ``debrisflow-out``);
+- ``debrisflow demo [--out DIR]`` runs the Kot scene shipped in ``hazard/data/kot`` (default ``debrisflow-out``);
 - ``debrisflow --version``;
 - ``debrisflow verify ...`` and ``debrisflow bench ...`` are the core's (``python -m debrisflow.cli``);
 - ``debrisflow ensemble ...`` when :mod:`hazard.ensemble` is installed: that module's ``add_parser(subparsers)``
@@ -95,11 +95,11 @@ examples:
   debrisflow run scene.toml --convergence --out study
                                                the scene at its spacing s, s*sqrt2 and s*2, compared
   debrisflow ensemble scene.toml --max-screens 2 --out placements
-  debrisflow ensemble data/kot/scene.toml --dams data/kot/features.gpkg:dam --max-measures 2 --max-screens 1
+  debrisflow ensemble hazard/data/kot/scene.toml --dams hazard/data/kot/features.gpkg:dam --max-measures 2 --max-screens 1
                                                the Kot dam against its screens, and with each
   debrisflow zones debrisflow-out --return-period 100
                                                intensity classes and hazard levels of a run's maps
-  debrisflow fit data/kot/scene.toml --observed event.gpkg:affected --param friction_angle=22:36 --runs 16
+  debrisflow fit hazard/data/kot/scene.toml --observed event.gpkg:affected --param friction_angle=22:36 --runs 16
                                                the friction angle that best reproduces an observed event
   debrisflow verify --quick                    the core's verification cases, smallest resolutions
 
@@ -213,7 +213,7 @@ def build_parser(plugins: dict | None = None) -> argparse.ArgumentParser:
                    "CPU times then count every level running at the same time)")
     c.add_argument("--no-resume", action="store_true", help="run every level again, even those already in DIR "
                    "for the same scene and spacing")
-    d = sub.add_parser("demo", help="run the Kot debris-flow demo (data/kot) and write its outputs",
+    d = sub.add_parser("demo", help="run the Kot debris-flow demo (hazard/data/kot) and write its outputs",
                        formatter_class=_HelpFormatter, epilog=_paragraph(
                            "output folder: --out DIR is taken relative to the working directory. summary.json "
                            "records the absolute folder the files were written to (output_dir)."))

@@ -1,11 +1,11 @@
-"""``debrisflow demo``: a debris flow on real terrain, the Kot path in Tyrol (``data/kot/``).
+"""``debrisflow demo``: a debris flow on real terrain, the Kot path in Tyrol (``hazard/data/kot/``).
 
-The scene (``data/kot/scene.toml``): the release polygon of the Kot test case as the source, saturated debris
+The scene (``hazard/data/kot/scene.toml``): the release polygon of the Kot test case as the source, saturated debris
 with a given pore-pressure ratio; its entrainment polygon as erodible bed; two candidate drainage screens across
-the ``path`` line in the lower track and a checkpoint line above the valley floor (``data/kot/screens.gpkg``,
+the ``path`` line in the lower track and a checkpoint line above the valley floor (``hazard/data/kot/screens.gpkg``,
 made from the path by :func:`make_measures`; ``python -m hazard.demo --write-data`` rewrites it).
 
-Data credits are in ``data/kot/README.md``.
+Data credits are in ``hazard/data/kot/README.md``.
 """
 
 from __future__ import annotations
@@ -29,12 +29,13 @@ CHECKPOINT_WIDTH = 220.0
 
 
 def data_dir() -> Path:
-    """The repository's ``data/kot`` folder (the package is installed in place with ``pip install -e .``)."""
-    here = Path(__file__).resolve().parent.parent / "data" / "kot"
+    """The Kot demo's folder, shipped inside the package (``hazard/data/kot``, package data: it is there
+    whichever way the package was installed)."""
+    here = Path(__file__).resolve().parent / "data" / "kot"
     if not (here / "scene.toml").exists():
         raise HazardInputError(here / "scene.toml", "file", "the demo scene is not there",
-                               "install the package from its repository checkout with `pip install -e .` so that "
-                               "data/ sits beside the package")
+                               "reinstall the package (`pip install debrisflow` or `pip install .` from a "
+                               "checkout): its data files are missing")
     return here
 
 
@@ -79,7 +80,7 @@ def make_measures(folder: Path | None = None) -> Path:
     import geopandas as gpd
     import shapely
 
-    folder = folder or Path(__file__).resolve().parent.parent / "data" / "kot"
+    folder = folder or Path(__file__).resolve().parent / "data" / "kot"
     path = gpd.read_file(folder / "features.gpkg", layer="path")
     line = path.geometry.values[0]
     screens = gpd.GeoDataFrame(
@@ -101,7 +102,7 @@ def make_measures(folder: Path | None = None) -> Path:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m hazard.demo", description=__doc__)
-    p.add_argument("--write-data", action="store_true", help="rewrite data/kot/screens.gpkg from the path line")
+    p.add_argument("--write-data", action="store_true", help="rewrite hazard/data/kot/screens.gpkg from the path line")
     a = p.parse_args(argv)
     if a.write_data:
         print(f"wrote {make_measures()}")

@@ -1199,7 +1199,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="hydraulic conductivity of generated screens (m/s; default: that of the scene's screens)")
     p.add_argument("--dams", default=None, metavar="FILE[:LAYER]",
                    help="candidate dams and walls: a line layer (a 'name' or 'Name' column names them; the crest "
-                   "from --dam-height, a 'height' column, or the lines' Z), e.g. data/kot/features.gpkg:dam")
+                   "from --dam-height, a 'height' column, or the lines' Z), e.g. hazard/data/kot/features.gpkg:dam")
     p.add_argument("--dam-height", type=float, default=None, metavar="M",
                    help="crest height above the ground of every candidate dam (m; default: each line's 'height' "
                    "column, else its Z as crest elevation)")

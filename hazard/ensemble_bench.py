@@ -114,7 +114,7 @@ def main(argv=None) -> int:
     import argparse
 
     p = argparse.ArgumentParser(prog="python -m hazard.ensemble_bench", description=__doc__.split("\n\n")[0])
-    p.add_argument("scene", nargs="?", default=None, help="scene file (default: the demo scene, data/kot)")
+    p.add_argument("scene", nargs="?", default=None, help="scene file (default: the demo scene, hazard/data/kot)")
     p.add_argument("--n", type=int, default=8, help="scenarios per configuration")
     p.add_argument("--spacing", type=float, default=None, help="node spacing (m) instead of the scene's")
     p.add_argument("--end-time", type=float, default=None, help="simulated time (s) instead of the scene's")

@@ -28,7 +28,7 @@ ANGLE_TARGET_DEG = 0.3
 
 
 def coulomb_scene(finest: float = FINEST):
-    """The shipped Kot scene (``data/kot/scene.toml``) as a dry 1P Coulomb flow, μ = 0.4, without erosion,
+    """The shipped Kot scene (``hazard/data/kot/scene.toml``) as a dry 1P Coulomb flow, μ = 0.4, without erosion,
     screens or pore pressure, run until every node is at rest (at most :data:`END_TIME`)."""
     from .demo import scene_path
     from .scene import Scene

@@ -183,7 +183,7 @@ def run_kot(folder, **changes):
 
     from hazard import Scene, run_scene
 
-    kot = Path(__file__).resolve().parent.parent / "data" / "kot"
+    kot = Path(__file__).resolve().parent.parent / "hazard" / "data" / "kot"
     scene = Scene.from_toml(kot / "scene.toml").replace(end_time=20.0, node_spacing=8.0, snapshot_times=[],
                                                         **changes)
     result = run_scene(scene)

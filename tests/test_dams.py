@@ -23,7 +23,7 @@ from hazard import HazardInputError, Scene, run_scene
 from hazard.prepare import prepare
 
 WALL_X = 160.0  # m from the DTM's west edge: on the lower slope, 40 m above the break
-KOT = Path(__file__).resolve().parent.parent / "data" / "kot"
+KOT = Path(__file__).resolve().parent.parent / "hazard" / "data" / "kot"
 
 
 def _wall(x0, y0, x1, y1, **attributes) -> gpd.GeoDataFrame:
@@ -361,7 +361,7 @@ def test_quicklook_draws_the_dam(kot):
 
 
 def test_kot_scene_with_measures_is_the_demo_with_its_dam_and_resistance():
-    """data/kot/scene_measures.toml (README, "The Kot scene with dam and resistance"): the demo's scene with both
+    """hazard/data/kot/scene_measures.toml (README, "The Kot scene with dam and resistance"): the demo's scene with both
     sections on, loaded, not run; taken off again (and the demo's title back) it is the demo scene to the hash."""
     import pyogrio
 

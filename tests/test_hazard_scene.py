@@ -183,12 +183,12 @@ def test_scene_docstring_example_runs_with_what_it_imports():
 
 
 def test_docs_summary_excerpt_has_the_demo_scene_hash():
-    """docs/scenes.md's summary.json excerpt shows the hash the demo writes (Scene.hash() of data/kot/scene.toml)."""
+    """docs/scenes.md's summary.json excerpt shows the hash the demo writes (Scene.hash() of hazard/data/kot/scene.toml)."""
     import json as _json
 
     text = SCENES_DOC.read_text()
     start = text.index("`summary.json` of the demo")
     excerpt = text[text.index("```json", start) + len("```json"):text.index("```", text.index("```json", start) + 7)]
     shown = _json.loads(excerpt)["scene_hash"]
-    demo = Scene.from_toml(README.parent / "data" / "kot" / "scene.toml")
+    demo = Scene.from_toml(README.parent / "hazard" / "data" / "kot" / "scene.toml")
     assert shown == demo.hash()
