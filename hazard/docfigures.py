@@ -346,8 +346,11 @@ def main(argv=None) -> int:
     p.add_argument("--from", dest="source", metavar="DIR", help="a demo's output folder (default: run the demo)")
     p.add_argument("--slow", nargs="*", metavar="NAME", default=None,
                    help=f"also run the slow figures (all, or those named: {', '.join(SLOW)})")
+    p.add_argument("--no-fast", action="store_true", help="leave the fast figures as they are")
     a = p.parse_args(argv)
-    if a.source:
+    if a.no_fast:
+        figures = {}
+    elif a.source:
         figures = fast_figures(Path(a.source))
     else:
         with tempfile.TemporaryDirectory() as tmp:

@@ -3,10 +3,11 @@
 Nodes sit on the core's hexagonal lattice (``debrisflow.NodeSet.from_thickness``) at the scene's node spacing.
 Thicknesses are bed-normal (m), as in the core, so a node's volume is ``h / cos θ`` times its plan area.
 
-Over polygons, every node of polygon ``p`` stands for an equal share ``A_p / N_p`` of the polygon's plan area
-(``A_p`` from the geometry, ``N_p`` the nodes that fell inside it), so the released volume is the polygon's
-``A_p h_p / cos θ`` (averaged over its nodes) whatever the lattice's fit to the outline: a lattice alone misses or
-adds up to half a spacing along the whole perimeter, several per cent on a small polygon. Overlapping polygons:
+Over polygons, the polygon's volume ``h_p ∫ dA / cos θ`` (:func:`polygon_volume`: over the DTM's cells, each cell's plan
+area inside the polygon at its own slope) is shared among its nodes in proportion to ``h / cos θ`` at each, so
+the released volume is the polygon's to round-off whatever the node spacing and the lattice's fit to the
+outline (a lattice alone misses or adds up to half a spacing along the whole perimeter, several per cent on a
+small polygon). Overlapping polygons:
 the later one wins where they overlap.
 
 Over a thickness raster the node volumes are the lattice's, ``h / cos θ`` times the lattice cell.
@@ -96,10 +97,12 @@ def seed_polygons(terrain: debrisflow.Terrain, polygons: list, thickness: np.nda
         if n_k == 0:
             raise HazardInputError(name, f"feature {k} geometry", f"polygon of {poly.area:.1f} m² holds no node "
                                    f"at a node spacing of {spacing:g} m", "refine [run] node_spacing or enlarge it")
-        # The lattice gives h/cosθ × cell; each node of polygon k stands for A_k/N_k of plan area instead.
-        per_node_vertical = volume[inside] / _lattice_cell(spacing)
-        volume[inside] = per_node_vertical * poly.area / n_k
-        expected += float(volume[inside].sum())
+        # The lattice gives h/cosθ × cell at each node; the polygon holds V_k = h_k ∫ dA / cos θ over the DTM's
+        # cells (area inside the polygon, cos θ of the cell), which no node spacing changes: the nodes share V_k
+        # in proportion to their lattice volumes, so the local 1/cos θ is kept and the total is exact.
+        v_k = polygon_volume(terrain, poly, float(thickness[k]))
+        volume[inside] *= v_k / float(volume[inside].sum())
+        expected += v_k
     nodes = debrisflow.NodeSet(x=nodes.x, y=nodes.y, volume=volume, height=nodes.height)
     return Release(nodes=nodes, polygon_of_node=which, area_m2=float(sum(p.area for p in effective)),
                    expected_volume_m3=expected, thickness_m=list(np.asarray(thickness, dtype=float)))
@@ -130,9 +133,32 @@ def seed_raster(terrain: debrisflow.Terrain, thickness_grid: np.ndarray, *, spac
                    expected_volume_m3=expected, thickness_m=[float(grid.max())])
 
 
+def polygon_volume(terrain: debrisflow.Terrain, poly, thickness: float) -> float:
+    """The volume (m³) a polygon releases at bed-normal ``thickness`` (m): ``h ∫ dA / cos θ``, summed over the
+    DTM's cells as the plan area of each cell inside the polygon times ``1 / cos θ`` of the cell (θ the bed's
+    slope there, from the terrain's surface gradients). It depends on the DTM and the polygon only, not on the
+    node spacing."""
+    import shapely
+
+    ny, nx = terrain.shape
+    xmin, ymin, xmax, ymax = poly.bounds
+    i0 = max(int(np.floor((xmin - terrain.x0) / terrain.dx + 0.5)) - 1, 0)
+    i1 = min(int(np.ceil((xmax - terrain.x0) / terrain.dx + 0.5)) + 1, nx)
+    j0 = max(int(np.floor((ymin - terrain.y0) / terrain.dy + 0.5)) - 1, 0)
+    j1 = min(int(np.ceil((ymax - terrain.y0) / terrain.dy + 0.5)) + 1, ny)
+    x = terrain.x0 + terrain.dx * np.arange(i0, i1)
+    y = terrain.y0 + terrain.dy * np.arange(j0, j1)
+    X, Y = np.meshgrid(x, y)
+    boxes = shapely.box(X - terrain.dx / 2, Y - terrain.dy / 2, X + terrain.dx / 2, Y + terrain.dy / 2)
+    inside = shapely.area(shapely.intersection(boxes, poly))
+    s = terrain.surface_grids()[j0:j1, i0:i1]
+    secant = np.sqrt(1.0 + s[..., 1] ** 2 + s[..., 2] ** 2)
+    return float(thickness * np.sum(inside * secant))
+
+
 def _lattice_cell(spacing: float) -> float:
     """Plan area of one node of the core's hexagonal lattice (m²)."""
     return spacing * spacing * np.sqrt(3.0) / 2.0
 
 
-__all__ = ["Release", "seed_polygons", "seed_raster"]
+__all__ = ["Release", "polygon_volume", "seed_polygons", "seed_raster"]

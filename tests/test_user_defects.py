@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
+import hazard_scenes as hs
 import numpy as np
 import pytest
-
-import hazard_scenes as hs
 
 
 # ------------------------------------------------------------------------------------------------ 1
@@ -315,3 +314,31 @@ def test_copy_scene_gives_a_scene_that_runs_where_it_lands(tmp_path, capsys):
     assert str(copied.dtm.path).startswith(str(target))
     assert cli.main(["demo", "--copy-scene", str(target)]) == 2  # never over a folder of files
     assert "is not an empty folder" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------------------------ 6
+@pytest.mark.parametrize("spacings", [(1.7, 2.5, 3.0, 4.4, 6.1)])
+def test_released_volume_is_the_polygons_whatever_the_node_spacing(tmp_path, spacings):
+    """A polygon of plan area A and bed-normal thickness h on a plane of slope θ releases A h / cos θ (the
+    synthetic plane: 40 m × 30 m, 2 m, 25°), to round-off at every node spacing."""
+    import math
+
+    from hazard.prepare import prepare
+    from hazard.scene import Scene
+
+    scene = Scene.from_toml(_scene(tmp_path, hs.SCENE_TOML))
+    exact = 40.0 * 30.0 * hs.THICKNESS / math.cos(math.radians(hs.SLOPE_DEG))
+    for s in spacings:
+        release = prepare(scene.replace(node_spacing=s)).release
+        assert release.nodes.volume.sum() == pytest.approx(exact, rel=1e-12), s
+        assert release.expected_volume_m3 == pytest.approx(exact, rel=1e-12), s
+
+
+def test_kot_releases_the_same_volume_at_4_and_10_m():
+    from hazard.demo import scene_path
+    from hazard.prepare import prepare
+    from hazard.scene import Scene
+
+    scene = Scene.from_toml(scene_path())
+    v4, v10 = (float(prepare(scene.replace(node_spacing=s)).release.nodes.volume.sum()) for s in (4.0, 10.0))
+    assert v4 == pytest.approx(v10, rel=1e-12) and 21_500 < v4 < 21_700
