@@ -1,7 +1,7 @@
 """What a run will need before it starts: memory per node from the array layout, and a rough step cost.
 
 The hazard layer uses these to print an estimate before a run and to refuse one that cannot fit in memory
-(``hazard.resources``); ``debrisflow bench`` reports the same bytes per node next to its measured throughput.
+(``hazard.pipeline.resources``); ``debrisflow bench`` reports the same bytes per node next to its measured throughput.
 """
 
 from __future__ import annotations

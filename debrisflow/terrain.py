@@ -181,7 +181,7 @@ class Terrain:
                   crest_width: float | None = None) -> "Terrain":
         """This terrain with a straight wall from plan point ``start`` to ``end`` (m): its crest ``height`` (m)
         above the ground along the segment, flanks at ``slope_deg``, raised as :func:`dam_raise` says (the same
-        bed a ``[dams]`` line of :mod:`hazard.dams` gives). ``crest_width`` (m) defaults to, and is widened to,
+        bed a ``[dams]`` line of :mod:`hazard.inputs.dams` gives). ``crest_width`` (m) defaults to, and is widened to,
         the cell diagonal. The ground along the segment is sampled bilinearly every half cell, as the hazard
         layer does; beyond the segment's ends the wall ends in half cones."""
         height = check_finite_positive("wall height (m above ground)", height)
@@ -196,7 +196,7 @@ class Terrain:
         s = np.linspace(0.0, length, max(int(np.ceil(length / (0.5 * min(self.dx, self.dy)))), 1) + 1)
         ground = self.sample(ax + (bx - ax) * s / length, ay + (by - ay) * s / length)["elevation"]
         gx, gy = np.meshgrid(self.x, self.y)
-        # The segment's geometry in plain numpy (the core has no GIS dependency); hazard.dams takes the same two
+        # The segment's geometry in plain numpy (the core has no GIS dependency); hazard.inputs.dams takes the same two
         # distances from shapely for any polyline. Clamping the projection to the ends gives the half cones.
         along = np.clip(((gx - ax) * (bx - ax) + (gy - ay) * (by - ay)) / length, 0.0, length)
         distance = np.hypot(gx - ax - (bx - ax) * along / length, gy - ay - (by - ay) * along / length)
@@ -216,7 +216,7 @@ def dam_raise(ground, distance, along, crest_s, crest_z, *, crest_width: float, 
     the plan distance to the line (m), ``along`` ``s`` the distance along the line of its nearest point (m),
     ``crest(s)`` the crest elevation (m) interpolated linearly in ``crest_z`` over ``crest_s`` (m, ascending),
     ``w`` = ``crest_width`` (m) and ``β`` = ``slope_deg`` the flanks' slope (docs/model.md §9). Arrays broadcast
-    together. The one formula of both ``Terrain.with_wall`` and ``hazard.dams``."""
+    together. The one formula of both ``Terrain.with_wall`` and ``hazard.inputs.dams``."""
     tan = math.tan(math.radians(slope_deg))
     bed = np.interp(along, crest_s, crest_z) - np.maximum(np.asarray(distance) - 0.5 * crest_width, 0.0) * tan
     ground = np.asarray(ground, dtype=np.float64)

@@ -6,7 +6,7 @@
   scene's ``[run]`` keys of those names;
 - ``debrisflow run SCENE.toml --convergence [--levels 2|3]`` runs it at the node spacings ``s``, ``s √2`` (and
   ``s · 2``) on Dask and compares them (:mod:`hazard.studies.convergence`);
-- ``debrisflow demo [--out DIR]`` runs the Kot scene shipped in ``data/kot`` (default ``debrisflow-out``);
+- ``debrisflow demo [--out DIR]`` runs the Kot scene shipped in ``hazard/data/kot`` (default ``debrisflow-out``);
 - ``debrisflow --version``;
 - ``debrisflow verify ...`` and ``debrisflow bench ...`` are the core's (``python -m debrisflow.cli``);
 - ``debrisflow ensemble ...`` when :mod:`hazard.studies.ensemble` is installed: that module's ``add_parser(subparsers)``
@@ -54,25 +54,58 @@ OUTPUT_RULE = ("--out DIR is taken relative to the working directory; without --
                "scene's [output] dir, which, like every path in a scene file, is relative to the scene file's "
                "folder. summary.json records the absolute folder the files were written to (output_dir).")
 
+EXIT_CODES = ("exit codes: 0 done, 2 bad input (the message names the file, the field and the fix; nothing runs), "
+              "1 solver failure (or a run of a study failed), 130 interrupted (Ctrl-C or SIGTERM; the output "
+              "folder is left as it was)")
+
+#: Examples for each plugin subcommand's --help (its own parser is the module's).
+PLUGIN_EXAMPLES = {
+    "ensemble": """\
+examples:
+  debrisflow ensemble kot/scene.toml --stations 1000,1100,1200,1300 --screen-length 20 --screen-width 90 \\
+      --max-screens 2 --out kot-ensemble       four stations and every pair
+  debrisflow ensemble kot/scene.toml --dams kot/features.gpkg:dam --max-measures 2 --max-screens 1
+                                               the Kot dam against its screens, and with each
+  debrisflow ensemble kot/scene.toml --members 8 --param friction_angle=normal:30:2 \\
+      --param pore_pressure_ratio=uniform:0.6:1.0 --out kot-uncertain
+                                               the scene's screens under uncertain friction and Ru
+""",
+    "optimise": """\
+examples:
+  debrisflow optimise kot/scene.toml --stations 950:1400 --lengths 10:40 --max-screens 2 --budget 40 \\
+      --screen-width 90 --coarse-runs 16 --confirm 4 --out kot-optimise
+                                               up to two screens, at most 40 m of screen in all
+  debrisflow optimise kot/scene.toml --stations 950:1400 --budget 30 --objective runout
+                                               the shortest runout for 30 m of screen
+""",
+    "fit": """\
+examples:
+  debrisflow fit kot/scene.toml --observed event.gpkg:affected --param friction_angle=20:36 --runs 16
+                                               the friction angle that best reproduces a mapped event
+  debrisflow fit kot/scene.toml --observed event.gpkg:affected --runout 1400 \\
+      --param friction_angle=20:36 --param turbulence=200:2000 --runs 32 --node-spacing 8
+                                               two keys, with the observed runout, on coarser nodes
+""",
+}
+
 EXAMPLES = """\
 examples:
-  debrisflow demo                              the Kot scene (data/kot), outputs in ./debrisflow-out
+  debrisflow demo                              the Kot scene shipped with the package, outputs in ./debrisflow-out
   debrisflow run scene.toml                    outputs in the scene's [output] dir
   debrisflow run scene.toml --out runs/coarse --node-spacing 8 --end-time 60
                                                a quick look: coarser nodes, 60 s simulated
   debrisflow run scene.toml --convergence --out study
                                                the scene at its spacing s, s*sqrt2 and s*2, compared
   debrisflow ensemble scene.toml --max-screens 2 --out placements
-  debrisflow ensemble data/kot/scene.toml --dams data/kot/features.gpkg:dam --max-measures 2 --max-screens 1
+  debrisflow ensemble hazard/data/kot/scene.toml --dams hazard/data/kot/features.gpkg:dam --max-measures 2 --max-screens 1
                                                the Kot dam against its screens, and with each
   debrisflow zones debrisflow-out --return-period 100
                                                intensity classes and hazard levels of a run's maps
-  debrisflow fit data/kot/scene.toml --observed event.gpkg:affected --param friction_angle=22:36 --runs 16
+  debrisflow fit hazard/data/kot/scene.toml --observed event.gpkg:affected --param friction_angle=22:36 --runs 16
                                                the friction angle that best reproduces an observed event
   debrisflow verify --quick                    the core's verification cases, smallest resolutions
 
-exit codes: 0 done, 2 bad input (the message names the file, the field and the fix), 1 solver failure.
-"""
+""" + "\n" + EXIT_CODES + "\n"
 
 
 def _paragraph(text: str) -> str:
@@ -160,7 +193,7 @@ def build_parser(plugins: dict | None = None) -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run a scene file and write its hazard maps", formatter_class=_HelpFormatter,
                        description="Check a scene file against its DTM, run it and write its hazard maps.",
                        epilog=_paragraph(f"output folder: {OUTPUT_RULE}") + "\n\n" + EXAMPLES)
-    r.add_argument("scene", help="scene file (TOML); see README.md, 'Scene files'")
+    r.add_argument("scene", help="scene file (TOML); every key in docs/scenes.md")
     r.add_argument("--out", default=None, metavar="DIR", help="output folder, relative to the working directory "
                    "(default: the scene's [output] dir, relative to the scene file); a new or empty folder, or one "
                    "holding this program's earlier outputs")
@@ -170,7 +203,7 @@ def build_parser(plugins: dict | None = None) -> argparse.ArgumentParser:
                    "s*2) on Dask, s the scene's (or --node-spacing), and write each level's outputs, the difference "
                    "maps and an error estimate (convergence.nc, convergence.json) into DIR (default: the scene's "
                    "[output] dir with '-convergence' appended); prints the results and their change next to the "
-                   "cost of each level (README.md, 'Convergence with the node spacing')")
+                   "cost of each level (docs/convergence.md)")
     c.add_argument("--levels", type=int, choices=(2, 3), default=None, help="spacings in the study: 2 (s, s*sqrt2) "
                    "or 3 (also s*2) (default: 3)")
     c.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running Dask scheduler to run the "
@@ -181,10 +214,13 @@ def build_parser(plugins: dict | None = None) -> argparse.ArgumentParser:
                    "CPU times then count every level running at the same time)")
     c.add_argument("--no-resume", action="store_true", help="run every level again, even those already in DIR "
                    "for the same scene and spacing")
-    d = sub.add_parser("demo", help="run the Kot debris-flow demo (data/kot) and write its outputs",
+    d = sub.add_parser("demo", help="run the Kot debris-flow demo (hazard/data/kot) and write its outputs",
                        formatter_class=_HelpFormatter, epilog=_paragraph(
                            "output folder: --out DIR is taken relative to the working directory. summary.json "
                            "records the absolute folder the files were written to (output_dir)."))
+    d.add_argument("--copy-scene", default=None, metavar="DIR", help="copy the demo's scene files (DTM, layers, "
+                   "scene files, credits) into DIR, a new or empty folder, to edit and run as your own; runs "
+                   "nothing")
     d.add_argument("--out", default="debrisflow-out", metavar="DIR",
                    help="output folder, relative to the working directory")
     _add_run_options(d)
@@ -194,7 +230,11 @@ def build_parser(plugins: dict | None = None) -> argparse.ArgumentParser:
         c.add_argument("rest", nargs=argparse.REMAINDER)
     for command, module in (plugins or {}).items():
         if module is not None:
-            module.add_parser(sub)
+            q = module.add_parser(sub)
+            if isinstance(q, argparse.ArgumentParser):  # defaults, examples and exit codes in its --help too
+                q.formatter_class = _HelpFormatter
+                q.epilog = "\n\n".join(x for x in (q.epilog, PLUGIN_EXAMPLES.get(command, "").rstrip(),
+                                                    EXIT_CODES) if x)
         else:
             sub.add_parser(command, help=PLUGIN_HELP.get(command, ""), add_help=False)
     return p
@@ -237,6 +277,12 @@ def main(argv=None) -> int:
                 _no_study_options(args)
                 return _run(Path(args.scene), args.out, progress=not args.quiet, overrides=scene_overrides(args),
                             overwrite=args.overwrite, memory_limit=args.memory_limit)
+            if args.command == "demo" and args.copy_scene is not None:
+                from .demo import copy_scene
+
+                target = copy_scene(args.copy_scene)
+                print(f"copied the Kot scene into {target}: run it with `debrisflow run {target / 'scene.toml'}`")
+                return 0
             if args.command == "demo":
                 from .scene.demo import scene_path
 
@@ -313,10 +359,26 @@ def _convergence(args) -> int:
                  progress=not args.quiet)
 
 
+def _named_as_given(exc, scene_file, out, overrides: dict):
+    """``exc`` naming what the user gave: the scene file's ``[output] dir`` when there was no ``--out``, the
+    ``--node-spacing`` option when it replaced the scene's ``[run] node_spacing``."""
+    from .errors import HazardInputError
+
+    if exc.field == "--out" and out is None and type(exc) is HazardInputError:
+        return HazardInputError(scene_file, "[output] dir", exc.problem, exc.fix.replace(
+            "give a new or empty folder", "give [output] dir (or --out DIR) a new or empty folder"))
+    if exc.field == "[run] node_spacing" and "run_node_spacing" in overrides and type(exc) is HazardInputError:
+        return HazardInputError("command line", "--node-spacing", exc.problem,
+                                "give a coarser --node-spacing (memory falls with its square), or raise the limit "
+                                "with --memory-limit (e.g. --memory-limit 64G, or none)")
+    return exc
+
+
 def _run(scene_file: Path, out, *, progress: bool, label: str = "run", overrides: dict | None = None,
          overwrite: bool = False, memory_limit: str | None = None) -> int:
     import logging
 
+    from .common.errors import HazardInputError
     from .pipeline.outputs import format_table
     from .pipeline.run import run_scene
     from .scene.scene import Scene
@@ -337,7 +399,10 @@ def _run(scene_file: Path, out, *, progress: bool, label: str = "run", overrides
         scene = scene.replace(**overrides)
     out_dir = Path(out) if out is not None else Path(scene.output.dir)
     print(f"{label}: {scene.title or scene_file} -> {out_dir}", flush=True)
-    result = run_scene(scene, out_dir=out_dir, progress=progress, overwrite=overwrite, memory_limit=limit)
+    try:
+        result = run_scene(scene, out_dir=out_dir, progress=progress, overwrite=overwrite, memory_limit=limit)
+    except HazardInputError as exc:
+        raise _named_as_given(exc, scene_file, out, overrides or {}) from None
     print(format_table(result.summary))
     for note in result.summary.get("notes", []):
         print(f"  note: {note}")

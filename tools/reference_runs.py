@@ -49,7 +49,7 @@ def _plane_runs():
 
 def _kot_runs():
     import hazard
-    from hazard.demo import scene_path
+    from hazard.scene.demo import scene_path
     from hazard.scene import Scene
 
     base = Scene.from_toml(scene_path())

@@ -90,7 +90,7 @@ def _text_and_fix(exc) -> tuple[str, str]:
     """The core's message ``"<name>: <what>; <fix>"`` as (what, fix) for a :class:`HazardInputError`."""
     text = str(exc).split(": ", 1)[-1]
     what, _, fix = text.rpartition("; ")
-    return (what, fix) if what else (text, "see README.md, 'Inflow hydrographs'")
+    return (what, fix) if what else (text, "see docs/measures.md, 'Inflow hydrographs'")
 
 
 def _series(times, flows, source, time_field: str, flow_field: str, unit: str, first: int) -> Hydrograph:
@@ -146,7 +146,7 @@ def prepare_inflow(section, grid, spacing: float, name: str, source: str, gravit
     nodes, and all nodes as one :class:`debrisflow.inflow.Inflow` (sorted by entry time)."""
     hydrograph = read_hydrograph(section, source)
     gdf = read_layer(section.path, layer=section.layer, name=name, dtm_crs=grid.crs, kinds=LINES + POINTS,
-                     what="inflow lines or points")
+                     what="inflow lines or points", section="[inflow]")
     # the extent here; nodata along the line is the core's check, at the nodes' entry points
     check_inside(gdf, grid, name=name, what="inflow line", data_required=False)
     names = feature_names(gdf, "name", "inflow")

@@ -21,12 +21,13 @@ LINES = ("LineString", "MultiLineString")
 
 
 def read_layer(source, *, layer: str | None, name: str, dtm_crs, kinds: tuple[str, ...], what: str,
-               keep_z: bool = False):
+               keep_z: bool = False, section: str | None = None):
     """A checked GeoDataFrame in the DTM's CRS, 2-D geometries (with ``keep_z`` their Z as read, e.g. a dam
     line's crest elevation), index 0..n-1.
 
     ``source`` a path or a GeoDataFrame; ``name`` how messages call it; ``kinds`` the allowed geometry types;
-    ``what`` the layer's role ("release polygons") for messages.
+    ``what`` the layer's role ("release polygons") for messages; ``section`` the scene section that names the
+    layer (``"[screens]"``), which a wrong layer name's message names too.
     """
     import geopandas as gpd
     import shapely
@@ -43,7 +44,8 @@ def read_layer(source, *, layer: str | None, name: str, dtm_crs, kinds: tuple[st
         except Exception as exc:  # pyogrio/GDAL errors
             layers = layer_names(path) if layer is not None else None
             if layers is not None and layer not in layers:
-                raise HazardInputError(name, f"layer {layer!r}", "no such layer in the file",
+                raise HazardInputError(name, f"{section + ' ' if section else ''}layer {layer!r}",
+                                       f"no such layer in the file (the layer of {what})",
                                        f"{did_you_mean(layer, layers)}give one of its layers: "
                                        f"{', '.join(repr(n) for n in layers) or '(none)'}") from None
             field = f"layer {layer!r}" if layer is not None else "file"
@@ -182,7 +184,7 @@ def section_polygons(section, label: str, what: str, grid, crs, *, data_required
     ``(name for messages, GeoDataFrame)``."""
     name = source_name(section.path, label)
     gdf = read_layer(section.path, layer=section.layer, name=name, dtm_crs=crs, kinds=POLYGONS,
-                     what=f"{what} polygons")
+                     what=f"{what} polygons", section=f"[{label}]")
     check_inside(gdf, grid, name=name, what=f"{what} polygon", data_required=data_required)
     return name, gdf
 

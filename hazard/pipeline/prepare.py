@@ -191,7 +191,7 @@ def prepare(scene: Scene, *, memory_limit: float | None = None) -> PreparedScene
     if scene.path is not None:
         name = source_name(scene.path.path, "path")
         gdf = read_layer(scene.path.path, layer=scene.path.layer, name=name, dtm_crs=crs, kinds=LINES,
-                         what="path line")
+                         what="path line", section="[path]")
         import shapely
 
         path_line = shapely.line_merge(gdf.geometry.values[0])
@@ -211,7 +211,8 @@ def prepare(scene: Scene, *, memory_limit: float | None = None) -> PreparedScene
     if scene.checkpoints is not None:
         cp = scene.checkpoints
         name = source_name(cp.path, "checkpoints")
-        gdf = read_layer(cp.path, layer=cp.layer, name=name, dtm_crs=crs, kinds=LINES, what="checkpoint lines")
+        gdf = read_layer(cp.path, layer=cp.layer, name=name, dtm_crs=crs, kinds=LINES, what="checkpoint lines",
+                         section="[checkpoints]")
         check_inside(gdf, grid, name=name, what="checkpoint line", data_required=True)
         names = feature_names(gdf, cp.name_attribute, "checkpoint", required=cp.name_attribute is not None, source=name)
         for label, geom in zip(names, gdf.geometry.values, strict=True):

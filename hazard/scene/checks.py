@@ -186,7 +186,7 @@ def consistency_problems(scene, bad_sections=frozenset()) -> list[HazardInputErr
                                 fluid_density=m.fluid_density)
         except debrisflow.InputError as exc:
             problem("[material]", str(exc), "set the keys the law needs and remove the others "
-                    "(see the scene file reference in README.md)")
+                    "(see the scene file reference in docs/scenes.md)")
             material_ok = False
     if scene.pore_pressure is not None and material_ok:
         if m.porosity is None:
@@ -199,7 +199,7 @@ def consistency_problems(scene, bad_sections=frozenset()) -> list[HazardInputErr
             try:
                 pore_pressure_of(scene)
             except debrisflow.InputError as exc:
-                problem("[pore_pressure]", str(exc), "see the scene file reference in README.md")
+                problem("[pore_pressure]", str(exc), "see the scene file reference in docs/scenes.md")
     if "[run]" not in bad_sections:
         try:
             debrisflow.Numerics(cfl=scene.run.cfl)

@@ -23,7 +23,7 @@ A scene file groups its keys by concern::
     [zones]        table, return_period
 
 The one table of every key, with its unit, default and meaning, is the set of section dataclasses of
-:mod:`hazard.scene.sections` (their fields' metadata); :func:`reference_table` prints it as the README's Markdown table.
+:mod:`hazard.scene.sections` (their fields' metadata); :func:`reference_table` prints it as the Markdown table of docs/scenes.md.
 Unknown sections and keys are rejected with their name. Relative paths in a scene file are relative to the file's
 folder.
 
@@ -148,7 +148,7 @@ class Scene:
                                    "give the path of an existing .toml scene file") from None
         except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
             raise HazardInputError(path, "file", f"not valid TOML ({exc})",
-                                   "fix the syntax (see the scene file reference in README.md)") from None
+                                   "fix the syntax (see the scene file reference in docs/scenes.md)") from None
         return cls.from_mapping(data, source=str(path), base=path.resolve().parent)
 
     @classmethod
@@ -316,7 +316,11 @@ def _section_update(target: dict, key: str, value) -> None:
     if isinstance(value, dict):
         target.setdefault(key, {}).update(value)
     else:
-        target.setdefault(key, {})["path"] = value
+        update = target.setdefault(key, {})
+        update["path"] = value
+        if not isinstance(value, (str, os.PathLike)) and "layer" in {f.name for f in fields(SECTIONS[key])}:
+            # a layer name belongs to the file it named, not to a GeoDataFrame given in its place
+            update.setdefault("layer", None)
 
 
 def _section_from_mapping(section: str, values: dict, source: str, base: Path | None, problems: list | None = None):
@@ -328,7 +332,7 @@ def _section_from_mapping(section: str, values: dict, source: str, base: Path | 
         if k not in kinds:
             error = HazardInputError(source, f"[{section}] {k}", "unknown key",
                                      f"{did_you_mean(k, kinds)}use one of {sorted(kinds)} (see the scene file "
-                                     "reference in README.md)")
+                                     "reference in docs/scenes.md)")
             if problems is None:
                 raise error
             problems.append(error)

@@ -1,6 +1,6 @@
 """The scene file's keys: one dataclass per section, each field a key with its default, unit, meaning and kind
 (its metadata: the one table of every key), the sections' names and which are optional, the keys a scene may
-name without its section, and the Markdown reference table the README carries (:func:`reference_table`;
+name without its section, and the Markdown reference table docs/scenes.md carries (:func:`reference_table`;
 ``python -m hazard.scene --readme`` rewrites it)."""
 
 from __future__ import annotations
@@ -246,7 +246,7 @@ class ZonesSection:
     presence turns them on."""
 
     table: object = _key(None, "-", "class table (TOML: intensity classes, probability classes, hazard levels and "
-                         "their matrix; format in README.md); unset: the built-in Swiss debris-flow table "
+                         "their matrix; format in docs/zones.md); unset: the built-in Swiss debris-flow table "
                          "(BWW/BRP/BUWAL 1997)", "file")
     return_period: float | None = _key(None, "a", "return period of this scenario in years, > 0: adds the hazard "
                                        "levels through the table's matrix; unset: intensity classes only", "pos")
@@ -314,7 +314,7 @@ def owner_or_error(key: str, source) -> tuple[str, str]:
         flat = list(SECTIONS) + list(UNIQUE_KEYS) + [f"{sec}_{f.name}" for sec, cls in SECTIONS.items()
                                                     for f in fields(cls)]
         raise HazardInputError(source, key, "no such scene key", f"{did_you_mean(key, flat)}use a section name, "
-                               "<section>_<key> or a key listed in README.md")
+                               "<section>_<key> or a key listed in docs/scenes.md")
     return section, name
 
 
@@ -358,14 +358,14 @@ def reference_table() -> str:
     return "\n".join(rows)
 
 
-README_START = "<!-- scene-keys:start (generated: python -m hazard.scene --readme) -->"
+README_START = "<!-- scene-keys:start (generated: python -m hazard.scene --docs) -->"
 
 
 README_END = "<!-- scene-keys:end -->"
 
 
 def update_readme(path: str | os.PathLike) -> bool:
-    """Rewrite the scene-key table between the README's markers from :func:`reference_table`; True if changed."""
+    """Rewrite the scene-key table between the markers of docs/scenes.md from :func:`reference_table`; True if changed."""
     path = Path(path)
     text = path.read_text()
     start = text.index(README_START) + len(README_START)

@@ -77,6 +77,7 @@ from .scenarios import (
     Base,
     Scenario,
     check_dam_candidates,
+    check_study_scene,
     dams_change,
     is_hazard_scene,
     make_base,
@@ -168,6 +169,7 @@ def run_ensemble(scene, candidates=None, *, max_screens: int | None = None, memb
     if objective not in OBJECTIVES:
         raise HazardInputError("ensemble", "objective", f"unknown objective {objective!r}",
                                f"choose one of {', '.join(OBJECTIVES)}")
+    check_study_scene(scene, objective, screens=candidates is not None)
     from ..pipeline.outdir import check_output_folder
 
     folder = check_output_folder(out_dir or "ensemble-out", kind="ensemble", outputs=STORE_FILES,
@@ -388,7 +390,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="hydraulic conductivity of generated screens (m/s; default: that of the scene's screens)")
     p.add_argument("--dams", default=None, metavar="FILE[:LAYER]",
                    help="candidate dams and walls: a line layer (a 'name' or 'Name' column names them; the crest "
-                   "from --dam-height, a 'height' column, or the lines' Z), e.g. data/kot/features.gpkg:dam")
+                   "from --dam-height, a 'height' column, or the lines' Z), e.g. hazard/data/kot/features.gpkg:dam")
     p.add_argument("--dam-height", type=float, default=None, metavar="M",
                    help="crest height above the ground of every candidate dam (m; default: each line's 'height' "
                    "column, else its Z as crest elevation)")
@@ -412,6 +414,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     add_cluster_options(p)
     add_output_options(p, "ensemble-out", what="output folder and store", quiet=False)
     p.add_argument("--no-resume", action="store_true", help="run every scenario again")
+    p.add_argument("--quiet", action="store_true", help="no progress")
     return p
 
 
@@ -445,7 +448,7 @@ def main(args) -> int:
                            pressure_threshold=args.pressure_threshold, out_dir=args.out,
                            combinations=args.placements.split(",") if args.placements else None,
                            scheduler=args.scheduler, n_workers=args.workers, processes=not args.threads,
-                           resume=not args.no_resume, overwrite=args.overwrite)
+                           resume=not args.no_resume, overwrite=args.overwrite, progress=not args.quiet)
     except HazardInputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -463,7 +466,7 @@ def main(args) -> int:
 
 
 __all__ = ["BASELINE", "COSTS", "INDEX_VERSION", "METRICS", "OBJECTIVES", "STORE_FILES", "Base", "EnsembleResult",
-           "Scenario", "add_parser", "best", "candidates_for", "check_dam_candidates", "collect", "connect",
+           "Scenario", "add_parser", "best", "candidates_for", "check_dam_candidates", "check_study_scene", "collect", "connect",
            "dams_change", "format_table", "load_maps", "main", "make_base", "measure_limits", "notes_digest",
            "own_dams", "own_screens", "path_line_of", "probability_maps", "rank", "run_ensemble", "run_scenario",
            "scenario_dataset", "scenario_hash", "scenario_metrics", "scenarios", "screens_change", "write"]
