@@ -85,10 +85,10 @@ def compare(shown: str, fresh: str, rel: float = TOLERANCE) -> list[str]:
     words_b, nums_b = _numbers_out(fresh)
     if words_a != words_b:
         a, b = words_a.splitlines(), words_b.splitlines()
-        diff = next((f"shown {x!r}, now {y!r}" for x, y in zip(a, b) if x != y), f"{len(a)} lines, now {len(b)}")
+        diff = next((f"shown {x!r}, now {y!r}" for x, y in zip(a, b, strict=False) if x != y), f"{len(a)} lines, now {len(b)}")
         return [f"text differs: {diff}"]
     problems = []
-    for a, b in zip(nums_a, nums_b):
+    for a, b in zip(nums_a, nums_b, strict=False):
         x, y = float(a.replace(",", "")), float(b.replace(",", ""))
         digits = a.replace(",", "").split("e")[0]
         half_unit = 0.5 * 10.0 ** -(len(digits.split(".")[1]) if "." in digits else 0)

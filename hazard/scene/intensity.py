@@ -210,8 +210,9 @@ def _parse(data: dict, origin: str) -> ClassTable:
             "cell counts as reached, e.g. 0.05, or leave it out to use the run's arrival threshold")
         min_height = None
     classes: list[IntensityClass] = []
-    for where, raw in _tables(data, "intensity", "intensity classes", "give one [[intensity]] table per class, "
-                              "lowest first, each with name, colour and thresholds (" + _FORMAT + ")", bad):
+    raw_classes = _tables(data, "intensity", "intensity classes", "give one [[intensity]] table per class, "
+                          "lowest first, each with name, colour and thresholds (" + _FORMAT + ")", bad)
+    for where, raw in raw_classes:
         c = _parse_class(raw, where, bad)
         if c is not None:
             classes.append(c)
@@ -269,7 +270,7 @@ def _parse(data: dict, origin: str) -> ClassTable:
             bad("[matrix]", "missing", "give one row per intensity class: <class> = [<level per probability class>]")
             raw_matrix = {}
         # a class already reported (a bad colour, a bad threshold) is still a class the matrix may name
-        named = {raw.get("name") for raw in raw_classes if isinstance(raw, dict)}
+        named = {raw.get("name") for _, raw in raw_classes}
         for key in raw_matrix:
             if key not in names and key not in named:
                 bad(f"[matrix] {key}", "is not an intensity class", f"{did_you_mean(key, names)}use the names of "
@@ -540,7 +541,7 @@ def qgis_style(names, colours) -> str:
     from xml.sax.saxutils import quoteattr
 
     entries = "".join(f"        <paletteEntry value=\"{k}\" color={quoteattr(c)} alpha=\"255\" label={quoteattr(n)}/>\n"
-                      for k, (n, c) in enumerate(zip(names, colours), start=1))
+                      for k, (n, c) in enumerate(zip(names, colours, strict=True), start=1))
     return ("<!DOCTYPE qgis PUBLIC 'http://mrcc.com/qgis.dtd' 'SYSTEM'>\n"
             "<qgis version=\"3.28\" styleCategories=\"AllStyleCategories\">\n  <pipe>\n"
             "    <rasterrenderer type=\"paletted\" band=\"1\" opacity=\"1\" alphaBand=\"-1\" nodataColor=\"\">\n"

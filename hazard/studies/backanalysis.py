@@ -35,12 +35,11 @@ import numpy as np
 from ..common.cluster import failure
 from ..common.errors import HazardInputError
 from ..common.options import add_cluster_options, add_output_options
+from .footprints import KINDS, dilate, footprint, footprint_layer, jaccard
 
 HELP = "fit scene keys (friction angle, turbulence, Ru ...) to an observed event's footprint on Dask"
 #: What the command writes into its ``--out`` folder.
 FIT_FILES = ("fit.json", "fit.nc", "fit.txt")
-#: Observation kinds: which map's footprint is compared with the polygon.
-KINDS = {"affected": "max_flow_height", "deposit": "deposit_height"}
 #: Scene-key kinds a fit can vary (numbers).
 _NUMERIC = ("pos", "nonneg", "fraction", "fraction0", "angle")
 
@@ -147,28 +146,6 @@ def observed_from_layer(spec, grid, *, kind: str = "affected", threshold: float 
     return out
 
 
-def footprint(maps, kind: str = "affected", threshold: float = 0.05) -> np.ndarray:
-    """The cells (bool, DTM order) where the run's ``max_flow_height`` (``kind="deposit"``: ``deposit_height``)
-    reaches ``threshold`` m."""
-    return np.nan_to_num(np.asarray(maps[KINDS[kind]].values, dtype=float), nan=0.0) >= threshold
-
-
-def jaccard(a: np.ndarray, b: np.ndarray) -> float:
-    """``|a ∩ b| / |a ∪ b|`` of two boolean grids (1 for two empty ones)."""
-    union = int(np.count_nonzero(a | b))
-    return 1.0 if union == 0 else int(np.count_nonzero(a & b)) / union
-
-
-def dilate(mask: np.ndarray) -> np.ndarray:
-    """``mask`` grown by one cell across each edge (4-neighbours)."""
-    out = mask.copy()
-    out[1:, :] |= mask[:-1, :]
-    out[:-1, :] |= mask[1:, :]
-    out[:, 1:] |= mask[:, :-1]
-    out[:, :-1] |= mask[:, 1:]
-    return out
-
-
 def resolution(observed: Observed) -> float:
     """The score's resolution, the default tolerance of :func:`uncertainty`: what the observation is known to on
     the grid. Rasterised by cell centres, an outline is placed to half a cell, so: half the area term of the
@@ -218,18 +195,6 @@ def score(maps, summary: Mapping | None, observed: Observed) -> dict:
         out["depth_term"] = observed.depth_weight * rmse / float(np.sqrt(np.mean(observed.depths ** 2)))
     out["score"] = out["area_term"] + out["runout_term"] + out["depth_term"]
     return out
-
-
-def footprint_layer(maps, kind: str = "affected", threshold: float = 0.05):
-    """The run's footprint (:func:`footprint`) as one polygon following the cell edges (a GeoDataFrame in the
-    maps' CRS): a synthetic observation to test a fit against."""
-    from ..scene.intensity import class_polygons
-
-    codes = footprint(maps, kind, threshold).astype(np.uint8)
-    gdf = class_polygons(codes, [kind], maps.rio.transform(recalc=True), maps.rio.crs, what="kind")
-    if len(gdf) == 0:
-        raise HazardInputError("maps", KINDS[kind], f"no cell reaches {threshold} m", "lower the threshold")
-    return gdf
 
 
 # ------------------------------------------------------------------------------------------------- parameters

@@ -417,7 +417,7 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
 def label_of(p: Mapping) -> str:
     """A placement as a planner reads it: ``2 screens: 30 m at 1,196 m, 10 m at 1,284 m`` (length, and station
     along the path line)."""
-    parts = [f"{v:,.0f} m at {s:,.0f} m" for s, v in zip(p["stations"], p["lengths"])]
+    parts = [f"{v:,.0f} m at {s:,.0f} m" for s, v in zip(p["stations"], p["lengths"], strict=True)]
     return f"{len(parts)} screen{'s' if len(parts) != 1 else ''}: " + ", ".join(parts)
 
 
