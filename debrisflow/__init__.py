@@ -5,15 +5,17 @@ The public API:
 - :class:`Terrain` — bed elevation on a regular grid;
 - :class:`NodeSet` — the initial SPH nodes (seed them with ``NodeSet.from_thickness``);
 - :class:`Rheology`, :class:`Material` — the basal law and the material;
-- :class:`Numerics`, :class:`Output`, :class:`Stopping` — how to run and what to keep;
+- :class:`Numerics`, :class:`Output`, :class:`Stopping` — how to run, what to keep and when to stop;
+- :class:`Physics` — what a run models besides the material: the level, pore pressure, two phases, screens,
+  erosion, resistance areas, inflow, per-area basal laws;
 - :func:`simulate` — run, returning a :class:`SimulationResult` with xarray maps and snapshots;
 - :class:`PorePressure` — the pore fluid: columns of excess pore pressure, drag law, skeleton stiffness;
-- :class:`TwoPhase` — the two-phase model's own parameters (n_min, Sr); ``simulate(model=...)`` picks the level
+- :class:`TwoPhase` — the two-phase model's own parameters (n_min, Sr); ``Physics(model=...)`` picks the level
   (``1P``, ``1P+pwp``, ``2P``, ``2P+pwp`` or ``auto``, docs/model.md §2);
 - :class:`Erosion` — an erodible bed (Hungr's law, docs/model.md §7);
 - :class:`Resistance` — resistance areas, the drag of obstacles such as forest (docs/model.md §4.5);
 - :class:`Hydrograph`, :class:`Inflow` — inflow hydrographs and the nodes they feed in across a line while the run
-  goes on (``simulate(inflow=...)``, docs/model.md §4.6).
+  goes on (``Physics(inflow=...)``, docs/model.md §4.6).
 
 - :meth:`SimulationResult.final_nodes`, :meth:`SimulationResult.rasterise_snapshot` — the end state by name, a
   snapshot interpolated onto plan points;
@@ -27,7 +29,7 @@ is the core's inside and may change; ``hazard`` uses only what is public.
 See ``docs/model.md`` in the repository for the equations each module implements, and where each is verified.
 """
 
-from .config import Material, Numerics, Output, Stopping, TwoPhase
+from .config import Material, Numerics, Output, Physics, Stopping, TwoPhase
 from .erosion import Erosion
 from .errors import DebrisflowError, InputError, SolverError
 from .inflow import Hydrograph, Inflow
@@ -45,7 +47,7 @@ __version__ = "0.1.0"
 PUBLIC_MODULES = ("cli", "fields", "resources")
 
 __all__ = [
-    "Terrain", "dam_raise", "NodeSet", "Rheology", "Material", "Numerics", "Output", "Stopping", "simulate",
+    "Terrain", "dam_raise", "NodeSet", "Rheology", "Material", "Numerics", "Output", "Stopping", "Physics", "simulate",
     "SimulationResult", "fit_volumes", "PorePressure", "TwoPhase", "Erosion", "Resistance", "Hydrograph", "Inflow",
     "DebrisflowError", "InputError",
     "SolverError", "MAP_OUTPUTS", "PUBLIC_MODULES", "__version__",

@@ -22,10 +22,11 @@ import resource
 import subprocess
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 
-from .config import Material, Numerics, Output, Stopping, TwoPhase
+from .config import Material, Numerics, Output, Physics, Stopping, TwoPhase
 from .nodes import NodeSet
 from .rheology import Rheology
 from .resources import bytes_per_column, bytes_per_node, bytes_per_release_node  # noqa: F401 (re-exported)
@@ -75,8 +76,8 @@ def run_bench(sizes=(10_000, 100_000, 1_000_000), steps=(200, 60, 20), csv_path:
         material, pp, two = bench_setup(model)
         t0 = time.perf_counter()
         terrain, nodes = spreading_scene(400)
-        simulate(terrain, nodes, material, end_time=1e6, numerics=numerics, output=out, stopping=stop,
-                 max_steps=2, pore_pressure=pp, two_phase=two, model=model)
+        simulate(terrain, nodes, material, end_time=1e6, physics=Physics(model=model, pore_pressure=pp, two_phase=two),
+                 numerics=numerics, output=out, stopping=replace(stop, max_steps=2))
         compile_s = time.perf_counter() - t0
         rows += _bench_model(model, material, pp, two, numerics, out, stop, sizes, steps, compile_s, progress)
     if csv_path:
@@ -93,8 +94,9 @@ def _bench_model(model, material, pp, two, numerics, out, stop, sizes, steps, co
     for n, k in zip(sizes, steps):
         terrain, nodes = spreading_scene(n)
         rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        res = simulate(terrain, nodes, material, end_time=1e6, numerics=numerics, output=out, stopping=stop,
-                       max_steps=k, pore_pressure=pp, two_phase=two, model=model)
+        res = simulate(terrain, nodes, material, end_time=1e6,
+                       physics=Physics(model=model, pore_pressure=pp, two_phase=two), numerics=numerics, output=out,
+                       stopping=replace(stop, max_steps=k))
         rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         count = nodes.count * (2 if model.startswith("2P") else 1)
         row = {
@@ -115,7 +117,7 @@ def first_step_time() -> float:
     """Seconds for ``import debrisflow`` plus a one-step run, in a fresh interpreter (warm cache)."""
     code = ("import time; t=time.perf_counter(); import debrisflow as d; import numpy as np; "
             "from debrisflow.bench import spreading_scene; te, no = spreading_scene(400); "
-            "d.simulate(te, no, d.Material(), end_time=1e6, max_steps=1, stopping=d.Stopping(at_rest=False)); "
+            "d.simulate(te, no, d.Material(), end_time=1e6, stopping=d.Stopping(at_rest=False, max_steps=1)); "
             "print(time.perf_counter()-t)")
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # warm the cache
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)

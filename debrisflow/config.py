@@ -9,12 +9,23 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields, is_dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from .errors import InputError, check_finite_positive
 from .rheology import Rheology
 
+if TYPE_CHECKING:  # the feature modules import this one
+    from .erosion import Erosion
+    from .inflow import Inflow
+    from .porepressure import PorePressure
+    from .resistance import Resistance
+
 G = 9.81
+_NOT_HASHED = {"hashed": False}  # run control that does not change a result: left out of to_dict / config_hash
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -255,12 +266,21 @@ class Output:
     maps : accumulate the hazard maps on the terrain grid (docs/model.md §9).
     arrival_threshold : flow height (m) whose first crossing defines the arrival time, > 0.
     progress : print a progress line to stderr while running.
+    observer : ``observer(t, state)``, called at ``t = 0``, every ``observe_interval`` s of simulated time and at
+        the end, with ``state`` a dict of 1-D arrays of the live nodes (``id, phase, x, y, vx, vy, speed, height,
+        volume``; ``simulation.node_state_dict``) — copies, between compiled chunks, never inside the time-step
+        loop. ``None``: no observer.
+    observe_interval : simulated time between observations (s, > 0); ``None``: the end time.
+
+    The observer does not change the result: it and its interval are not part of the configuration's hash.
     """
 
     snapshot_times: tuple[float, ...] = ()
     maps: bool = True
     arrival_threshold: float = 0.05
     progress: bool = False
+    observer: Callable | None = field(default=None, metadata=_NOT_HASHED)
+    observe_interval: float | None = field(default=None, metadata=_NOT_HASHED)
 
     def __post_init__(self):
         times = tuple(float(t) for t in self.snapshot_times)
@@ -279,22 +299,64 @@ class Stopping:
     at_rest : stop when every node's speed is exactly zero (the implicit friction stops nodes exactly).
     kinetic_energy_fraction : stop when the kinetic energy has fallen below this fraction of its peak
         (0 disables), after the peak has been passed.
+    max_steps : the most steps the run takes (status "step limit"), a whole number >= 0.
+
+    The run's end time is :func:`~debrisflow.simulate`'s ``end_time``.
     """
 
     at_rest: bool = True
     kinetic_energy_fraction: float = 0.0
+    max_steps: int = field(default=50_000_000, metadata=_NOT_HASHED)
 
     def __post_init__(self):
         f = check_finite_positive("kinetic_energy_fraction", self.kinetic_energy_fraction, allow_zero=True)
         if f >= 1.0:
             raise InputError(f"kinetic_energy_fraction must lie in [0, 1), got {f}")
         object.__setattr__(self, "kinetic_energy_fraction", f)
+        steps = self.max_steps
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
+            raise InputError(f"max_steps must be a whole number >= 0, got {steps!r}")
+        object.__setattr__(self, "max_steps", int(steps))
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Physics:
+    """What a run models besides the material (docs/model.md §2–§7): the model level and the features.
+
+    model : the level (docs/model.md §2): ``"1P"``, ``"1P+pwp"``, ``"2P"``, ``"2P+pwp"``, ``"auto"`` (the cheapest
+        level that gives the full model's answer, :mod:`~debrisflow.levels`) or ``None`` (``1P+pwp`` when
+        ``pore_pressure`` is given, else ``1P``).
+    path_length : the flow path's length (m), if known: it sets the propagation time of the ``auto`` choice.
+    pore_pressure : a :class:`~debrisflow.PorePressure` (columns, drag law, stiffness; docs/model.md §5).
+    two_phase : a :class:`TwoPhase`, the two-phase model's own parameters (docs/model.md §3).
+    screens : a mask on the terrain grid, boolean or integer labels (0 none, k > 0 screen k; docs/model.md §6).
+    rheologies : a list of :class:`~debrisflow.Rheology` giving release areas their own basal laws: node ``i``
+        uses ``rheologies[nodes.rheology_index[i]]`` (``None``: every node ``material.rheology``).
+    erosion : an :class:`~debrisflow.Erosion`, an erodible bed (Hungr's law, docs/model.md §7).
+    resistance : a :class:`~debrisflow.Resistance`, the drag of resistance areas (docs/model.md §4.5).
+    inflow : an :class:`~debrisflow.Inflow`, nodes fed in across entry lines while the run goes on
+        (docs/model.md §4.6; several combined by ``Inflow.combine``).
+
+    :func:`~debrisflow.simulate` checks the types and the combinations (a level needs its inputs; a grid must
+    match the terrain) before anything runs.
+    """
+
+    model: str | None = None
+    path_length: float | None = None
+    pore_pressure: PorePressure | None = None
+    two_phase: TwoPhase | None = None
+    screens: np.ndarray | None = None
+    rheologies: list | None = None
+    erosion: Erosion | None = None
+    resistance: Resistance | None = None
+    inflow: Inflow | None = None
 
 
 def to_dict(obj) -> dict:
     """A dataclass (nested) as a plain dict of JSON-ready values."""
     if is_dataclass(obj):
-        return {f.name: to_dict(getattr(obj, f.name)) for f in fields(obj) if not f.name.startswith("_")}
+        return {f.name: to_dict(getattr(obj, f.name)) for f in fields(obj)
+                if not f.name.startswith("_") and f.metadata.get("hashed", True)}
     if isinstance(obj, (list, tuple)):
         return [to_dict(v) for v in obj]
     return obj
@@ -306,4 +368,4 @@ def config_hash(*objs) -> str:
     return hashlib.sha256(blob).hexdigest()[:12]
 
 
-__all__ = ["Material", "TwoPhase", "Numerics", "Output", "Stopping", "to_dict", "config_hash"]
+__all__ = ["Material", "TwoPhase", "Numerics", "Output", "Stopping", "Physics", "to_dict", "config_hash"]

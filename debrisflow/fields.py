@@ -179,7 +179,7 @@ NODE_COLUMNS = Table(
         _col("QB", 31, "m s-1", "basal Darcy flux through a drainage screen", kind="derived", levels="pwp",
              note="solid rows over a screen, from the column (0 elsewhere); fluid rows hold the solid set's "
              "value, which drains them (docs/model.md §6)"),
-        _col("RH", 32, "1", "index of the node's basal law in simulate(rheologies=[...])", dtype="int64",
+        _col("RH", 32, "1", "index of the node's basal law in Physics(rheologies=[...])", dtype="int64",
              kind="constant", note="0 unless NodeSet.rheology_index is given; picks a row of the kernels' "
              "rheology table"),
     ),

@@ -191,7 +191,7 @@ class Inflow:
     velocity at entry (m/s). volume : node volume (m³, the mixture's). height : bed-normal height at entry (m).
     initial_ratio : pore-pressure ratio ``Ru`` of each node (-, 0..1.5; None: ``PorePressure.initial_ratio``).
     solid_fraction : solid volume fraction of each node in the two-phase model (-, in (0, 1); None: one minus the
-    material's porosity). rheology_index : index into ``simulate(rheologies=[...])`` (None: 0).
+    material's porosity). rheology_index : index into ``Physics(rheologies=[...])`` (None: 0).
     planned : ``∫ Q dt`` of the hydrographs (m³), what the nodes carry. lines : ``(x0, y0, x1, y1, width)`` of each
     entry line, for reports.
     """

@@ -25,7 +25,7 @@ class NodeSet:
     node (m), > 0. vx, vy : plan velocities (m/s), zero by default. initial_ratio : optional per-node
     pore-pressure ratio ``Ru`` at release (-, 0..1.5; docs/model.md §5), overriding ``PorePressure.initial_ratio`` —
     for releases whose areas start differently saturated. rheology_index : optional per-node index (int ≥ 0)
-    into ``simulate(rheologies=[...])``, for release areas of different basal laws or parameters.
+    into ``Physics(rheologies=[...])``, for release areas of different basal laws or parameters.
     """
 
     x: np.ndarray

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import stepper
 from ._jit import threads_for
-from .config import Material, Numerics, Output, Stopping, TwoPhase, config_hash, to_dict
+from .config import Material, Numerics, Output, Physics, Stopping, TwoPhase, config_hash, to_dict
 from .errors import InputError, SolverError, check_finite_positive
 from .fields import NODE_KEYS, SNAPSHOT_FIELDS
 from .maps import EROSION_DEPTH, NLAYER, new_accumulator, to_dataset
@@ -216,18 +216,16 @@ def _summed(rows, terrain, numerics, px, py):
     return out
 
 
-def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: float,
-             numerics: Numerics | None = None, output: Output | None = None,
-             stopping: Stopping | None = None, max_steps: int = 50_000_000,
-             pore_pressure=None, screens: np.ndarray | None = None, model: str | None = None,
-             two_phase: TwoPhase | None = None, observer=None, observe_interval: float | None = None,
-             path_length: float | None = None, erosion=None, rheologies=None,
-             resistance=None, inflow=None) -> SimulationResult:
-    """Run the flow (docs/model.md §2–§6) from ``nodes`` on ``terrain`` until ``end_time`` (s) or a stopping criterion.
+def simulate(terrain: Terrain, nodes: NodeSet | None, material: Material, *, end_time: float,
+             physics: Physics | None = None, numerics: Numerics | None = None, output: Output | None = None,
+             stopping: Stopping | None = None) -> SimulationResult:
+    """Run the flow (docs/model.md §2–§6) from ``nodes`` on ``terrain`` until ``end_time`` (s) or a stopping
+    criterion (:class:`Stopping`: at rest, the kinetic energy decayed, ``max_steps``, status "step limit").
 
-    ``model`` picks the level (docs/model.md §2): ``"1P"``, ``"1P+pwp"``, ``"2P"``, ``"2P+pwp"``, ``"auto"`` (the
-    cheapest level that gives the full model's answer, :mod:`~debrisflow.levels`; ``path_length`` (m), if known,
-    sets the propagation time) or ``None`` (``1P+pwp`` when ``pore_pressure`` is given, else ``1P``).
+    ``physics`` (a :class:`Physics`) says what is modelled besides the material; ``physics.model`` picks the level
+    (docs/model.md §2): ``"1P"``, ``"1P+pwp"``, ``"2P"``, ``"2P+pwp"``, ``"auto"`` (the cheapest level that gives
+    the full model's answer, :mod:`~debrisflow.levels`; ``physics.path_length`` (m), if known, sets the
+    propagation time) or ``None`` (``1P+pwp`` when ``physics.pore_pressure`` is given, else ``1P``).
     ``result.attrs["model"]`` is the level run, ``result.attrs["model_choice"]`` the numbers behind it.
 
     - ``1P``: the mixture, basal friction from ``material.loading_density``.
@@ -239,62 +237,70 @@ def simulate(terrain: Terrain, nodes: NodeSet, material: Material, *, end_time: 
       and stiffness from ``pore_pressure``; ρs from the mixture density and porosity). Over screens fluid leaves
       the flow (dewatering, docs/model.md §6) and ``volume["drained"]`` is what left.
 
-    ``screens`` is a mask on the terrain grid, boolean or integer labels (0 none, k > 0 screen k);
-    ``volume["drained_by_screen"]`` books the drained volume per label. ``observer(t, state)`` is called at
-    ``t = 0``, every ``observe_interval`` s of simulated time and at the end, with ``state`` a dict of 1-D arrays
-    of the live nodes (``id, phase, x, y, vx, vy, speed, height, volume``) — copies, between compiled chunks,
-    never inside the time-step loop. ``max_steps`` bounds the steps taken (status "step limit").
-    ``rheologies`` (a list of :class:`Rheology`) gives release areas their own basal laws: node ``i`` uses
+    The features of :class:`Physics`: ``screens`` (a mask on the terrain grid, boolean or integer labels; 0 none,
+    k > 0 screen k) — ``volume["drained_by_screen"]`` books the drained volume per label. ``rheologies`` (a list
+    of :class:`Rheology`) gives release areas their own basal laws: node ``i`` uses
     ``rheologies[nodes.rheology_index[i]]`` (default: every node ``material.rheology``); the material's density
-    and porosity are shared.
-    ``erosion`` (an :class:`~debrisflow.erosion.Erosion`) entrains bed material by Hungr's law (docs/model.md §7):
-    ``volume["entrained"]`` and the ``erosion_depth`` map; the bed the flow sees is lowered as it erodes.
-    ``resistance`` (a :class:`~debrisflow.resistance.Resistance`) adds the obstacle drag of resistance areas
-    (docs/model.md §4.5), ``τ_res = ½ ρ c_res |v| v min(h, h_eff)``, to the implicit basal update;
-    ``attrs["resistance"]`` records it. Outside its areas a run is bit-identical to one without.
+    and porosity are shared. ``erosion`` (an :class:`~debrisflow.erosion.Erosion`) entrains bed material by
+    Hungr's law (docs/model.md §7): ``volume["entrained"]`` and the ``erosion_depth`` map; the bed the flow sees
+    is lowered as it erodes. ``resistance`` (a :class:`~debrisflow.resistance.Resistance`) adds the obstacle drag
+    of resistance areas (docs/model.md §4.5), ``τ_res = ½ ρ c_res |v| v min(h, h_eff)``, to the implicit basal
+    update; ``attrs["resistance"]`` records it. Outside its areas a run is bit-identical to one without.
     ``inflow`` (an :class:`~debrisflow.inflow.Inflow`, several combined by ``Inflow.combine``) feeds nodes in
     across entry lines while the run goes on (docs/model.md §4.6); ``nodes`` may then be ``None`` (no block
     release). ``volume["released"]`` is the block's volume plus what entered, ``volume["inflow"]`` what entered,
     ``volume["inflow_planned"]`` what the hydrographs carry (``∫ Q dt``), ``volume["inflow_waiting"]`` what had not
     entered when the run ended. The run does not end at rest while inflow waits.
 
+    ``output`` (an :class:`Output`) says what is kept: maps, snapshots, and ``output.observer(t, state)``, called
+    at ``t = 0``, every ``output.observe_interval`` s of simulated time and at the end with the live nodes
+    (:func:`node_state_dict`) — copies, between compiled chunks, never inside the time-step loop.
+
     Raises :class:`InputError` for invalid inputs before anything runs, :class:`SolverError` if the state turns
     non-finite (with the simulated time and the node position).
     """
     t_wall = time.perf_counter()
-    end_time, observe_interval, path_length = _check_inputs(terrain, nodes, material, pore_pressure, two_phase,
-                                                            inflow, observer, end_time, observe_interval,
-                                                            path_length)
-    run = _build(terrain, nodes, material, end_time, numerics or Numerics(), output or Output(),
-                 stopping or Stopping(), pore_pressure, screens, model, two_phase, path_length, erosion,
-                 rheologies, resistance, inflow)
-    loop = _drive(run, max_steps, observer, observe_interval, t_wall)
+    physics = physics if physics is not None else Physics()
+    output = output if output is not None else Output()
+    stopping = stopping if stopping is not None else Stopping()
+    end_time, observe_interval, path_length = _check_inputs(terrain, nodes, material, physics, numerics, output,
+                                                            stopping, end_time)
+    run = _build(terrain, nodes, material, end_time, physics, numerics or Numerics(), output, stopping,
+                 path_length)
+    loop = _drive(run, stopping.max_steps, output.observer, observe_interval, t_wall)
     return _result(run, loop, t_wall)
 
 
-def _check_inputs(terrain, nodes, material, pore_pressure, two_phase, inflow, observer, end_time,
-                  observe_interval, path_length):
+def _check_inputs(terrain, nodes, material, physics, numerics, output, stopping, end_time):
     """The argument types and the run's times (validate); returns ``(end_time, observe_interval, path_length)``."""
     from .inflow import Inflow
     from .porepressure import PorePressure
 
     if not isinstance(terrain, Terrain):
         raise InputError(f"terrain must be a debrisflow.Terrain, got {type(terrain).__name__}")
+    for name, value, kind in (("physics", physics, Physics), ("numerics", numerics, Numerics),
+                              ("output", output, Output), ("stopping", stopping, Stopping)):
+        if value is not None and not isinstance(value, kind):
+            raise InputError(f"{name} must be a debrisflow.{kind.__name__}, got {type(value).__name__}")
+    inflow = physics.inflow
     if inflow is not None and not isinstance(inflow, Inflow):
         raise InputError(f"inflow must be a debrisflow.inflow.Inflow, got {type(inflow).__name__}")
     if not isinstance(nodes, NodeSet) and not (nodes is None and inflow is not None):
         raise InputError(f"nodes must be a debrisflow.NodeSet (or None with an inflow), got {type(nodes).__name__}")
     if not isinstance(material, Material):
         raise InputError(f"material must be a debrisflow.Material, got {type(material).__name__}")
+    pore_pressure, two_phase = physics.pore_pressure, physics.two_phase
     if pore_pressure is not None and not isinstance(pore_pressure, PorePressure):
         raise InputError(f"pore_pressure must be a debrisflow.PorePressure, got {type(pore_pressure).__name__}")
     if two_phase is not None and not isinstance(two_phase, TwoPhase):
         raise InputError(f"two_phase must be a debrisflow.TwoPhase, got {type(two_phase).__name__}")
     end_time = check_finite_positive("end_time (s)", end_time)
+    observer, observe_interval = output.observer, output.observe_interval
     if observer is not None:
         if not callable(observer):
             raise InputError("observer must be callable as observer(t, state)")
         observe_interval = check_finite_positive("observe_interval (s)", observe_interval or end_time)
+    path_length = physics.path_length
     if path_length is not None:
         path_length = check_finite_positive("path_length (m)", path_length)
     return end_time, observe_interval, path_length
@@ -353,11 +359,13 @@ class _Run:
         return empty_cell_list(*self.buffers)
 
 
-def _build(terrain, nodes, material, end_time, numerics, output, stopping, pore_pressure, screens, model,
-           two_phase, path_length, erosion, rheologies, resistance, inflow) -> _Run:
+def _build(terrain, nodes, material, end_time, physics, numerics, output, stopping, path_length) -> _Run:
     """The node rows, the model level, the pore-pressure columns, the two-phase parameters, the erodible bed,
     the basal laws and the records of a run (build state); raises :class:`InputError` for what does not fit."""
     from .levels import choose_level
+
+    model, pore_pressure, two_phase, screens = physics.model, physics.pore_pressure, physics.two_phase, physics.screens
+    erosion, rheologies, resistance, inflow = physics.erosion, physics.rheologies, physics.resistance, physics.inflow
 
     g = numerics.gravity
     screen_grid, n_labels = screen_labels(screens, terrain.shape)

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from . import references as ref
-from .config import Material, Numerics, Output, Stopping, TwoPhase
+from .config import Material, Numerics, Output, Physics, Stopping, TwoPhase
 from .porepressure import PorePressure
 from .nodes import NodeSet
 from .rheology import Rheology
@@ -97,8 +97,8 @@ def case_ritter(level: int):
     return _ritter_case(dx, Material(density=1000.0, rheology=Rheology(law="frictionless")))
 
 
-def _ritter_case(dx: float, material: Material, **model):
-    """Ritter's dam break at node spacing ``dx`` with ``material`` (and the model keywords of ``simulate``):
+def _ritter_case(dx: float, material: Material, physics: Physics | None = None):
+    """Ritter's dam break at node spacing ``dx`` with ``material`` (and the run's ``physics``):
     the result and its two measures."""
     h0, t_end = 1.0, 3.0
     c0 = math.sqrt(G * h0)
@@ -106,8 +106,8 @@ def _ritter_case(dx: float, material: Material, **model):
     terrain = _flume(140.0, -90.0, 0.1)
     numerics = Numerics(dimension=1)
     nodes = _line_nodes(-40.0, 0.0, dx, h0, terrain.dy)
-    res = simulate(terrain, nodes, material, end_time=t_end, numerics=numerics, output=Output(maps=False),
-                   stopping=Stopping(at_rest=False), **model)
+    res = simulate(terrain, nodes, material, end_time=t_end, physics=physics, numerics=numerics,
+                   output=Output(maps=False), stopping=Stopping(at_rest=False))
     x = np.linspace(-2 * c0 * t_end, 3 * c0 * t_end, 8001)
     h = res.field_at(x, np.full_like(x, terrain.dy))["height"]
     exact = ref.ritter_height(x, t_end, h0=h0)
@@ -431,7 +431,7 @@ def seed_chapter4_run(*, terminal_velocity: float = 1.0, pore_pressure: bool = T
     for the back wall, as in chapter 3), ρs = 2400, ρw = 1000 kg/m³, n0 = 0.42, n_min = 0.4, liquefied at release
     (Ru = 1), Anderson–Jackson drag with ``terminal_velocity`` (m/s, exponent 2), Young's modulus ``stiffness``
     (Pa, ν = 0.3), frictional base. A screen of ``screen_length`` m starts ``screen_start`` m past the dam.
-    ``observer``, ``observe_interval`` go to ``simulate``. Returns ``(result, runout past the dam in m)``; the runout is the farthest solid node past the dam."""
+    ``observer``, ``observe_interval`` go to ``simulate``'s :class:`Output`. Returns ``(result, runout past the dam in m)``; the runout is the farthest solid node past the dam."""
     terrain = _flume(700.0, -300.0, 0.25)
     numerics = Numerics(dimension=1)
     nodes = _line_nodes(-10.0, 10.0, dx, 10.0, terrain.dy)
@@ -448,12 +448,13 @@ def seed_chapter4_run(*, terminal_velocity: float = 1.0, pore_pressure: bool = T
     level = model or ("2P+pwp" if pore_pressure else "2P")
     if not level.endswith("+pwp") and screens is not None:
         raise ValueError("screens need a pore-pressure level")
-    res = simulate(terrain, nodes, material, end_time=end_time, numerics=numerics,
-                   output=Output(maps=False, snapshot_times=tuple(snapshot_times)),
-                   stopping=Stopping(at_rest=False), pore_pressure=pp,
-                   two_phase=TwoPhase(min_porosity=CH4_MIN_POROSITY, porosity_gradient=porosity_gradient,
-                                                porosity_rate=porosity_rate), screens=screens, model=level,
-                   observer=observer, observe_interval=observe_interval)
+    physics = Physics(model=level, pore_pressure=pp, screens=screens,
+                      two_phase=TwoPhase(min_porosity=CH4_MIN_POROSITY, porosity_gradient=porosity_gradient,
+                                         porosity_rate=porosity_rate))
+    res = simulate(terrain, nodes, material, end_time=end_time, physics=physics, numerics=numerics,
+                   output=Output(maps=False, snapshot_times=tuple(snapshot_times), observer=observer,
+                                 observe_interval=observe_interval),
+                   stopping=Stopping(at_rest=False))
     return res, front_past_dam(res)
 
 
@@ -579,7 +580,7 @@ def case_mixture_ritter(level: int):
     material = Material(density=(1 - n0) * CH4_SOLID + n0 * CH4_FLUID, porosity=n0,
                         rheology=Rheology(law="frictionless"))
     pp = PorePressure(terminal_velocity=1e-7, exponent=2.0, stiffness=1e6, poisson_ratio=0.3)
-    return _ritter_case(dx, material, pore_pressure=pp, two_phase=TwoPhase(), model="2P")
+    return _ritter_case(dx, material, Physics(model="2P", pore_pressure=pp, two_phase=TwoPhase()))
 
 
 def case_locked_phases(level: int):
@@ -617,9 +618,9 @@ def case_saturated_rest(level: int):
     material = Material(density=(1 - n0) * CH4_SOLID + n0 * CH4_FLUID, porosity=n0,
                         rheology=Rheology(law="frictional", friction_angle=CH4_FRICTION))
     pp = PorePressure(terminal_velocity=1.0, exponent=2.0, stiffness=1e6, poisson_ratio=0.3)
-    res = simulate(terrain, nodes, material, end_time=20.0, output=Output(maps=False),
-                   stopping=Stopping(at_rest=False), pore_pressure=pp, two_phase=TwoPhase(min_porosity=0.4),
-                   model="2P")
+    res = simulate(terrain, nodes, material, end_time=20.0,
+                   physics=Physics(model="2P", pore_pressure=pp, two_phase=TwoPhase(min_porosity=0.4)),
+                   output=Output(maps=False), stopping=Stopping(at_rest=False))
     f = res.final
     return res, f"spacing={spacing} m", [
         Measure("max speed of either phase after 20 s, m/s", float(np.abs(f[:, SPEED]).max()), "<=", 1e-4, 1e-4),
@@ -745,9 +746,10 @@ def case_resistance_decay(level: int):
     measures = []
     steps = 0
     for h_eff in (math.inf, 0.5):
-        res = simulate(terrain, nodes, material, end_time=times[-1], numerics=Numerics(max_dt=max_dt),
-                       output=Output(maps=False, snapshot_times=times), stopping=Stopping(at_rest=False),
-                       resistance=Resistance(np.full(terrain.shape, 0.05), effective_height=h_eff))
+        res = simulate(terrain, nodes, material, end_time=times[-1],
+                       physics=Physics(resistance=Resistance(np.full(terrain.shape, 0.05), effective_height=h_eff)),
+                       numerics=Numerics(max_dt=max_dt), output=Output(maps=False, snapshot_times=times),
+                       stopping=Stopping(at_rest=False))
         steps += res.steps
         speed = np.nanmean(res.snapshots["speed"].values, axis=1)
         exact = ref.resistance_decay_speed(np.asarray(times), v0=10.0, coefficient=0.05, height=1.0,
@@ -782,7 +784,7 @@ def case_hydrograph_volume(level: int):
     for label, h in (("triangular V = 800 m3, Qp = 40 m3/s", Hydrograph.design_event(800.0, 40.0)),
                      ("series of 5 points", Hydrograph(t, q))):
         inflow = Inflow.from_hydrograph(terrain, h, (20.0, -10.0), (20.0, 10.0), spacing)
-        res = simulate(terrain, None, material, end_time=float(h.time[-1]) + 5.0, inflow=inflow,
+        res = simulate(terrain, None, material, end_time=float(h.time[-1]) + 5.0, physics=Physics(inflow=inflow),
                        output=Output(maps=False), stopping=Stopping(at_rest=False))
         steps += res.steps
         nodes += inflow.count
@@ -836,9 +838,11 @@ def _beyond(res, x: float) -> float:
     return float(f[f[:, X] > x, VOL].sum() / f[:, VOL].sum())
 
 
-def _run_chute(terrain, spacing, end_time=60.0, **kw):
+def _run_chute(terrain, spacing, end_time=60.0, *, stopping: Stopping, observer=None,
+               observe_interval: float | None = None):
     return simulate(terrain, _dam_block(terrain, spacing), DAM_MATERIAL, end_time=end_time,
-                    output=Output(maps=False), **kw)
+                    output=Output(maps=False, observer=observer, observe_interval=observe_interval),
+                    stopping=stopping)
 
 
 def case_dam_retention(level: int):

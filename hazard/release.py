@@ -47,7 +47,7 @@ class Release:
 
     def with_rheologies(self, rheologies: list, index: np.ndarray) -> Release:
         """The same release with a basal law per node: node ``i`` uses ``rheologies[index[i]]`` (release areas of
-        their own material; the core's ``simulate(rheologies=...)``)."""
+        their own material; the core's ``Physics(rheologies=...)``)."""
         n = self.nodes
         nodes = debrisflow.NodeSet(x=n.x, y=n.y, volume=n.volume, height=n.height, initial_ratio=n.initial_ratio,
                                    rheology_index=index)

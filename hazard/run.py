@@ -8,6 +8,7 @@ it as the terrain itself (the raised bed of :mod:`hazard.dams`, ``prepared.grid.
 
 from __future__ import annotations
 
+import math
 import platform
 import sys
 import time
@@ -91,6 +92,42 @@ def run_scene(scene: Scene, out_dir=None, progress: bool = False, *, overwrite: 
     return result
 
 
+def core_arguments(p: PreparedScene, observer=None) -> dict:
+    """The core's run groups of a prepared scene, built here once: ``physics`` (the level, pore pressure, two
+    phases, erosion, resistance areas, screens, per-area basal laws, inflow), ``numerics``, ``output`` (maps, the
+    snapshot times, ``observer`` every ``[run] observe_interval`` s) and ``stopping``, as keywords of
+    ``debrisflow.simulate``."""
+    scene = p.scene
+    run = scene.run
+    physics: dict = {"model": run.model, "pore_pressure": p.pore_pressure}
+    if p.path_line is not None:
+        physics["path_length"] = float(p.path_line.length)  # sets the propagation time of the auto choice
+    if p.pore_pressure is not None:
+        # Describing the two-phase material lets "auto" pick 2P when the phases can separate (docs/model.md §2).
+        physics["two_phase"] = debrisflow.TwoPhase(min_porosity=scene.material.min_porosity,
+                                                   residual_saturation=scene.material.residual_saturation)
+    if p.erodible_depth is not None and scene.erosion.rate > 0:
+        physics["erosion"] = debrisflow.Erosion(depth=p.erodible_depth, rate=scene.erosion.rate)
+    if p.resistance_coefficient is not None:
+        physics["resistance"] = debrisflow.Resistance(
+            p.resistance_coefficient,
+            effective_height=math.inf if p.resistance_height is None else p.resistance_height)
+    if p.screen_labels is not None:
+        physics["screens"] = p.screen_labels  # integer labels, kept integer by the core
+    if p.release is not None and p.release.rheologies is not None:
+        physics["rheologies"] = p.release.rheologies
+    if p.inflow is not None:
+        physics["inflow"] = p.inflow
+    output = debrisflow.Output(snapshot_times=tuple(float(t) for t in scene.output.snapshot_times), maps=True,
+                               arrival_threshold=run.arrival_threshold, progress=False, observer=observer,
+                               observe_interval=run.observe_interval)
+    return {"physics": debrisflow.Physics(**physics),
+            "numerics": debrisflow.Numerics(cfl=run.cfl, min_smoothing_ratio=run.min_smoothing_ratio),
+            "output": output,
+            "stopping": debrisflow.Stopping(at_rest=run.stop_at_rest,
+                                            kinetic_energy_fraction=run.kinetic_energy_fraction)}
+
+
 def run_prepared(p: PreparedScene, progress: bool = False) -> HazardResult:
     """Run an already prepared scene (``prepare.prepare``, or an ensemble's variant of one) through the core and
     assemble its :class:`HazardResult` (nothing is written)."""
@@ -106,39 +143,13 @@ def run_prepared(p: PreparedScene, progress: bool = False) -> HazardResult:
             bar.update(t, int(np.size(state["x"])))
 
     snapshot_times = tuple(float(t) for t in scene.output.snapshot_times)
-    kwargs: dict = {"observer": observer, "observe_interval": run.observe_interval, "model": run.model}
-    if p.path_line is not None:
-        kwargs["path_length"] = float(p.path_line.length)  # sets the propagation time of the auto choice
-    if p.pore_pressure is not None:
-        # Describing the two-phase material lets "auto" pick 2P when the phases can separate (docs/model.md §2).
-        kwargs["two_phase"] = debrisflow.TwoPhase(min_porosity=scene.material.min_porosity,
-                                                  residual_saturation=scene.material.residual_saturation)
-    if p.erodible_depth is not None and scene.erosion.rate > 0:
-        kwargs["erosion"] = debrisflow.Erosion(depth=p.erodible_depth, rate=scene.erosion.rate)
-    if p.resistance_coefficient is not None:
-        import math
-
-        kwargs["resistance"] = debrisflow.Resistance(
-            p.resistance_coefficient,
-            effective_height=math.inf if p.resistance_height is None else p.resistance_height)
-    if p.screen_labels is not None:
-        kwargs["screens"] = p.screen_labels  # integer labels, kept integer by the core
-    if p.release is not None and p.release.rheologies is not None:
-        kwargs["rheologies"] = p.release.rheologies
-    if p.inflow is not None:
-        kwargs["inflow"] = p.inflow
-    output = debrisflow.Output(snapshot_times=snapshot_times, maps=True, arrival_threshold=run.arrival_threshold,
-                               progress=False)
+    args = core_arguments(p, observer)
     if progress and not kernels_ready():
         print("  compiling the solver (first run after installing or updating only; a minute or two) ...",
               file=sys.stderr, flush=True)
     try:
-        sim = debrisflow.simulate(
-            terrain, p.release.nodes if p.release is not None else None, p.material, end_time=run.end_time,
-            numerics=debrisflow.Numerics(cfl=run.cfl, min_smoothing_ratio=run.min_smoothing_ratio), output=output,
-            stopping=debrisflow.Stopping(at_rest=run.stop_at_rest,
-                                         kinetic_energy_fraction=run.kinetic_energy_fraction),
-            pore_pressure=p.pore_pressure, **kwargs)
+        sim = debrisflow.simulate(terrain, p.release.nodes if p.release is not None else None, p.material,
+                                  end_time=run.end_time, **args)
     except debrisflow.InputError as exc:
         if isinstance(exc, HazardInputError):
             raise

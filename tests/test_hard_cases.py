@@ -11,6 +11,7 @@ whose exact particles may exceed that on a slope, its total energy. Each case ad
 lone node gains energy at two features; those tests are marked ``xfail(strict=True)`` with what was measured.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -33,10 +34,11 @@ def _assert_stable(res, watch, head):
     assert watch.excess_head <= head, (watch.excess_head, head)
 
 
-def _run(terrain, nodes, material, *, head, end_time, observe=0.25, at_rest=True, **kw):
+def _run(terrain, nodes, material, *, head, end_time, observe=0.25, at_rest=True, physics=None):
     watch = ht.Watch(terrain, head)
-    res = df.simulate(terrain, nodes, material, end_time=end_time, output=df.Output(maps=False),
-                      stopping=df.Stopping(at_rest=at_rest), observer=watch, observe_interval=observe, **kw)
+    res = df.simulate(terrain, nodes, material, end_time=end_time, physics=physics,
+                      output=df.Output(maps=False, observer=watch, observe_interval=observe),
+                      stopping=df.Stopping(at_rest=at_rest))
     return res, watch
 
 
@@ -57,7 +59,7 @@ def _rock_face_run(level):
     pore = df.PorePressure(initial_ratio=0.5, terminal_velocity=1e-3, exponent=2.0, stiffness=1e6,
                            poisson_ratio=0.3)
     return _run(terrain, nodes, material, head=ht.dam_break_head(FACE_H0, 50.0), end_time=30.0, at_rest=False,
-                pore_pressure=pore, two_phase=df.TwoPhase(min_porosity=0.4), model="2P+pwp")
+                physics=df.Physics(pore_pressure=pore, two_phase=df.TwoPhase(min_porosity=0.4), model="2P+pwp"))
 
 
 @pytest.mark.parametrize("level", ["1P", "2P+pwp"])
@@ -237,13 +239,13 @@ def _run_hole_and_spike(tmp_path, monkeypatch, spike_height, friction_angle):
 
     def watched(terrain, *args, **kw):
         watch = seen["watch"] = ht.Watch(terrain, ht.dam_break_head(hs.THICKNESS, hs.SLOPE_DEG))
-        inner = kw["observer"]
+        inner = kw["output"].observer
 
         def observer(t, state):
             inner(t, state)
             watch(t, state)
 
-        kw["observer"] = observer
+        kw["output"] = dataclasses.replace(kw["output"], observer=observer)
         return simulate(terrain, *args, **kw)
 
     monkeypatch.setattr(df, "simulate", watched)
@@ -315,8 +317,8 @@ def _lone_node(terrain, x0, y0, v0, end_time):
     nodes = df.NodeSet(x=[x0], y=[y0], volume=[1.0], height=[1.0], vx=[v0])
     watch = ht.Watch(terrain, 0.0)
     df.simulate(terrain, nodes, df.Material(density=1000.0, rheology=df.Rheology(law="frictionless")),
-                end_time=end_time, output=df.Output(maps=False), stopping=df.Stopping(at_rest=False),
-                observer=watch, observe_interval=0.05)
+                end_time=end_time, output=df.Output(maps=False, observer=watch, observe_interval=0.05),
+                stopping=df.Stopping(at_rest=False))
     return watch
 
 

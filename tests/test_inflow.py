@@ -101,7 +101,7 @@ def test_a_hydrograph_feeds_a_chute_whose_flow_reaches_the_bottom_1p():
     terrain = _chute()
     h = Hydrograph.design_event(600.0, 40.0)  # 30 s
     inflow = Inflow.from_hydrograph(terrain, h, (20.0, 10.0), (20.0, 30.0), 2.0)
-    r = df.simulate(terrain, None, _material(), end_time=40.0, inflow=inflow,
+    r = df.simulate(terrain, None, _material(), end_time=40.0, physics=df.Physics(inflow=inflow),
                     output=df.Output(maps=True, snapshot_times=(5.0, 40.0)))
     v = r.volume
     assert v["inflow_nodes_entered"] == inflow.count and v["inflow_waiting"] == 0.0
@@ -129,8 +129,10 @@ def test_block_release_and_two_inflows_combine_in_2p_with_pore_pressure():
     both = Inflow.combine([early, late])
     assert both.count == early.count + late.count and np.all(np.diff(both.time) >= 0)
     pp = df.PorePressure(initial_ratio=0.0, hydraulic_conductivity=1e-4, stiffness=1e6, poisson_ratio=0.3)
-    r = df.simulate(terrain, nodes, _material(porosity=0.4), end_time=30.0, inflow=both, model="2P+pwp",
-                    pore_pressure=pp, two_phase=df.TwoPhase(min_porosity=0.3), output=df.Output(maps=False))
+    r = df.simulate(terrain, nodes, _material(porosity=0.4), end_time=30.0,
+                    physics=df.Physics(inflow=both, model="2P+pwp", pore_pressure=pp,
+                                       two_phase=df.TwoPhase(min_porosity=0.3)),
+                    output=df.Output(maps=False))
     v = r.volume
     assert r.attrs["model"] == "2P+pwp"
     assert abs(v["inflow"] / 350.0 - 1.0) < 1e-12

@@ -131,8 +131,9 @@ def test_sliding_block_front_and_volume():
 
     # the front only advances (a slope of 30° against a friction of 20°), so observing every 0.02 s finds the
     # farthest node to within a step's travel
-    res = df.simulate(terrain, nodes, material, end_time=8.0, output=df.Output(maps=True), observer=observer,
-                      observe_interval=0.02, stopping=df.Stopping(at_rest=False))
+    res = df.simulate(terrain, nodes, material, end_time=8.0,
+                      output=df.Output(maps=True, observer=observer, observe_interval=0.02),
+                      stopping=df.Stopping(at_rest=False))
     h = res.maps["max_flow_height"].values
     front = res.maps.x.values[(h > 0.01 * H0).any(axis=0)].max()
     assert farthest[0] > 120.0  # it ran 90 m

@@ -23,7 +23,7 @@ def scene():
 def _run(scene, ru, cv, screens=None, output=None):
     terrain, nodes, material = scene
     pp = df.PorePressure(initial_ratio=ru, consolidation_coefficient=cv, hydraulic_conductivity=1e-4)
-    return df.simulate(terrain, nodes, material, end_time=200.0, pore_pressure=pp, screens=screens,
+    return df.simulate(terrain, nodes, material, end_time=200.0, physics=df.Physics(pore_pressure=pp, screens=screens),
                        output=output)
 
 
@@ -66,9 +66,9 @@ def test_pore_pressure_needs_porosity_and_screens_need_pore_pressure(scene):
     terrain, nodes, _ = scene
     pp = df.PorePressure(initial_ratio=1.0, consolidation_coefficient=1e-2, hydraulic_conductivity=1e-4)
     with pytest.raises(InputError, match="porosity"):
-        df.simulate(terrain, nodes, df.Material(density=2000.0), end_time=1.0, pore_pressure=pp)
+        df.simulate(terrain, nodes, df.Material(density=2000.0), end_time=1.0, physics=df.Physics(pore_pressure=pp))
     with pytest.raises(InputError, match="pore_pressure"):
         df.simulate(terrain, nodes, df.Material(density=2000.0), end_time=1.0,
-                    screens=np.zeros(terrain.shape, dtype=bool))
+                    physics=df.Physics(screens=np.zeros(terrain.shape, dtype=bool)))
     with pytest.raises(InputError, match="porosity"):
         df.Material(density=2000.0, porosity=1.2)

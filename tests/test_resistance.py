@@ -41,7 +41,8 @@ def _sliding(c_res, *, height=1.0, effective_height=math.inf, max_dt=0.05, spaci
     res = df.simulate(terrain, nodes, df.Material(density=1000.0, rheology=df.Rheology(law="frictionless")),
                       end_time=max(TIMES), numerics=df.Numerics(max_dt=max_dt),
                       output=df.Output(maps=False, snapshot_times=TIMES), stopping=df.Stopping(at_rest=False),
-                      resistance=df.Resistance(np.full(terrain.shape, c_res), effective_height=effective_height))
+                      physics=df.Physics(resistance=df.Resistance(np.full(terrain.shape, c_res),
+                                                                  effective_height=effective_height)))
     speed = np.nanmean(res.snapshots["speed"].values, axis=1)
     return res, speed
 
@@ -109,7 +110,7 @@ def test_resistance_input_checks():
     nodes = df.NodeSet.from_thickness(terrain, lambda x, y: np.ones_like(x), spacing=1.0)
     with pytest.raises(df.InputError, match=r"resistance coefficient grid shape \(3, 3\) differs"):
         df.simulate(terrain, nodes, df.Material(rheology=df.Rheology(law="frictionless")), end_time=1.0,
-                    resistance=df.Resistance(np.zeros((3, 3))))
+                    physics=df.Physics(resistance=df.Resistance(np.zeros((3, 3)))))
 
 
 # ------------------------------------------------------------------------------------------- in a scene
@@ -267,8 +268,9 @@ def test_two_phase_drag_slows_both_phases():
     material = df.Material(density=2000.0, porosity=0.4,
                            rheology=df.Rheology(law="voellmy", friction_angle=20.0, turbulence=400.0))
     pp = df.PorePressure(hydraulic_conductivity=1e-4, oedometer_modulus=5e7, initial_ratio=0.5)
-    runs = [df.simulate(terrain, nodes, material, end_time=5.0, pore_pressure=pp, model="2P+pwp",
-                        output=df.Output(maps=False), resistance=r)
+    runs = [df.simulate(terrain, nodes, material, end_time=5.0,
+                        physics=df.Physics(pore_pressure=pp, model="2P+pwp", resistance=r),
+                        output=df.Output(maps=False))
             for r in (None, df.Resistance(np.full(terrain.shape, 0.2)))]
     for phase in (SOLID, FLUID):
         free, slowed = (r.final[r.final[:, PHASE] == phase] for r in runs)

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from debrisflow import (InputError, Material, NodeSet, Output, PorePressure, Rheology, Stopping, Terrain, TwoPhase,
-                        simulate)
+from debrisflow import (InputError, Material, NodeSet, Output, Physics, PorePressure, Rheology, Stopping, Terrain,
+                        TwoPhase, simulate)
 from debrisflow import verification as v
 from debrisflow.erosion import Erosion
 from debrisflow.levels import choose_level
@@ -102,11 +102,11 @@ def test_two_screens_book_their_drained_volume_and_mass_balances():
     screens[:, (x >= 30) & (x < 40)] = 2
     from debrisflow import Numerics
 
-    res = simulate(terrain, nodes, MIX, end_time=10.0, numerics=Numerics(dimension=1),
-                   output=Output(maps=False), stopping=Stopping(at_rest=False),
-                   pore_pressure=PorePressure(initial_ratio=1.0, terminal_velocity=1.0, exponent=2.0,
-                                              stiffness=1e6, poisson_ratio=0.3),
-                   two_phase=TwoPhase(min_porosity=0.4), screens=screens, model="2P+pwp")
+    physics = Physics(pore_pressure=PorePressure(initial_ratio=1.0, terminal_velocity=1.0, exponent=2.0,
+                                                 stiffness=1e6, poisson_ratio=0.3),
+                      two_phase=TwoPhase(min_porosity=0.4), screens=screens, model="2P+pwp")
+    res = simulate(terrain, nodes, MIX, end_time=10.0, physics=physics, numerics=Numerics(dimension=1),
+                   output=Output(maps=False), stopping=Stopping(at_rest=False))
     vol = res.volume
     by = vol["drained_by_screen"]
     assert set(by) == {1, 2} and by[1] > 0 and by[2] > 0
@@ -122,8 +122,9 @@ def test_observer_sees_the_state_at_intervals_and_at_the_end():
     seen = []
     terrain = Terrain.inclined_plane(slope_deg=20.0, length=100.0, width=40.0, spacing=2.0, y0=-20.0)
     nodes = NodeSet.from_thickness(terrain, lambda x, y: np.ones_like(x), spacing=2.0, bounds=(10, 20, -5, 5))
-    res = simulate(terrain, nodes, Material(), end_time=2.0, output=Output(maps=False),
-                   stopping=Stopping(at_rest=False), observer=lambda t, s: seen.append((t, s)), observe_interval=0.5)
+    res = simulate(terrain, nodes, Material(), end_time=2.0,
+                   output=Output(maps=False, observer=lambda t, s: seen.append((t, s)), observe_interval=0.5),
+                   stopping=Stopping(at_rest=False))
     times = [t for t, _ in seen]
     assert times[0] == 0.0 and times[-1] == pytest.approx(res.time)
     np.testing.assert_allclose(times[1:-1], [0.5, 1.0, 1.5, 2.0][: len(times) - 2])
@@ -137,9 +138,10 @@ def test_per_node_initial_ratio():
     base = NodeSet.from_thickness(terrain, lambda x, y: np.ones_like(x), spacing=2.0, bounds=(10, 20, 10, 20))
     ru = np.where(base.x < 15, 0.0, 1.0)
     nodes = NodeSet(x=base.x, y=base.y, volume=base.volume, height=base.height, initial_ratio=ru)
-    res = simulate(terrain, nodes, MIX, end_time=1e-3, output=Output(maps=False, snapshot_times=(0.0,)),
-                   pore_pressure=PorePressure(initial_ratio=0.5, consolidation_coefficient=1e-6,
-                                              hydraulic_conductivity=1e-6), max_steps=1)
+    res = simulate(terrain, nodes, MIX, end_time=1e-3,
+                   physics=Physics(pore_pressure=PorePressure(initial_ratio=0.5, consolidation_coefficient=1e-6,
+                                                              hydraulic_conductivity=1e-6)),
+                   output=Output(maps=False, snapshot_times=(0.0,)), stopping=Stopping(max_steps=1))
     dpb = res.snapshots.basal_excess_pore_pressure.isel(time=0).values[:base.count]  # the release's own IDs
     rho_sub = MIX.density - 1000.0
     np.testing.assert_allclose(dpb, ru * rho_sub * 9.81 * base.height, rtol=1e-12)
@@ -153,9 +155,9 @@ def test_erosion_grows_a_node_as_exp_es_s():
     es = 0.01
     track = []
     res = simulate(terrain, nodes, Material(density=2000.0, rheology=Rheology(law="frictionless")), end_time=5.0,
-                   erosion=Erosion(depth=np.full(terrain.shape, 1e6), rate=es), output=Output(maps=True),
-                   stopping=Stopping(at_rest=False), observer=lambda t, s: track.append(s["x"][0]),
-                   observe_interval=0.05)
+                   physics=Physics(erosion=Erosion(depth=np.full(terrain.shape, 1e6), rate=es)),
+                   output=Output(maps=True, observer=lambda t, s: track.append(s["x"][0]), observe_interval=0.05),
+                   stopping=Stopping(at_rest=False))
     path = float(np.sum(np.abs(np.diff(track)))) / math.cos(math.radians(20.0))
     assert res.final[0, VOL] == pytest.approx(math.exp(es * path), rel=0.02)
     assert res.volume["entrained"] == pytest.approx(res.final[0, VOL] - 1.0, rel=1e-12)
@@ -169,7 +171,8 @@ def test_erosion_is_limited_by_the_erodible_depth():
     nodes = NodeSet.from_thickness(terrain, lambda x, y: np.ones_like(x), spacing=1.0, bounds=(10, 20, -5, 5))
     depth = np.where(terrain.x[None, :] > 40.0, 0.05, 0.0) * np.ones(terrain.shape)
     res = simulate(terrain, nodes, Material(rheology=Rheology(law="frictional", friction_angle=15.0)),
-                   end_time=6.0, erosion=Erosion(depth=depth, rate=0.05), stopping=Stopping(at_rest=False))
+                   end_time=6.0, physics=Physics(erosion=Erosion(depth=depth, rate=0.05)),
+                   stopping=Stopping(at_rest=False))
     ero = res.maps.erosion_depth.values
     assert ero.max() <= 0.05 + 1e-12 and ero[:, terrain.x <= 39.0].max() == 0.0
     vol = res.volume
@@ -192,7 +195,7 @@ def test_bad_two_phase_inputs_name_the_parameter(kwargs, match):
     terrain = Terrain.inclined_plane(slope_deg=10.0, length=40.0, width=40.0, spacing=2.0)
     nodes = NodeSet.from_thickness(terrain, lambda x, y: np.ones_like(x), spacing=2.0, bounds=(10, 20, 10, 20))
     with pytest.raises(InputError, match=match):
-        simulate(terrain, nodes, MIX, end_time=1.0, **kwargs)
+        simulate(terrain, nodes, MIX, end_time=1.0, physics=Physics(**kwargs))
 
 
 def test_two_phase_parameters_are_checked():
@@ -226,8 +229,8 @@ def test_release_areas_with_their_own_basal_law():
     index = np.where(base.y < 0, 0, 1)
     nodes = NodeSet(x=base.x, y=base.y, volume=base.volume, height=base.height, rheology_index=index)
     laws = [Rheology(law="frictional", friction_angle=10.0), Rheology(law="frictional", friction_angle=40.0)]
-    res = simulate(terrain, nodes, Material(), end_time=3.0, output=Output(maps=False),
-                   stopping=Stopping(at_rest=False), rheologies=laws)
+    res = simulate(terrain, nodes, Material(), end_time=3.0, physics=Physics(rheologies=laws),
+                   output=Output(maps=False), stopping=Stopping(at_rest=False))
     f = res.final
     f = f[f[:, ID] < base.count]  # the release's own nodes (a daughter of a split has a new ID)
     ids = f[:, ID].astype(int)
@@ -238,6 +241,6 @@ def test_release_areas_with_their_own_basal_law():
     assert np.median(moved[slow]) == 0.0 and moved[slow].mean() < 0.2
     assert res.attrs["rheologies"][1]["friction_angle"] == 40.0
     with pytest.raises(InputError, match="rheology_index goes up to 1"):
-        simulate(terrain, nodes, Material(), end_time=1.0, rheologies=laws[:1])
+        simulate(terrain, nodes, Material(), end_time=1.0, physics=Physics(rheologies=laws[:1]))
     with pytest.raises(InputError, match="rheology_index"):
         NodeSet(x=base.x, y=base.y, volume=base.volume, height=base.height, rheology_index=-index)

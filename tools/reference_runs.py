@@ -32,13 +32,13 @@ def _plane_runs():
         "coulomb_erosion_2d": df.Rheology(law="frictional", friction_angle=22.0),
     }
     for name, rh in laws.items():
-        kw = {}
+        physics = df.Physics()
         if name == "coulomb_erosion_2d":
             depth = np.zeros(plane.shape)
             depth[:, : plane.shape[1] // 2] = 0.5
-            kw["erosion"] = df.Erosion(depth=depth, rate=0.01)
+            physics = df.Physics(erosion=df.Erosion(depth=depth, rate=0.01))
         res = df.simulate(plane, block(plane), df.Material(density=2000.0, rheology=rh), end_time=6.0,
-                          output=df.Output(maps=True), **kw)
+                          physics=physics, output=df.Output(maps=True))
         out[name] = res
     from debrisflow import verification as v
 
