@@ -3,7 +3,8 @@
 The public API:
 
 - :class:`Terrain` — bed elevation on a regular grid;
-- :class:`NodeSet` — the initial SPH nodes (seed them with ``NodeSet.from_thickness``);
+- :class:`NodeSet` — the initial SPH nodes (seed them with ``NodeSet.from_thickness``; ``NodeSet.spacing`` their
+  lattice's node spacing, :func:`lattice_cell_area` the plan area a lattice node stands for);
 - :class:`Rheology`, :class:`Material` — the basal law and the material;
 - :class:`Numerics`, :class:`Output`, :class:`Stopping` — how to run, what to keep and when to stop;
 - :class:`Physics` — what a run models besides the material: the level, pore pressure, two phases, screens,
@@ -34,7 +35,7 @@ from .erosion import Erosion
 from .errors import DebrisflowError, InputError, SolverError
 from .inflow import Hydrograph, Inflow
 from .maps import OUTPUTS as MAP_OUTPUTS
-from .nodes import NodeSet
+from .nodes import NodeSet, lattice_cell_area
 from .porepressure import PorePressure
 from .resistance import Resistance
 from .rheology import Rheology
@@ -47,7 +48,7 @@ __version__ = "0.1.0"
 PUBLIC_MODULES = ("cli", "fields", "resources")
 
 __all__ = [
-    "Terrain", "dam_raise", "NodeSet", "Rheology", "Material", "Numerics", "Output", "Stopping", "Physics", "simulate",
+    "Terrain", "dam_raise", "NodeSet", "lattice_cell_area", "Rheology", "Material", "Numerics", "Output", "Stopping", "Physics", "simulate",
     "SimulationResult", "fit_volumes", "PorePressure", "TwoPhase", "Erosion", "Resistance", "Hydrograph", "Inflow",
     "DebrisflowError", "InputError",
     "SolverError", "MAP_OUTPUTS", "PUBLIC_MODULES", "__version__",

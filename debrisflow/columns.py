@@ -7,9 +7,13 @@ follow the solid's porosity and the fluid nodes over screens lose what the colum
 
 from __future__ import annotations
 
+import numpy as np
+
 from ._jit import kernel, parallel_kernel, prange
-from .porepressure import ColumnLoad, step_columns
-from .sph import ALIVE, DPB, DPM, H, HV, PHASE, QB, SOLID, VOL, X, Y
+from .errors import InputError
+from .porepressure import ColumnLoad, column_operators, initial_columns, step_columns
+from .records import Columns
+from .sph import ALIVE, DPB, DPM, FLUID, H, HV, PHASE, QB, SOLID, VOL, X, Y
 from .terrain import nearest_cell
 from .twophase import TP_ON, drain_fluid, update_columns
 
@@ -20,7 +24,7 @@ MIN_FLUID_VOLUME = 1e-9  # m³: a fluid node drained below this is removed whole
 def screen_label(x, y, screens, bed):
     """The screen under a plan point: the label (> 0) of the terrain-grid cell whose centre is nearest, 0 if none
     (docs/model.md §6, the node's screen-boundary state). ``screens`` is the int64 label grid of
-    ``simulation.screen_labels`` on the terrain ``bed``."""
+    ``screen_labels`` on the terrain ``bed``."""
     i, j, inside = nearest_cell(x, y, bed.x0, bed.y0, bed.dx, bed.dy, screens.shape[1], screens.shape[0],
                                 bed.periodic_x, bed.periodic_y)
     return int(screens[j, i]) if inside else 0
@@ -102,3 +106,67 @@ def pore_pressure_step(nodes, n, dt, cols, cw, bed, tp, g):
                 screen_volume[labels[i]] += dv
                 out += dv
     return out
+
+
+def screen_labels(screens, shape: tuple[int, int]) -> tuple[np.ndarray, int]:
+    """The ``screens`` mask as int64 labels on the terrain grid (0 no screen, k > 0 screen k) and the number of
+    labels (the largest + 1). Without screens a (1, 1) grid of 0, so that the kernels see one array type either
+    way. Booleans and integers are taken as they are; floats must hold whole numbers (Python side)."""
+    if screens is None:
+        return np.zeros((1, 1), dtype=np.int64), 1
+    grid = np.asarray(screens)
+    if grid.shape != shape:
+        raise InputError(f"screens mask shape {grid.shape} differs from the terrain's {shape}")
+    if grid.dtype.kind in "biu":
+        labels = grid.astype(np.int64)
+        whole = not np.any(labels < 0)
+    else:
+        values = grid.astype(np.float64)
+        whole = bool(np.all(np.isfinite(values)) and not np.any(values < 0) and np.all(values == np.round(values)))
+        labels = values.astype(np.int64) if whole else None
+    if not whole:
+        raise InputError("screens must be a boolean mask or non-negative integer labels (0 = no screen)")
+    return labels, int(labels.max()) + 1
+
+
+def no_columns(screens: np.ndarray, n_labels: int, rho_w: float) -> Columns:
+    """The ``Columns`` record of a run without pore pressure (``on`` False; placeholder arrays the kernels never
+    read, of the types a run with columns passes; Python side)."""
+    basis, eig = column_operators(3)
+    return Columns(False, np.zeros((1, 3)), np.zeros((3, 1)), screens, float(rho_w), 0, basis, eig,
+                   np.zeros(n_labels))
+
+
+def pore_pressure_columns(rows, nodes, inflow, pore_pressure, material, rho_sub, g, first, per_node, two, screens,
+                          n_labels) -> Columns:
+    """The pore-pressure columns of the rows (docs/model.md §5) at their initial ratios ``Ru`` (the nodes' own,
+    else the inflow's, else ``pore_pressure.initial_ratio``) and their coefficients cv, k, ρ' (``records.Columns``,
+    with the screens' label grid); sets the rows' ``DPB``, ``DPM`` (Python side)."""
+    n0 = material.porosity
+    rho_s = material.solid_density
+    rho_w = material.fluid_density
+    n_total = rows.shape[0]
+    n_block = nodes.count if nodes is not None else 0
+    nz = pore_pressure.points
+    dp = np.zeros((n_total, nz))
+    ru_rows = np.zeros(n_total)
+    if n_block:
+        ru_rows[:n_block] = (nodes.initial_ratio if nodes.initial_ratio is not None
+                             else np.full(n_block, pore_pressure.initial_ratio))
+    if inflow is not None:
+        ru_in = (np.full(inflow.count, pore_pressure.initial_ratio) if inflow.initial_ratio is None else
+                 np.where(np.isnan(inflow.initial_ratio), pore_pressure.initial_ratio, inflow.initial_ratio))
+        ru_rows[first:] = np.repeat(ru_in, per_node)
+    h_col = rows[:, H].copy()
+    if two:
+        h_col[rows[:, PHASE] == FLUID] = 0.0
+    initial_columns(dp, h_col, rho_sub, g, ru_rows)
+    rows[:, DPB] = dp[:, 0]
+    rows[:, DPM] = 0.5 * dp[:, 0]
+    col = np.empty((3, n_total))
+    col[0] = float(pore_pressure.cv(n0, rho_s, rho_w, g))
+    col[1] = float(pore_pressure.permeability_k(n0, rho_s, rho_w, g))
+    col[2] = rho_sub
+    basis, eig = column_operators(nz)
+    return Columns(True, dp, col, screens, float(rho_w), int(pore_pressure.scheme_code), basis, eig,
+                   np.zeros(n_labels))

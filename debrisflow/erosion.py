@@ -23,6 +23,7 @@ import numpy as np
 
 from ._jit import kernel
 from .errors import InputError, check_finite_positive
+from .records import Entrainment
 from .sph import ALIVE, SPEED, VOL, VX, VY, X, Y
 from .terrain import nearest_cell
 
@@ -93,3 +94,20 @@ def erode(nodes, n, dt, ero, bed):
         nodes[i, SPEED] = s * f
         total += dv
     return total
+
+
+def entrainment(erosion, terrain, grids: np.ndarray) -> tuple[Entrainment, np.ndarray, tuple | None]:
+    """The erodible bed of a run (Python side): its kernel record (``records.Entrainment``; ``on`` False and
+    (1, 1) grids without erosion), the bed grids the run samples — a copy when it erodes, for the bed lowers in
+    this run only (the :class:`~debrisflow.Terrain` keeps its own) — and the bed's elevation and validity that the
+    chunk driver refills the slopes from (``None`` without erosion)."""
+    if erosion is None:
+        return Entrainment(False, np.zeros((1, 1)), np.zeros((1, 1)), 0.0), grids, None
+    if not isinstance(erosion, Erosion):
+        raise InputError(f"erosion must be a debrisflow.Erosion, got {type(erosion).__name__}")
+    if erosion.depth.shape != terrain.shape:
+        raise InputError(f"erosion depth grid shape {erosion.depth.shape} differs from the terrain's "
+                         f"{terrain.shape}")
+    grids = grids.copy()
+    bed = (grids[..., 0].copy(), grids[..., 6].copy())
+    return Entrainment(True, erosion.depth, np.zeros(terrain.shape), float(erosion.rate)), grids, bed

@@ -39,7 +39,8 @@ import numpy as np
 from ._jit import kernel
 from .errors import InputError
 from .fields import COUNTERS
-from .sph import NCOL, VOL, VX, VY, X, Y
+from .records import Feed
+from .sph import FLUID, HV, ID, NCOL, PHASE, SOLID, VOL, VX, VY, X, Y
 from .terrain import Terrain, place_node
 
 C_INFLOW_NODES = COUNTERS["C_INFLOW_NODES"].index
@@ -392,4 +393,48 @@ def next_entry(entry, first, counters) -> float:
     return float(entry[p]) if p < entry.size else math.inf
 
 
-__all__ = ["Hydrograph", "Inflow", "SHAPES", "RISE_FRACTION", "row_intervals", "enter_rows"]
+def with_inflow(nodes, inflow):
+    """One node set of the block release's nodes and then the inflow's (at their entry points), for the rows
+    (Python side)."""
+    from .nodes import NodeSet
+
+    if inflow is None:
+        return nodes
+    parts = ([nodes] if nodes is not None else []) + [inflow]
+    return NodeSet(x=np.concatenate([p.x for p in parts]), y=np.concatenate([p.y for p in parts]),
+                   volume=np.concatenate([p.volume for p in parts]), height=np.concatenate([p.height for p in parts]),
+                   vx=np.concatenate([p.vx for p in parts]), vy=np.concatenate([p.vy for p in parts]))
+
+
+def solid_fraction(inflow, porosity: float) -> np.ndarray:
+    """Each inflow node's solid fraction: its own, or one minus the material's porosity (NaN or unset)."""
+    default = 1.0 - porosity
+    if inflow.solid_fraction is None:
+        return np.full(inflow.count, default)
+    return np.where(np.isnan(inflow.solid_fraction), default, inflow.solid_fraction)
+
+
+def split_inflow(rows: np.ndarray, inflow, porosity: float, first_id: int) -> np.ndarray:
+    """Two-phase rows of the inflow's mixture rows: each node's solid row then its fluid row, side by side (both
+    enter at the node's entry time), with the volumes and heights of the node's solid fraction; ids from
+    ``first_id`` on (Python side)."""
+    if rows.shape[0] == 0:
+        return rows
+    sf = solid_fraction(inflow, porosity)
+    out = np.repeat(rows, 2, axis=0)
+    out[0::2, PHASE] = SOLID
+    out[1::2, PHASE] = FLUID
+    for c in (VOL, HV):
+        out[0::2, c] *= sf
+        out[1::2, c] *= 1.0 - sf
+    out[:, ID] = first_id + np.arange(out.shape[0])
+    return out
+
+
+def feed_rows(entry: np.ndarray, first: int) -> Feed:
+    """The inflow's kernel record (``records.Feed``): the entry time per row (s; 0 for the live block) and the
+    first inflow row (Python side)."""
+    return Feed(entry, int(first))
+
+
+__all__ = ["Hydrograph", "Inflow", "SHAPES", "RISE_FRACTION", "row_intervals", "enter_rows", "with_inflow", "solid_fraction", "split_inflow", "feed_rows"]

@@ -25,7 +25,9 @@ class NodeSet:
     node (m), > 0. vx, vy : plan velocities (m/s), zero by default. initial_ratio : optional per-node
     pore-pressure ratio ``Ru`` at release (-, 0..1.5; docs/model.md §5), overriding ``PorePressure.initial_ratio`` —
     for releases whose areas start differently saturated. rheology_index : optional per-node index (int ≥ 0)
-    into ``Physics(rheologies=[...])``, for release areas of different basal laws or parameters.
+    into ``Physics(rheologies=[...])``, for release areas of different basal laws or parameters. spacing : the
+    node spacing ``s`` of the plan lattice the nodes stand on (m; ``from_thickness`` sets it), or ``None`` for
+    nodes placed otherwise; a run's level choice takes its time-step scale from it (docs/model.md §2).
     """
 
     x: np.ndarray
@@ -36,6 +38,7 @@ class NodeSet:
     vy: np.ndarray | None = None
     initial_ratio: np.ndarray | None = None
     rheology_index: np.ndarray | None = None
+    spacing: float | None = None
 
     def __post_init__(self):
         arrays = {}
@@ -65,6 +68,8 @@ class NodeSet:
             if idx.size != n or not np.all(np.isfinite(idx)) or np.any(idx < 0) or np.any(idx != np.round(idx)):
                 raise InputError(f"node rheology_index must hold {n} integers >= 0")
             object.__setattr__(self, "rheology_index", idx.astype(np.int64))
+        if self.spacing is not None:
+            object.__setattr__(self, "spacing", check_finite_positive("spacing (node spacing, m)", self.spacing))
         for name in ("vx", "vy"):
             if name not in arrays:
                 arrays[name] = np.zeros(n)
@@ -97,7 +102,7 @@ class NodeSet:
             raise InputError(f"lattice must be 'hexagonal' or 'square', got {lattice!r}")
         xmin, xmax, ymin, ymax = bounds if bounds is not None else terrain.extent
         hexagonal = lattice == "hexagonal"
-        row = spacing * (np.sqrt(3.0) / 2.0 if hexagonal else 1.0)
+        row = lattice_row(spacing, lattice)
         nx = int(np.floor((xmax - xmin) / spacing))
         ny = int(np.floor((ymax - ymin) / row))
         if bounds is None and terrain.periodic[0]:
@@ -138,4 +143,17 @@ class NodeSet:
             raise InputError("no node has a positive thickness on the terrain: the release is empty or off the DTM")
         cos = 1.0 / np.sqrt(1.0 + s["dzdx"] ** 2 + s["dzdy"] ** 2)
         vol = h / cos * cell_area
-        return cls(x=X[keep], y=Y[keep], volume=vol[keep], height=h[keep])
+        return cls(x=X[keep], y=Y[keep], volume=vol[keep], height=h[keep], spacing=spacing)
+
+
+def lattice_row(spacing: float, lattice: str = "hexagonal") -> float:
+    """The distance between the rows of a plan lattice of node spacing ``spacing`` (m): ``s √3/2`` on the
+    hexagonal lattice (every other row shifted by half a spacing), ``s`` on the square one."""
+    return spacing * (np.sqrt(3.0) / 2.0 if lattice == "hexagonal" else 1.0)
+
+
+def lattice_cell_area(spacing: float, lattice: str = "hexagonal") -> float:
+    """The plan area one node of a lattice of node spacing ``spacing`` (m) stands for (m²): ``s² √3/2`` on the
+    hexagonal lattice, ``s²`` on the square one (an unstretched lattice; ``NodeSet.from_thickness`` stretches it
+    to fit a periodic direction)."""
+    return spacing * spacing * np.sqrt(3.0) / 2.0 if lattice == "hexagonal" else spacing * spacing

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ._jit import kernel
 from .fields import COUNTERS
 from .sph import AX, AY, ALIVE, ELL, H, HV, ID, NCOL, PRES, RH, SPEED, VOL, VX, VY, X, X0, Y, Y0
@@ -177,4 +179,47 @@ def merge_rows(nodes, n, nbr, nown, par, bed, sample, taken):
     return merged
 
 
-__all__ = ["split_rows", "merge_rows", "MEAN_FIELDS"]
+def split_reserve(rows: int, numerics) -> int:
+    """How many free rows a run keeps for the nodes that split at thin fronts (:func:`split_rows`):
+    ``Numerics.split_reserve`` times its rows (release and inflow), none when nothing splits (Python side)."""
+    if numerics.split_ratio <= 0.0 or numerics.split_generations == 0:
+        return 0
+    return int(math.ceil(numerics.split_reserve * rows))
+
+
+def reserve_rows(rows: np.ndarray, entry: np.ndarray, first: int, reserve: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """``reserve`` free rows (ID -1: a daughter takes the next free ID, ``counters[C_NEXT_ID]``) between the live
+    block ``rows[:first]`` and the waiting inflow rows, and the entry times and first inflow row moved with them
+    (Python side; the rows stay column-major)."""
+    if not reserve:
+        return rows, entry, first
+    spare = np.zeros((reserve, rows.shape[1]))
+    spare[:, ID] = -1.0
+    rows = np.asfortranarray(np.concatenate([rows[:first], spare, rows[first:]]))
+    entry = np.concatenate([entry[:first], np.zeros(reserve), entry[first:]])
+    return rows, entry, first + reserve
+
+
+def refine_limits(rows: np.ndarray, ell_ref: float, numerics, refine: bool = True
+                  ) -> tuple[float, float, float, float, float]:
+    """The limits of node splitting and merging (docs/model.md §8.11) from the release's rows and median
+    smoothing length ``ell_ref`` (m), 0 for what does not happen (nothing without ``refine`` or rows): the
+    smoothing length above which a node splits (m; ``split_ratio`` times ``ell_ref``), the least volume a daughter
+    may have (m³; the median volume halved ``split_generations`` times), the height below which a node splits (m;
+    ``split_height`` times the median), the smoothing length below which a node may merge (m; ``merge_ratio``
+    times ``ell_ref``) and the largest volume a merged node may have (m³; ``merge_volume`` times the median
+    volume). Python side; the kernels read them from ``records.Params``."""
+    split = merge = (0.0, 0.0)
+    split_h = 0.0
+    if not refine or rows.shape[0] == 0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    vol = float(np.median(rows[:, VOL]))
+    if numerics.split_ratio > 0.0 and numerics.split_generations > 0:
+        split = (numerics.split_ratio * ell_ref, vol * 0.5 ** numerics.split_generations)
+        split_h = numerics.split_height * float(np.median(rows[:, H]))
+    if numerics.merge_ratio > 0.0:
+        merge = (numerics.merge_ratio * ell_ref, numerics.merge_volume * vol)
+    return split[0], split[1], split_h, merge[0], merge[1]
+
+
+__all__ = ["split_rows", "merge_rows", "MEAN_FIELDS", "split_reserve", "reserve_rows", "refine_limits"]

@@ -305,3 +305,36 @@ def kick_two_phase(nodes, n, dt, g, basal, tp, lists, dom, bed, work):
     trial_all(nodes, n, dt, g, work.bend, work.pf)
     sum_other_phase(nodes, work.pf, n, lists.nbr, lists.nown, lists.noth, dom, 1, True, work.nu, work.bend, work.nu)
     drag_and_basal(nodes, n, dt, g, basal, tp, work.bend, bed)
+
+
+def no_two_phase() -> np.ndarray:
+    """The two-phase parameters of a one-phase run (``TP_ON`` 0; Python side)."""
+    return np.zeros(NTP)
+
+
+def two_phase_params(material, pore_pressure, two_phase, g: float) -> np.ndarray:
+    """The two-phase parameters (:func:`pack_params`) of the material, the drag law and the skeleton stiffness
+    (docs/model.md §3, §5; Python side); raises ``InputError`` for a missing drag law or an ``n_min`` not below the
+    porosity."""
+    from .config import TwoPhase
+    from .errors import InputError
+
+    n0 = material.porosity
+    rho_s = material.solid_density
+    rho_w = material.fluid_density
+    if pore_pressure.drag_law is None:
+        raise InputError("the two-phase model needs a drag law: PorePressure(hydraulic_conductivity=...) or "
+                         "PorePressure(terminal_velocity=..., exponent=...)")
+    tpc = two_phase or TwoPhase()
+    if tpc.min_porosity >= n0:
+        raise InputError(f"TwoPhase.min_porosity {tpc.min_porosity} must be below the porosity {n0}")
+    cd0 = float(pore_pressure.drag_coefficient(n0, rho_s, rho_w, g))
+    kv = pore_pressure.modulus
+    if kv is None or pore_pressure.consolidation_coefficient is not None:
+        # cv given: the modulus that gives it with this drag law (cv = Kv n² / Cd)
+        kv = float(pore_pressure.cv(n0, rho_s, rho_w, g)) * cd0 / (n0 * n0)
+    return pack_params(two_phase=True, solid_density=rho_s, fluid_density=rho_w,
+                       min_porosity=tpc.min_porosity, residual_saturation=tpc.residual_saturation,
+                       drag_law=pore_pressure.drag_law, hydraulic_conductivity=pore_pressure.hydraulic_conductivity,
+                       terminal_velocity=pore_pressure.terminal_velocity, exponent=pore_pressure.exponent,
+                       bulk_modulus=kv, porosity_gradient=tpc.porosity_gradient, porosity_rate=tpc.porosity_rate)

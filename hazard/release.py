@@ -42,7 +42,7 @@ class Release:
         """The same release with a per-node initial pore-pressure ratio Ru (the core's ``NodeSet.initial_ratio``)."""
         n = self.nodes
         nodes = debrisflow.NodeSet(x=n.x, y=n.y, volume=n.volume, height=n.height, initial_ratio=ratio,
-                                   rheology_index=n.rheology_index)
+                                   rheology_index=n.rheology_index, spacing=n.spacing)
         return dataclasses.replace(self, nodes=nodes)
 
     def with_rheologies(self, rheologies: list, index: np.ndarray) -> Release:
@@ -50,7 +50,7 @@ class Release:
         their own material; the core's ``Physics(rheologies=...)``)."""
         n = self.nodes
         nodes = debrisflow.NodeSet(x=n.x, y=n.y, volume=n.volume, height=n.height, initial_ratio=n.initial_ratio,
-                                   rheology_index=index)
+                                   rheology_index=index, spacing=n.spacing)
         return dataclasses.replace(self, nodes=nodes, rheologies=list(rheologies))
 
     def summary(self) -> dict:
@@ -97,10 +97,10 @@ def seed_polygons(terrain: debrisflow.Terrain, polygons: list, thickness: np.nda
             raise HazardInputError(name, f"feature {k} geometry", f"polygon of {poly.area:.1f} m² holds no node "
                                    f"at a node spacing of {spacing:g} m", "refine [run] node_spacing or enlarge it")
         # The lattice gives h/cosθ × cell; each node of polygon k stands for A_k/N_k of plan area instead.
-        per_node_vertical = volume[inside] / _lattice_cell(spacing)
+        per_node_vertical = volume[inside] / debrisflow.lattice_cell_area(spacing)
         volume[inside] = per_node_vertical * poly.area / n_k
         expected += float(volume[inside].sum())
-    nodes = debrisflow.NodeSet(x=nodes.x, y=nodes.y, volume=volume, height=nodes.height)
+    nodes = debrisflow.NodeSet(x=nodes.x, y=nodes.y, volume=volume, height=nodes.height, spacing=nodes.spacing)
     return Release(nodes=nodes, polygon_of_node=which, area_m2=float(sum(p.area for p in effective)),
                    expected_volume_m3=expected, thickness_m=list(np.asarray(thickness, dtype=float)))
 
@@ -128,11 +128,6 @@ def seed_raster(terrain: debrisflow.Terrain, thickness_grid: np.ndarray, *, spac
     area = float(np.sum(grid > 0) * terrain.dx * terrain.dy)
     return Release(nodes=nodes, polygon_of_node=np.full(nodes.count, -1), area_m2=area,
                    expected_volume_m3=expected, thickness_m=[float(grid.max())])
-
-
-def _lattice_cell(spacing: float) -> float:
-    """Plan area of one node of the core's hexagonal lattice (m²)."""
-    return spacing * spacing * np.sqrt(3.0) / 2.0
 
 
 __all__ = ["Release", "seed_polygons", "seed_raster"]

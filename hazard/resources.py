@@ -13,6 +13,7 @@ import math
 import os
 from dataclasses import dataclass
 
+import debrisflow
 from debrisflow import resources as core
 
 from .errors import HazardInputError
@@ -22,8 +23,6 @@ from .errors import HazardInputError
 TYPICAL_SIGNAL_SPEED = 50.0
 #: Fixed cost per time step (s) that small scenes pay whatever their node count (parallel start-up, chunking).
 STEP_OVERHEAD_S = 2e-3
-#: Smoothing length over node spacing at the start (the core's default kappa).
-KAPPA = 1.2
 
 
 @dataclass(frozen=True)
@@ -55,12 +54,14 @@ def estimate(*, release_area_m2: float, spacing: float, grid_cells: int, model: 
              erosion: bool = False, cores: int | None = None, extra_nodes: int = 0) -> Estimate:
     """Nodes, memory and time of a run from the release's plan area (m²) and the node spacing (m), plus
     ``extra_nodes`` (an inflow's, counted whole: their rows are held from the start)."""
-    block = int(math.ceil(release_area_m2 / (math.sqrt(3.0) / 2.0 * spacing * spacing))) if release_area_m2 > 0 else 0
+    cell = debrisflow.lattice_cell_area(spacing)  # the core's hexagonal lattice
+    block = int(math.ceil(release_area_m2 / cell)) if release_area_m2 > 0 else 0
     nodes = max(1, block + int(extra_nodes))
     level = worst_level(model, pore_pressure, two_phase_possible)
     points = column_points if level.endswith("+pwp") else 0
     memory = core.memory_estimate(nodes, level, points, grid_cells, erosion)
-    steps = max(1, int(math.ceil(end_time * TYPICAL_SIGNAL_SPEED / (cfl * KAPPA * spacing))))
+    kappa = debrisflow.Numerics().smoothing  # the core's default smoothing length over node spacing
+    steps = max(1, int(math.ceil(end_time * TYPICAL_SIGNAL_SPEED / (cfl * kappa * spacing))))
     cores = cores or _cores()
     seconds = steps * (nodes / core.node_steps_per_second(level, cores) + STEP_OVERHEAD_S)
     return Estimate(nodes=nodes, model=level, column_points=points, memory_bytes=int(memory), steps=steps,

@@ -21,7 +21,8 @@ import pytest
 import debrisflow
 from debrisflow import fields
 from debrisflow.cli import main as cli_main
-from debrisflow.simulation import node_state_dict, screen_labels
+from debrisflow.columns import screen_labels
+from debrisflow.simulation import node_state_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 # module -> the tables whose constants it defines
@@ -252,14 +253,15 @@ def test_a_runs_node_table_is_one_contiguous_array_per_field(model):
     """The kernels index ``nodes[i, FIELD]``; in a run the table is column-major, so every field is one
     contiguous array (structure of arrays: a per-node pass streams just the fields it reads)."""
     from debrisflow.bench import bench_setup, spreading_scene
-    from debrisflow.config import Numerics, Output, Stopping
-    from debrisflow.simulation import _build, split_reserve
+    from debrisflow.build import build_run
+    from debrisflow.config import Numerics, Output, Physics, Stopping
+    from debrisflow.refine import split_reserve
     from debrisflow.sph import NCOL, X
 
     material, pp, two = bench_setup(model)
     terrain, nodes = spreading_scene(400)
-    run = _build(terrain, nodes, material, 1.0, Numerics(), Output(), Stopping(), pp, None, model, two, None, None,
-                 None, None, None)
+    run = build_run(terrain, nodes, material, 1.0, Physics(model=model, pore_pressure=pp, two_phase=two), Numerics(),
+                    Output(), Stopping(), None)
     rows = run.rows
     assert rows.shape[1] == NCOL and rows.flags.f_contiguous
     assert rows[:, X].flags.c_contiguous
