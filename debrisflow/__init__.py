@@ -48,7 +48,8 @@ __version__ = "0.1.0"
 PUBLIC_MODULES = ("cli", "fields", "resources")
 
 __all__ = [
-    "Terrain", "dam_raise", "NodeSet", "lattice_cell_area", "Rheology", "Material", "Numerics", "Output", "Stopping", "Physics", "simulate",
+    "Terrain", "dam_raise", "NodeSet", "lattice_cell_area", "Rheology", "Material", "Numerics", "Output",
+    "Stopping", "Physics", "simulate",
     "SimulationResult", "fit_volumes", "PorePressure", "TwoPhase", "Erosion", "Resistance", "Hydrograph", "Inflow",
     "DebrisflowError", "InputError",
     "SolverError", "MAP_OUTPUTS", "PUBLIC_MODULES", "__version__",

@@ -21,7 +21,8 @@ from .errors import InputError
 from .maps import NLAYER, new_accumulator
 from .neighbours import new_wide
 from .nodes import NodeSet
-from .records import Basal, Bed, Columns, Domain, Entrainment, Feed, Lists, Maps, Params, empty_cell_list, row_buffers
+from .records import (Basal, Bed, Columns, Counters, Domain, Entrainment, Feed, Lists, Maps, Params, empty_cell_list,
+                      row_buffers)
 from .rheology import Rheology
 from .sph import ALIVE, ELL, FLUID, H, HV, ID, NCOL, PHASE, POR, RH, SAT, SOLID, SPEED, VOL, VX, VY, X, X0, Y, Y0, Z, \
     ZX, ZXX, ZXY, ZY, ZYY
@@ -127,7 +128,7 @@ class Run:
     tp: object
     ero: Entrainment
     feed: Feed
-    counters: np.ndarray
+    counters: Counters
     erosion_bed: tuple | None  # (bed elevation, validity) of an eroding run: the grids are refilled from them
     buffers: list = field(default_factory=list)  # cells, reach, wide, row_buffers
     lists: Lists | None = None  # the neighbour list's rows, kept from chunk to chunk (sized by the first walk)
@@ -246,7 +247,7 @@ def build_run(terrain: Terrain, nodes: NodeSet | None, material: Material, end_t
               released=released, n_labels=n_labels, ell_ref=ell_ref, dom=domain_of(terrain, numerics),
               bed=Bed(grids, float(gx0), float(gy0), float(gdx), float(gdy), bool(pxf), bool(pyf), float(cell)),
               par=par, basal=Basal(rh, float(material.density), float(loading),
-                                   resistance_areas(physics.resistance, terrain.shape)),
+                                   *resistance_areas(physics.resistance, terrain.shape)),
               maps=Maps(bool(output.maps), acc, float(output.arrival_threshold)), cols=cols, tp=tp, ero=ero,
               feed=feed_rows(entry, first), counters=start_counters(rows), erosion_bed=erosion_bed)
     run.buffers = [np.zeros((3, 1024), dtype=np.int64), np.zeros(1024), new_wide(n_total), row_buffers(n_total)]
@@ -265,10 +266,11 @@ def node_spacing(nodes: NodeSet | None, rows: np.ndarray, dimension: int) -> flo
     return float(np.median(np.sqrt(area))) if dimension == 2 else float(np.median(area))
 
 
-def start_counters(rows: np.ndarray) -> np.ndarray:
-    """A run's ``counters`` at the start (``fields.COUNTERS``): zeros, and the first free node ID."""
-    counters = np.zeros(stepper.NCOUNTER)
-    counters[stepper.C_NEXT_ID] = float(rows[:, ID].max() + 1.0) if rows.shape[0] else 0.0
+def start_counters(rows: np.ndarray) -> Counters:
+    """A run's ``counters`` at the start (``records.Counters``; ``fields.TOTALS``, ``fields.COUNTS``): zeros, and
+    the first free node ID."""
+    counters = Counters(np.zeros(stepper.NTOTAL), np.zeros(stepper.NCOUNT, dtype=np.int64))
+    counters.counts[stepper.C_NEXT_ID] = int(rows[:, ID].max()) + 1 if rows.shape[0] else 0
     return counters
 
 

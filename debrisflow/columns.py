@@ -15,7 +15,7 @@ from .porepressure import ColumnLoad, column_operators, initial_columns, step_co
 from .records import Columns
 from .sph import ALIVE, DPB, DPM, FLUID, H, HV, PHASE, QB, SOLID, VOL, X, Y
 from .terrain import nearest_cell
-from .twophase import TP_ON, drain_fluid, update_columns
+from .twophase import drain_fluid, update_columns
 
 MIN_FLUID_VOLUME = 1e-9  # m³: a fluid node drained below this is removed whole
 
@@ -45,7 +45,7 @@ def prepare_columns(nodes, n, dt, cols, cw, bed, tp, g):
     labels = cw.labels
     drained = cw.drained
     screens = cols.screens
-    two_phase = tp[TP_ON] != 0.0
+    two_phase = tp.on
     any_screen = cols.screen_volume.shape[0] > 1  # labels 1.. are screens; without any, every node reads 0
     if two_phase:
         update_columns(nodes, n, dt, tp, g, cw.por_old, cols.col, dndt_term, h_now, hsat)
@@ -83,7 +83,9 @@ def pore_pressure_step(nodes, n, dt, cols, cw, bed, tp, g):
     (``records.ColumnWork``; ``scratch`` rows: h, dh/dt, hsat, dn/dt term, Δpb, Δp̄, flux).
     Returns the fluid volume that drained through screens over the step (m³), also booked per screen label in
     ``cols.screen_volume``. In the one-phase model it is the volume the columns let out (the mixture keeps its
-    volume: dewatering is the two-phase model's)."""
+    volume: dewatering is the two-phase model's). 0 at once in a run without columns (``cols.on`` False)."""
+    if not cols.on:
+        return 0.0
     prepare_columns(nodes, n, dt, cols, cw, bed, tp, g)
     scratch = cw.scratch
     col = cols.col
@@ -95,7 +97,7 @@ def pore_pressure_step(nodes, n, dt, cols, cw, bed, tp, g):
                  (cols.basis, cols.eig, cols.scheme))
     basal_from_columns(nodes, n, scratch, drained)
     out = 0.0
-    two_phase = tp[TP_ON] != 0.0
+    two_phase = tp.on
     if two_phase:
         out += drain_fluid(nodes, n, dt, labels, screen_volume, MIN_FLUID_VOLUME)
     else:

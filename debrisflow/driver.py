@@ -69,11 +69,11 @@ def drive(run: Run, max_steps: int, observer, observe_interval: float | None, t_
         run.buffers[0], run.buffers[1], run.buffers[2] = cells, reach, wide
         run.lists = Lists(nbr, run.lists.nown, run.lists.noth)
         stepping += time.perf_counter() - t_chunk
-        if run.ero.on and code != stepper.NOT_FINITE and counters[stepper.C_ENTRAINED] > entrained_seen:
+        if run.ero.on and code != stepper.NOT_FINITE and counters.totals[stepper.C_ENTRAINED] > entrained_seen:
             # the bed the flow sees, lowered by what it eroded (slopes refreshed once per chunk)
             bed, valid = run.erosion_bed
             run.terrain.fill_grids(bed - run.ero.eroded, valid, run.bed.grids)
-            entrained_seen = counters[stepper.C_ENTRAINED]
+            entrained_seen = counters.totals[stepper.C_ENTRAINED]
         if code == stepper.NOT_FINITE:
             live = rows[:n]
             bad = ~np.all(np.isfinite(live[:, :4]), axis=1)

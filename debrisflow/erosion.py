@@ -58,7 +58,9 @@ def erode(nodes, n, dt, ero, bed):
     ``m (exp(Es |v| dt) - 1)`` (capped by the erodible depth left in its cell), its velocity scaled by
     ``m_old / m_new``; ``ero.eroded`` (m) books the lowering per cell. ``ero`` the erodible bed
     (``records.Entrainment``: depth, eroded, Hungr's rate Es), ``bed`` the terrain grid (``records.Bed``).
-    Returns the entrained volume (m³)."""
+    Returns the entrained volume (m³); 0 at once when the bed does not erode (``ero.on`` False)."""
+    if not ero.on:
+        return 0.0
     depth = ero.erodible
     eroded = ero.eroded
     rate = ero.rate

@@ -186,34 +186,44 @@ NODE_COLUMNS = Table(
     ("name", "index", "stored", "dtype", "unit", "levels", "kind", "meaning", "key", "snapshot", "note"),
 )
 
-COUNTERS = Table(
-    "Counters",
-    "The ``counters`` array (float64) that ``stepper.advance`` updates and ``simulate`` reads between chunks; "
-    "cumulative over the run unless said otherwise.",
+TOTALS = Table(
+    "Totals",
+    "The ``counters.totals`` array (float64; ``records.Counters``) that ``stepper.advance`` updates and ``simulate`` "
+    "reads between chunks: volumes and energies, cumulative over the run unless said otherwise.",
     (
         Field("C_VOLUME_LEFT", 0, "m3", "volume of the nodes that left the terrain", note="volume['left_terrain']"),
         Field("C_PEAK_KE", 1, "m5 s-2", "largest kinetic energy per density so far, max of sum 1/2 m s^2",
               note="for Stopping.kinetic_energy_fraction"),
         Field("C_KE", 2, "m5 s-2", "kinetic energy per density after the last step, sum 1/2 m s^2"),
-        Field("C_MOVING", 3, "1", "live nodes with a speed > 0 after the last step", dtype="int64",
-              note="for Stopping.at_rest"),
-        Field("C_NODES_LEFT", 4, "1", "nodes that left the terrain", dtype="int64",
-              note="volume['nodes_left_terrain']"),
-        Field("C_PREV_KE", 5, "m5 s-2", "kinetic energy per density after the step before the last"),
-        Field("C_DRAINED", 6, "m3", "fluid volume drained through screens", levels="pwp", note="volume['drained']"),
-        Field("C_ENTRAINED", 7, "m3", "bed volume entrained by erosion", note="volume['entrained']; 0 without "
+        Field("C_PREV_KE", 3, "m5 s-2", "kinetic energy per density after the step before the last"),
+        Field("C_DRAINED", 4, "m3", "fluid volume drained through screens", levels="pwp", note="volume['drained']"),
+        Field("C_ENTRAINED", 5, "m3", "bed volume entrained by erosion", note="volume['entrained']; 0 without "
               "erosion"),
-        Field("C_INFLOW_NODES", 8, "1", "inflow rows that have entered the run so far", dtype="int64",
-              note="the next waiting row is the first inflow row plus this (inflow.enter_rows); 0 without inflow"),
-        Field("C_INFLOW_VOLUME", 9, "m3", "volume the inflow rows have brought in so far",
+        Field("C_INFLOW_VOLUME", 6, "m3", "volume the inflow rows have brought in so far",
               note="volume['inflow']; part of volume['released']"),
-        Field("C_SPLITS", 10, "1", "nodes split in two at a thin front so far", dtype="int64",
+    ),
+    ("name", "index", "stored", "dtype", "unit", "levels", "meaning", "note"),
+)
+
+COUNTS = Table(
+    "Counts",
+    "The ``counters.counts`` array (int64; ``records.Counters``) that ``stepper.advance`` updates and ``simulate`` "
+    "reads between chunks: node counts, cumulative over the run unless said otherwise.",
+    (
+        Field("C_MOVING", 0, "1", "live nodes with a speed > 0 after the last step", dtype="int64", stored="int64",
+              note="for Stopping.at_rest"),
+        Field("C_NODES_LEFT", 1, "1", "nodes that left the terrain", dtype="int64", stored="int64",
+              note="volume['nodes_left_terrain']"),
+        Field("C_INFLOW_NODES", 2, "1", "inflow rows that have entered the run so far", dtype="int64",
+              stored="int64",
+              note="the next waiting row is the first inflow row plus this (inflow.enter_rows); 0 without inflow"),
+        Field("C_SPLITS", 3, "1", "nodes split in two at a thin front so far", dtype="int64", stored="int64",
               note="refine.split_rows; each adds one live row"),
-        Field("C_SPLITS_REFUSED", 11, "1", "splits not made because the reserve rows were used up",
-              dtype="int64", note="refine.split_rows; attrs['splits_refused']"),
-        Field("C_MERGES", 12, "1", "pairs of compressed nodes merged into one so far", dtype="int64",
+        Field("C_SPLITS_REFUSED", 4, "1", "splits not made because the reserve rows were used up",
+              dtype="int64", stored="int64", note="refine.split_rows; attrs['splits_refused']"),
+        Field("C_MERGES", 5, "1", "pairs of compressed nodes merged into one so far", dtype="int64", stored="int64",
               note="refine.merge_rows; 1P runs; each removes one live row"),
-        Field("C_NEXT_ID", 13, "1", "the ID the next daughter of a split takes", dtype="int64",
+        Field("C_NEXT_ID", 6, "1", "the ID the next daughter of a split takes", dtype="int64", stored="int64",
               note="starts at the rows' count; IDs are never reused, so snapshots and checkpoints tell nodes apart"),
     ),
     ("name", "index", "stored", "dtype", "unit", "levels", "meaning", "note"),
@@ -258,28 +268,7 @@ MAP_LAYERS = Table(
     ("name", "index", "key", "unit", "scale", "levels", "meaning", "note"),
 )
 
-TWO_PHASE_PARAMETERS = Table(
-    "Two-phase parameters",
-    "The ``tp`` vector (float64) of the kernels, packed by ``twophase.pack_params``; flags and codes are stored "
-    "as float.",
-    (
-        Field("TP_ON", 0, "1", "1 for a two-phase run (2P, 2P+pwp), else 0", dtype="bool"),
-        Field("TP_RHO_S", 1, "kg m-3", "solid density rho_s"),
-        Field("TP_RHO_W", 2, "kg m-3", "pore-fluid density rho_w"),
-        Field("TP_NMIN", 3, "1", "tightest packing n_min"),
-        Field("TP_SR", 4, "1", "residual saturation Sr of the unsaturated upper layer"),
-        Field("TP_DRAG", 5, "1", "drag law: 0 Darcy, 1 Anderson-Jackson", dtype="int64"),
-        Field("TP_K", 6, "m s-1", "hydraulic conductivity k (Darcy drag)"),
-        Field("TP_VT", 7, "m s-1", "terminal velocity VT (Anderson-Jackson drag)"),
-        Field("TP_M", 8, "1", "exponent m (Anderson-Jackson drag)"),
-        Field("TP_KV", 9, "Pa", "bulk (oedometer) modulus of the skeleton Kv"),
-        Field("TP_PGRAD", 10, "1", "1: porosity-gradient terms in the pressure force", dtype="bool"),
-        Field("TP_DNDT", 11, "1", "1: porosity-rate term in the columns", dtype="bool"),
-    ),
-    ("name", "index", "stored", "dtype", "unit", "meaning"),
-)
-
-TABLES = (NODE_COLUMNS, COUNTERS, STATUS, MAP_LAYERS, TWO_PHASE_PARAMETERS)
+TABLES = (NODE_COLUMNS, TOTALS, COUNTS, STATUS, MAP_LAYERS)
 
 #: The node dicts' keys (observer state, ``SimulationResult.final_nodes()``) -> their column.
 NODE_KEYS: dict[str, Field] = {f.key: f for f in NODE_COLUMNS if f.key is not None}

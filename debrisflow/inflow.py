@@ -38,13 +38,13 @@ import numpy as np
 
 from ._jit import kernel
 from .errors import InputError
-from .fields import COUNTERS
+from .fields import COUNTS, TOTALS
 from .records import Feed
 from .sph import FLUID, HV, ID, NCOL, PHASE, SOLID, VOL, VX, VY, X, Y
 from .terrain import Terrain, place_node
 
-C_INFLOW_NODES = COUNTERS["C_INFLOW_NODES"].index
-C_INFLOW_VOLUME = COUNTERS["C_INFLOW_VOLUME"].index
+C_INFLOW_NODES = COUNTS["C_INFLOW_NODES"].index
+C_INFLOW_VOLUME = TOTALS["C_INFLOW_VOLUME"].index
 
 #: Design-event shapes :meth:`Hydrograph.design_event` knows.
 SHAPES = ("triangular", "rectangular")
@@ -355,7 +355,7 @@ class Inflow:
 @kernel
 def enter_rows(nodes, n, t, feed, counters, bed, cols, sample):
     """Move the waiting inflow rows whose entry time is ``<= t`` into the live block ``nodes[:n]``: row ``p``
-    (``p >= n``, the next waiting one, ``first + counters[C_INFLOW_NODES]``) is copied to row ``n`` with its pore
+    (``p >= n``, the next waiting one, ``first + counters.counts[C_INFLOW_NODES]``) is copied to row ``n`` with its pore
     column and column coefficients, and placed ``(t - entry[p]) v`` downstream of its entry point (terrain
     resampled there; it stays on the line if that point is off the terrain). ``feed`` the rows' entry times and
     first row, ``bed`` the terrain, ``cols`` the pore-pressure columns (``records.Feed``, ``records.Bed``,
@@ -366,7 +366,7 @@ def enter_rows(nodes, n, t, feed, counters, bed, cols, sample):
     dp = cols.dp
     col = cols.col
     total = nodes.shape[0]
-    p = first + int(counters[C_INFLOW_NODES])
+    p = first + counters.counts[C_INFLOW_NODES]
     while p < total and entry[p] <= t:
         if p != n:
             for c in range(NCOL):
@@ -380,16 +380,16 @@ def enter_rows(nodes, n, t, feed, counters, bed, cols, sample):
         if lag > 0.0:
             # off the terrain there, it stays on the line
             place_node(nodes, n, nodes[n, X] + lag * nodes[n, VX], nodes[n, Y] + lag * nodes[n, VY], bed, sample)
-        counters[C_INFLOW_VOLUME] += nodes[n, VOL]
+        counters.totals[C_INFLOW_VOLUME] += nodes[n, VOL]
         n += 1
         p += 1
-    counters[C_INFLOW_NODES] = p - first
+    counters.counts[C_INFLOW_NODES] = p - first
     return n
 
 
 def next_entry(entry, first, counters) -> float:
     """The entry time of the next waiting row (s), +inf when none waits (Python side)."""
-    p = first + int(counters[C_INFLOW_NODES])
+    p = first + counters.counts[C_INFLOW_NODES]
     return float(entry[p]) if p < entry.size else math.inf
 
 
@@ -437,4 +437,5 @@ def feed_rows(entry: np.ndarray, first: int) -> Feed:
     return Feed(entry, int(first))
 
 
-__all__ = ["Hydrograph", "Inflow", "SHAPES", "RISE_FRACTION", "row_intervals", "enter_rows", "with_inflow", "solid_fraction", "split_inflow", "feed_rows"]
+__all__ = ["Hydrograph", "Inflow", "SHAPES", "RISE_FRACTION", "row_intervals", "enter_rows", "with_inflow",
+           "solid_fraction", "split_inflow", "feed_rows"]

@@ -115,14 +115,14 @@ def accelerate(nodes, i, dt, g):
 
 
 @kernel
-def resistance_drag(nodes, i, res, bed):
-    """Node ``i``'s drag factor (1/m) from the resistance areas: ``res`` is ``(on, h_eff, coefficient grid)``
-    (``resistance.node_drag``) on the terrain grid ``bed`` (``records.Bed``); 0 when they are off, so a run
-    without them takes no grid look-up."""
-    if not res[0]:
+def resistance_drag(nodes, i, basal, bed):
+    """Node ``i``'s drag factor (1/m) from the resistance areas of ``basal`` (``records.Basal``:
+    ``resistance_on``, ``resistance_height``, ``resistance_coefficient``; ``resistance.node_drag``) on the terrain
+    grid ``bed`` (``records.Bed``); 0 when they are off, so a run without them takes no grid look-up."""
+    if not basal.resistance_on:
         return 0.0
-    return node_drag(nodes[i, X], nodes[i, Y], nodes[i, H], res[2], res[1], bed.x0, bed.y0, bed.dx, bed.dy,
-                     bed.periodic_x, bed.periodic_y)
+    return node_drag(nodes[i, X], nodes[i, Y], nodes[i, H], basal.resistance_coefficient, basal.resistance_height,
+                     bed.x0, bed.y0, bed.dx, bed.dy, bed.periodic_x, bed.periodic_y)
 
 
 @parallel_kernel
@@ -132,13 +132,12 @@ def kick(nodes, n, dt, g, basal, bed):
     rheology table, densities and resistance areas (``records.Basal``; a node's ``RH`` column picks its law's
     row), ``bed`` the terrain (``records.Bed``). Sets ``SPEED``."""
     rh = basal.rh
-    res = basal.res
     density = basal.density
     loading_density = basal.loading_density
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             continue
         vx, vy, curv, gg = accelerate(nodes, i, dt, g)
-        drag = resistance_drag(nodes, i, res, bed)
+        drag = resistance_drag(nodes, i, basal, bed)
         basal_step(nodes, i, vx, vy, dt, g, curv, gg, law_of(nodes, i, rh), density, loading_density, nodes[i, H],
                    drag)

@@ -7,7 +7,7 @@ immutable; a kernel that reallocates one of their arrays (a cell list outgrowing
 widened for a crowded node) returns a new record, which its caller keeps.
 
 The node rows themselves stay one ``(n, NCOL)`` float64 array (``fields.NODE_COLUMNS``, docs/fields.md), laid
-out column-major — one contiguous array per field, indexed ``nodes[i, FIELD]`` — by ``simulation._build``: the
+out column-major — one contiguous array per field, indexed ``nodes[i, FIELD]`` — by ``build.build_run``: the
 records hold what travels beside them. :func:`simulate <debrisflow.simulation.simulate>` builds the run's records once
 (validate → build state → chunk driver → result); ``stepper.advance`` and everything below it take them.
 Kernels return records only to other kernels: what goes back to Python is plain tuples (boxing a record runs
@@ -94,13 +94,42 @@ class Basal(NamedTuple):
 
     rh : the rheology table, one row ``(law, tan φ, 1/ξ, μ, τy)`` per basal law (a node's ``RH`` column picks
     its row; ``rheology.Rheology.kernel_args``). density : the mixture density (kg/m³). loading_density : the
-    density that loads the base (kg/m³). res : the resistance areas, ``(on, h_eff, coefficient grid)``
-    (``onephase.resistance_drag``)."""
+    density that loads the base (kg/m³). The resistance areas (``resistance.resistance_areas``,
+    ``onephase.resistance_drag``): resistance_on : whether the run has any. resistance_height : the height the
+    obstacles reach, ``h_eff`` (m; inf: the whole column). resistance_coefficient : the drag coefficient per area
+    ``c_res`` on the terrain grid (1/m; a (1, 1) grid of 0 when off). They are fields of this record, not a record
+    of their own: numba's parallel loops cannot take a record with an array nested in another."""
 
     rh: np.ndarray
     density: float
     loading_density: float
-    res: tuple
+    resistance_on: bool
+    resistance_height: float
+    resistance_coefficient: np.ndarray
+
+
+class TwoPhaseParams(NamedTuple):
+    """The two-phase model's parameters (docs/model.md §3–§6; ``twophase.pack_params``), SI units.
+
+    on : a two-phase run (2P, 2P+pwp); the rest is not read when off. rho_s, rho_w : solid and pore-fluid
+    densities ρs, ρw (kg/m³). n_min : the tightest packing (-). sr : the residual saturation Sr of the unsaturated
+    upper layer (-). drag : the drag law's code (``twophase.DARCY`` 0, ``twophase.ANDERSON_JACKSON`` 1). k : the
+    hydraulic conductivity of Darcy drag (m/s). vt, m : the terminal velocity (m/s) and exponent (-) of
+    Anderson–Jackson drag. kv : the skeleton's bulk (oedometer) modulus Kv (Pa). pgrad : the porosity-gradient
+    terms in the pressure force. dndt : the porosity-rate term in the columns."""
+
+    on: bool
+    rho_s: float
+    rho_w: float
+    n_min: float
+    sr: float
+    drag: int
+    k: float
+    vt: float
+    m: float
+    kv: float
+    pgrad: bool
+    dndt: bool
 
 
 class Maps(NamedTuple):
@@ -153,6 +182,16 @@ class Feed(NamedTuple):
 
     entry: np.ndarray
     first: int
+
+
+class Counters(NamedTuple):
+    """What a run counts and sums as it goes (``stepper.advance`` updates them, Python reads them between chunks).
+
+    totals : float64 volumes and energies, indexed by ``fields.TOTALS`` (``C_VOLUME_LEFT``, ``C_KE``, ...). counts :
+    int64 node counts, indexed by ``fields.COUNTS`` (``C_MOVING``, ``C_INFLOW_NODES``, ``C_NEXT_ID``, ...)."""
+
+    totals: np.ndarray
+    counts: np.ndarray
 
 
 class Clock(NamedTuple):
@@ -251,5 +290,6 @@ def empty_cell_list(cells: np.ndarray, reach: np.ndarray, wide: tuple, rows: tup
     return CellList(0, 0.0, 0.0, 1.0, 1.0, 1, 1, 1, cells, reach, cell_of, order, wide, walk, mapped)
 
 
-__all__ = ["Domain", "Bed", "Params", "Basal", "Maps", "Columns", "Entrainment", "Feed", "Clock", "CellList",
+__all__ = ["Domain", "Bed", "Params", "Basal", "TwoPhaseParams", "Maps", "Columns", "Entrainment",
+           "Feed", "Counters", "Clock", "CellList",
            "Lists", "Scratch", "ColumnWork", "row_buffers", "empty_cell_list"]

@@ -9,7 +9,7 @@ spacing and the signal-speed step with it (§8.5).
 :func:`split_rows` replaces a front node that has grown wider than the release's median ℓ by two daughters of
 half its volume along its velocity; :func:`merge_rows` takes flowing nodes of a compressed pile in pairs. Each
 keeps volume and momentum exactly; the daughters take free rows between the live block and the waiting inflow
-rows (``simulation._build`` keeps them) and fresh IDs (``counters[C_NEXT_ID]``).
+rows (``build.build_run`` keeps them) and fresh IDs (``counters.counts[C_NEXT_ID]``).
 """
 
 from __future__ import annotations
@@ -19,13 +19,13 @@ import math
 import numpy as np
 
 from ._jit import kernel
-from .fields import COUNTERS
+from .fields import COUNTS
 from .sph import AX, AY, ALIVE, ELL, H, HV, ID, NCOL, PRES, RH, SPEED, VOL, VX, VY, X, X0, Y, Y0
 from .terrain import place_node
 
-C_SPLITS = COUNTERS["C_SPLITS"].index
-C_SPLITS_REFUSED = COUNTERS["C_SPLITS_REFUSED"].index
-C_NEXT_ID = COUNTERS["C_NEXT_ID"].index
+C_SPLITS = COUNTS["C_SPLITS"].index
+C_SPLITS_REFUSED = COUNTS["C_SPLITS_REFUSED"].index
+C_NEXT_ID = COUNTS["C_NEXT_ID"].index
 
 
 @kernel
@@ -35,10 +35,13 @@ def split_rows(nodes, listed, n, free_end, par, nbr, nown, bed, sample, counters
     ``par.split_ell`` (m), thinner than ``par.split_h`` (m) and hold at least ``2 par.split_vol`` (m³), the
     daughters ``± par.split_eps ℓ`` apart (``par`` the ``records.Params``), writing each second daughter into row
     ``n, n+1, ...`` below ``free_end`` (the first row that is not free); ``bed`` the terrain (``records.Bed``),
-    ``sample`` a scratch of 7. Runs on the plan, at the 1P level (no pore-pressure columns; ``simulation._build``). Counts the splits, and those refused for want of a
-    free row, in ``counters`` (``fields.COUNTERS``); a daughter takes the ID ``counters[C_NEXT_ID]``. Returns
-    the new live count."""
+    ``sample`` a scratch of 7. Runs on the plan, at the 1P level (no pore-pressure columns; ``build.build_run``). Counts the splits, and those refused for want of a
+    free row, in ``counters`` (``records.Counters``, ``fields.COUNTS``); a daughter takes the ID
+    ``counters.counts[C_NEXT_ID]``. Returns the new live count; ``n`` at once when nothing splits
+    (``par.split_ell`` 0)."""
     split_ell = par.split_ell
+    if split_ell <= 0.0:
+        return n
     split_vol = par.split_vol
     split_h = par.split_h
     ahead = par.split_ahead
@@ -70,7 +73,7 @@ def split_rows(nodes, listed, n, free_end, par, nbr, nown, bed, sample, counters
         if not front or behind == 0:
             continue
         if m >= free_end:
-            counters[C_SPLITS_REFUSED] += 1.0
+            counters.counts[C_SPLITS_REFUSED] += 1
             continue
         ux = vx / q
         uy = vy / q
@@ -83,9 +86,9 @@ def split_rows(nodes, listed, n, free_end, par, nbr, nown, bed, sample, counters
         if not (place_node(nodes, m, x + d * ux, y + d * uy, bed, sample)
                 and place_node(nodes, i, x - d * ux, y - d * uy, bed, sample)):
             continue
-        nodes[m, ID] = counters[C_NEXT_ID]
-        counters[C_NEXT_ID] += 1.0
-        counters[C_SPLITS] += 1.0
+        nodes[m, ID] = counters.counts[C_NEXT_ID]
+        counters.counts[C_NEXT_ID] += 1
+        counters.counts[C_SPLITS] += 1
         # the daughter's own record of where it began: the split point (a checkpoint counts it from there)
         nodes[m, X0] = x
         nodes[m, Y0] = y
@@ -126,9 +129,11 @@ def merge_rows(nodes, n, nbr, nown, par, bed, sample, taken):
     its centre of volume as position (terrain sampled there; a pair whose centre is off the terrain stays
     apart), the volume-weighted means of velocity, heights, pressures and accelerations, and the smoothing length
     of its volume, ``κ sqrt(m / hv)`` within ``[par.ell_min, par.ell_max]``. The other node leaves the run with no volume
-    (``ALIVE = VOL = 0``; the next resort drops its row). On the plan, at the 1P level (``simulation._build``). ``taken`` a scratch of ``n`` flags.
-    Returns the number of merges."""
+    (``ALIVE = VOL = 0``; the next resort drops its row). On the plan, at the 1P level (``build.build_run``). ``taken`` a scratch of ``n`` flags.
+    Returns the number of merges; 0 at once when nothing merges (``par.merge_ell`` 0)."""
     merge_ell = par.merge_ell
+    if merge_ell <= 0.0:
+        return 0
     max_vol = par.merge_vol
     kappa = par.kappa
     ell_min = par.ell_min
@@ -188,7 +193,7 @@ def split_reserve(rows: int, numerics) -> int:
 
 
 def reserve_rows(rows: np.ndarray, entry: np.ndarray, first: int, reserve: int) -> tuple[np.ndarray, np.ndarray, int]:
-    """``reserve`` free rows (ID -1: a daughter takes the next free ID, ``counters[C_NEXT_ID]``) between the live
+    """``reserve`` free rows (ID -1: a daughter takes the next free ID, ``counters.counts[C_NEXT_ID]``) between the live
     block ``rows[:first]`` and the waiting inflow rows, and the entry times and first inflow row moved with them
     (Python side; the rows stay column-major)."""
     if not reserve:

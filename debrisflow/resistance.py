@@ -86,17 +86,18 @@ def node_drag(nodes_x, nodes_y, h, coefficient, effective_height, gx0, gy0, gdx,
     return 0.5 * c * reach / h
 
 
-def resistance_areas(resistance, shape: tuple[int, int]) -> tuple:
-    """The resistance areas for the kernels (Python side): ``(on, h_eff, coefficient grid)``
-    (``onephase.resistance_drag``); without them a (1, 1) grid of 0, so the kernels see one type either way."""
+def resistance_areas(resistance, shape: tuple[int, int]) -> tuple[bool, float, np.ndarray]:
+    """The resistance areas' fields of the kernels' ``records.Basal`` (Python side): ``(resistance_on,
+    resistance_height, resistance_coefficient)``; without them ``False``, inf and a (1, 1) grid of 0, so the
+    kernels see one type either way."""
     if resistance is None:
-        return (False, np.inf, np.zeros((1, 1)))
+        return False, np.inf, np.zeros((1, 1))
     if not isinstance(resistance, Resistance):
         raise InputError(f"resistance must be a debrisflow.Resistance, got {type(resistance).__name__}")
     if resistance.coefficient.shape != shape:
         raise InputError(f"resistance coefficient grid shape {resistance.coefficient.shape} differs from the "
                          f"terrain's {shape}")
-    return (True, float(resistance.effective_height), resistance.coefficient)
+    return True, float(resistance.effective_height), resistance.coefficient
 
 
 __all__ = ["Resistance", "node_drag", "resistance_areas"]

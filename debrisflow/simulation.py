@@ -247,27 +247,27 @@ def _result(run: Run, loop: Loop, t_wall) -> SimulationResult:
                            run.cell_list())
     if run.maps.on and run.ero.on:
         run.maps.acc[..., EROSION_DEPTH] = run.ero.eroded
-    entered = float(counters[stepper.C_INFLOW_VOLUME])
+    entered = float(counters.totals[stepper.C_INFLOW_VOLUME])
     volume = {
         "released": run.released + entered,
         "final": float(final[:, VOL].sum()),
-        "left_terrain": float(counters[stepper.C_VOLUME_LEFT]),
-        "nodes_left_terrain": int(counters[stepper.C_NODES_LEFT]),
+        "left_terrain": float(counters.totals[stepper.C_VOLUME_LEFT]),
+        "nodes_left_terrain": int(counters.counts[stepper.C_NODES_LEFT]),
     }
     inflow = run.physics.inflow
     if inflow is not None:
-        waiting = run.first + int(counters[stepper.C_INFLOW_NODES])
+        waiting = run.first + int(counters.counts[stepper.C_INFLOW_NODES])
         volume["inflow"] = entered
         volume["inflow_planned"] = float(inflow.planned)
         volume["inflow_waiting"] = float(rows[waiting:, VOL].sum())
-        volume["inflow_nodes_entered"] = int(counters[stepper.C_INFLOW_NODES])
+        volume["inflow_nodes_entered"] = int(counters.counts[stepper.C_INFLOW_NODES])
     if run.ero.on:
-        volume["entrained"] = float(counters[stepper.C_ENTRAINED])
+        volume["entrained"] = float(counters.totals[stepper.C_ENTRAINED])
     if run.two:
         volume["final_solid"] = float(final[final[:, PHASE] == SOLID, VOL].sum())
         volume["final_fluid"] = float(final[final[:, PHASE] == FLUID, VOL].sum())
     if run.pwp:
-        volume["drained"] = float(counters[stepper.C_DRAINED])
+        volume["drained"] = float(counters.totals[stepper.C_DRAINED])
         volume["drained_by_screen"] = {k: float(run.cols.screen_volume[k]) for k in range(1, run.n_labels)}
     level = run.level
     attrs = {
@@ -280,9 +280,9 @@ def _result(run: Run, loop: Loop, t_wall) -> SimulationResult:
         "rheologies": [to_dict(r) for r in run.table],
         "numerics": to_dict(run.numerics),
         "end_time_requested": run.end_time,
-        "splits": int(counters[stepper.C_SPLITS]),
-        "splits_refused": int(counters[stepper.C_SPLITS_REFUSED]),
-        "merges": int(counters[stepper.C_MERGES]),
+        "splits": int(counters.counts[stepper.C_SPLITS]),
+        "splits_refused": int(counters.counts[stepper.C_SPLITS_REFUSED]),
+        "merges": int(counters.counts[stepper.C_MERGES]),
     }
     if run.physics.resistance is not None:
         attrs["resistance"] = run.physics.resistance.to_dict()
@@ -294,7 +294,7 @@ def _result(run: Run, loop: Loop, t_wall) -> SimulationResult:
             "height_convention": "bed-normal flow height (thickness measured normal to the bed)",
             "arrival_threshold_m": run.output.arrival_threshold,
         })
-    snapshots = _snapshot_dataset(loop.snaps, int(counters[stepper.C_NEXT_ID])) if loop.snaps else None
+    snapshots = _snapshot_dataset(loop.snaps, int(counters.counts[stepper.C_NEXT_ID])) if loop.snaps else None
     return SimulationResult(maps=maps, snapshots=snapshots, final=final, time=t, steps=loop.step,
                             status=stepper.STATUS_NAMES[loop.status], volume=volume,
                             wall_time=time.perf_counter() - t_wall, stepping_time=loop.stepping, attrs=attrs,

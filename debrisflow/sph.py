@@ -46,7 +46,7 @@ SIGMA1D = 2.0 / 3.0
 NCOL = len(NODE_COLUMNS)
 # The pair passes read a neighbour's fields from a compact copy ``pf`` (at most ``NPF`` float64 a row, gathered
 # by :func:`gather_fields` or written by the pass before) instead of from the node table, which is one array per
-# field (column-major, ``simulation._build``): a neighbour then costs one or two cache lines, not one a field
+# field (column-major, ``build.build_run``): a neighbour then costs one or two cache lines, not one a field
 # (measured against the 264-byte rows the table once had: the height passes 0.8x, the pressure pass 0.9x). The
 # first four columns are the same in every layout.
 HEIGHT_FIELDS = (X, Y, ELL, VOL, DPM, DPB, QB)  # sum_heights; sum_other_phase mode 0 (the other set's DPM, DPB, QB)

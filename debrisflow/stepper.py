@@ -41,7 +41,7 @@ import numpy as np
 from ._jit import kernel, parallel_kernel, prange
 from .columns import pore_pressure_step
 from .erosion import erode
-from .fields import COUNTERS, STATUS
+from .fields import COUNTS, STATUS, TOTALS
 from .inflow import enter_rows
 from .maps import accumulate, mark_active_cells
 from .neighbours import WIDE, bin_cells, build_cells, cell_grid, cell_reach, neighbour_list, new_wide, permute_rows
@@ -52,15 +52,17 @@ from .sph import (ALIVE, ELL, H, HEIGHT_FIELDS, NCOL, NPF, PHASE, POR, SOLID, SP
                   X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY, gather_fields, pressure_acceleration, sum_heights, sum_other_phase,
                   w_cubic)
 from .terrain import sample_point
-from .twophase import TP_ON, TP_PGRAD, TP_RHO_S, TP_RHO_W, kick_two_phase, phase_state
+from .twophase import kick_two_phase, phase_state
 
-# Status codes returned by ``advance``, and the ``counters`` array shared between Python and the loop: the tables
-# ``fields.STATUS`` and ``fields.COUNTERS`` (docs/fields.md), in their order.
+# Status codes returned by ``advance``, and the ``counters`` record shared between Python and the loop
+# (``records.Counters``: float totals and integer counts): the tables ``fields.STATUS``, ``fields.TOTALS`` and
+# ``fields.COUNTS`` (docs/fields.md), in their order.
 REACHED_TIME, AT_REST, ENERGY_DECAYED, ALL_LEFT, STEP_LIMIT, NOT_FINITE = STATUS.indices()
 STATUS_NAMES = tuple(f.text for f in STATUS.in_index_order())
-(C_VOLUME_LEFT, C_PEAK_KE, C_KE, C_MOVING, C_NODES_LEFT, C_PREV_KE, C_DRAINED, C_ENTRAINED, C_INFLOW_NODES,
- C_INFLOW_VOLUME, C_SPLITS, C_SPLITS_REFUSED, C_MERGES, C_NEXT_ID) = COUNTERS.indices()
-NCOUNTER = len(COUNTERS)
+C_VOLUME_LEFT, C_PEAK_KE, C_KE, C_PREV_KE, C_DRAINED, C_ENTRAINED, C_INFLOW_VOLUME = TOTALS.indices()
+C_MOVING, C_NODES_LEFT, C_INFLOW_NODES, C_SPLITS, C_SPLITS_REFUSED, C_MERGES, C_NEXT_ID = COUNTS.indices()
+NTOTAL = len(TOTALS)
+NCOUNT = len(COUNTS)
 
 
 
@@ -262,7 +264,8 @@ def build_lists(nodes, n, dom, cl, lists):
 def evaluate(nodes, n, dom, bed, par, cl, lists, work, tp):
     """Cell list, neighbour list, heights, pressures and pressure accelerations at the current positions.
 
-    Two-phase runs (``tp[TP_ON]``) sum each set for its own phase height and interpolate the other set
+    Two-phase runs (``tp.on``, ``records.TwoPhaseParams``) sum each set for its own phase height and interpolate the
+    other set
     (``twophase.phase_state``). ``work`` (``records.Scratch``): ``nu`` receives each node's own-set number
     density, ``approach`` the nodes' approach speeds. Returns ``(dt, cl, lists)``: the stable step
     (:func:`stable_step`, at most ``par.max_dt``; ``bed.cell`` the DTM cell of its crossing limit), the cell list
@@ -278,7 +281,7 @@ def evaluate(nodes, n, dom, bed, par, cl, lists, work, tp):
     hv_new = work.hv_new
     nu = work.nu
     normalise = par.normalise
-    two_phase = tp[TP_ON] != 0.0
+    two_phase = tp.on
     pf = work.pf
     gather_fields(nodes, n, HEIGHT_FIELDS, pf)
     if normalise or two_phase:
@@ -297,8 +300,8 @@ def evaluate(nodes, n, dom, bed, par, cl, lists, work, tp):
     else:
         node_state(nodes, n, hv_new, par.g, par.kappa, par.ell_min, par.ell_max, dom.dim, pf)
     # node_state may have grown some ℓ (by at most ELL_GROWTH, which the list's support already allows for).
-    pressure_acceleration(nodes, pf, n, nbr, nown, dom, par.g, par.alpha, two_phase and tp[TP_PGRAD] != 0.0,
-                          tp[TP_RHO_S], tp[TP_RHO_W], nu, work.approach)
+    pressure_acceleration(nodes, pf, n, nbr, nown, dom, par.g, par.alpha, two_phase and tp.pgrad,
+                          tp.rho_s, tp.rho_w, nu, work.approach)
     dt = stable_step(nodes, n, par.g, par.cfl, par.crossing, bed.cell, work.approach, par.max_dt)
     return dt, cl, lists
 
@@ -315,7 +318,10 @@ def half_kick(nodes, n, dt, g, basal, two_phase, tp, lists, dom, bed, work):
 
 @kernel
 def update_maps(nodes, n, t, cl, dom, bed, basal, maps):
-    """The running maxima of the maps (``maps.accumulate``) at time ``t`` on the current cell list."""
+    """The running maxima of the maps (``maps.accumulate``) at time ``t`` on the current cell list; nothing in a
+    run without maps (``maps.on`` False)."""
+    if not maps.on:
+        return
     mark_active_cells(n, nodes[:, ALIVE], nodes[:, ELL], cl, dom)
     accumulate(nodes, cl, dom, bed, basal.density, t, maps.arrival_threshold, False, maps.acc)
 
@@ -339,18 +345,21 @@ def tally(nodes, n, counters, ke_node):
     ke = 0.0
     for i in range(n):
         ke += ke_node[i]
-    counters[C_PREV_KE] = counters[C_KE]
-    counters[C_KE] = ke
-    counters[C_MOVING] = n_moving
-    if ke > counters[C_PEAK_KE]:
-        counters[C_PEAK_KE] = ke
+    counters.totals[C_PREV_KE] = counters.totals[C_KE]
+    counters.totals[C_KE] = ke
+    counters.counts[C_MOVING] = n_moving
+    if ke > counters.totals[C_PEAK_KE]:
+        counters.totals[C_PEAK_KE] = ke
     return n_moving, n_bad
 
 
 @parallel_kernel
-def column_start(nodes, n, cw):
+def column_start(nodes, n, cols, cw):
     """The heights (solid nodes; 0 for fluid ones) and porosities at the start of a step, into ``cw.h_old`` and
-    ``cw.por_old`` (``records.ColumnWork``): the columns' loading change is taken against them."""
+    ``cw.por_old`` (``records.ColumnWork``): the columns' loading change is taken against them. Nothing in a run
+    without columns (``cols.on`` False)."""
+    if not cols.on:
+        return
     h_old = cw.h_old
     por_old = cw.por_old
     for i in prange(n):
@@ -362,13 +371,14 @@ def column_start(nodes, n, cw):
 def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, counters, cl, lists):
     """Advance the live nodes ``nodes[:n]`` from ``clock.t`` until ``clock.t_stop``, a stopping criterion, or
     ``clock.max_steps`` steps, by kick-drift-kick (velocity Verlet: second order, one force evaluation per step).
-    Two-phase runs (``tp[TP_ON]``) hold both node sets in ``nodes`` and kick with ``kick_two_phase``.
+    Two-phase runs (``tp.on``, ``records.TwoPhaseParams``) hold both node sets in ``nodes`` and kick with
+    ``kick_two_phase``.
     The records (``debrisflow.records``): ``dom`` the plan, ``bed`` the terrain, ``par`` the numerics and
     stopping criteria, ``basal`` the basal laws and resistance areas, ``maps`` the running maps, ``cols`` the
     pore-pressure columns, ``ero`` the erodible bed, ``feed`` the inflow rows, ``cl`` the cell list's buffers,
     ``lists`` the neighbour list's (``records.Lists``; the last chunk's, so that this one's first walk finds its
     rows wide enough).
-    Inflow (docs/model.md §4.6): the rows from ``feed.first + counters[C_INFLOW_NODES]`` to the end of ``nodes``
+    Inflow (docs/model.md §4.6): the rows from ``feed.first + counters.counts[C_INFLOW_NODES]`` to the end of ``nodes``
     wait, sorted by their entry times ``feed.entry`` (s, indexed by row); each enters the live block when ``t``
     reaches its time (``inflow.enter_rows``: after the drift, before the forces), so ``n`` grows. While rows wait,
     the run does not end at rest, on decayed energy or with no live node.
@@ -389,7 +399,7 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
     lost = np.empty(cap)
     ke_node = np.empty(cap)
     bad = np.empty(cap, dtype=np.int64)
-    scratch = np.empty((NCOL, cap)).T  # laid out as the rows are (simulation._build): the resort copies by field
+    scratch = np.empty((NCOL, cap)).T  # laid out as the rows are (build.build_run): the resort copies by field
     nz = cols.dp.shape[1]
     cw = ColumnWork(np.empty((cap, 2, nz)) if pwp else np.empty((1, 2, nz)),
                     np.zeros((8, cap)) if pwp else np.zeros((8, 1)),
@@ -397,7 +407,7 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
                     np.empty(cap), np.empty(cap))
     dp_scratch = np.empty((cap, nz)) if pwp else np.empty((1, nz))
     col_scratch_rows = np.empty((cap, 3)) if pwp else np.empty((1, 3))
-    two_phase = tp[TP_ON] != 0.0
+    two_phase = tp.on
     work = Scratch(np.empty(cap), np.empty(cap), np.empty(cap),
                    np.zeros((cap, 4)) if two_phase else np.zeros((1, 4)),
                    np.zeros((cap, 2)) if two_phase else np.zeros((1, 2)), np.empty((cap, NPF)))
@@ -412,7 +422,7 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
     dt, cl, lists = evaluate(nodes, n, dom, bed, par, cl, lists, work, tp)
     listed = n  # the rows the neighbour list names (inflow rows entering later have none yet)
     if cl.count == 0:
-        nxt = first + int(counters[C_INFLOW_NODES])
+        nxt = first + counters.counts[C_INFLOW_NODES]
         if nxt >= cap:
             return t, step, n, ALL_LEFT, cl.cells, cl.reach, cl.wide, lists.nbr
         if entry[nxt] >= t_stop:
@@ -422,7 +432,7 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
         n = enter_rows(nodes, n, t, feed, counters, bed, cols, entering)
         dt, cl, lists = evaluate(nodes, n, dom, bed, par, cl, lists, work, tp)
         listed = n
-    if step == 0 and maps.on:
+    if step == 0:
         update_maps(nodes, n, t, cl, dom, bed, basal, maps)
     while taken < max_steps:
         if t >= t_stop:
@@ -450,34 +460,31 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
         if n_bad > 0:
             status = NOT_FINITE
             break
-        if ero.on:
-            # over the distance just drifted, at the half-step speed
-            counters[C_ENTRAINED] += erode(nodes, n, dt, ero, bed)
+        # each feature's step returns at once when the run does not have it
+        counters.totals[C_ENTRAINED] += erode(nodes, n, dt, ero, bed)  # over the drift, at the half-step speed
         t_new = t_stop if last else t + dt
         n_before = n
         n = enter_rows(nodes, n, t_new, feed, counters, bed, cols, entering)
-        waiting = first + int(counters[C_INFLOW_NODES]) < cap
-        if par.split_ell > 0.0 and fresh:
+        waiting = first + counters.counts[C_INFLOW_NODES] < cap
+        if fresh:
             # the neighbour list names the rows of the last evaluation: not after a resort
-            n = split_rows(nodes, listed, n, first + int(counters[C_INFLOW_NODES]), par, lists.nbr, lists.nown,
+            n = split_rows(nodes, listed, n, first + counters.counts[C_INFLOW_NODES], par, lists.nbr, lists.nown,
                            bed, entering, counters)
         live += n - n_before
-        if pwp:
-            column_start(nodes, n, cw)
+        column_start(nodes, n, cols, cw)
         dt_next, cl, lists = evaluate(nodes, n, dom, bed, par, cl, lists, work, tp)
         fresh = True
         listed = n
-        if pwp:
-            counters[C_DRAINED] += pore_pressure_step(nodes, n, dt, cols, cw, bed, tp, g)
+        counters.totals[C_DRAINED] += pore_pressure_step(nodes, n, dt, cols, cw, bed, tp, g)
         half_kick(nodes, n, 0.5 * dt, g, basal, two_phase, tp, lists, dom, bed, work)
         t = t_new
         dt = dt_next
         if cl.count == 0 and waiting:
-            dt = min(par.max_dt, max(entry[first + int(counters[C_INFLOW_NODES])] - t, 0.0))
+            dt = min(par.max_dt, max(entry[first + counters.counts[C_INFLOW_NODES]] - t, 0.0))
         step += 1
         taken += 1
-        counters[C_VOLUME_LEFT] += vol_lost
-        counters[C_NODES_LEFT] += n_left
+        counters.totals[C_VOLUME_LEFT] += vol_lost
+        counters.counts[C_NODES_LEFT] += n_left
         n_moving, n_bad = tally(nodes, n, counters, ke_node)
         if n_bad > 0:
             status = NOT_FINITE
@@ -485,26 +492,25 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
         if not waiting and (cl.count == 0 or n_left == live):
             status = ALL_LEFT
             break
-        if maps.on:
-            update_maps(nodes, n, t, cl, dom, bed, basal, maps)
+        update_maps(nodes, n, t, cl, dom, bed, basal, maps)
         if step % par.resort_interval == 0:
             if two_phase:
                 # the next half kick interpolates across the sets on the neighbour list, which names rows: resort
                 # after it (positions do not move in a kick, so the cell order is as current then)
                 pending = True
             else:
-                if par.merge_ell > 0.0:
-                    # the rows and the neighbour list are this step's evaluation's until the resort
-                    counters[C_MERGES] += merge_rows(nodes, n, lists.nbr, lists.nown, par, bed, entering,
-                                                     merge_flags)
+                # the rows and the neighbour list are this step's evaluation's until the resort
+                counters.counts[C_MERGES] += merge_rows(nodes, n, lists.nbr, lists.nown, par, bed, entering,
+                                                        merge_flags)
                 n = resort(nodes, cl, cols, scratch, dp_scratch, col_scratch_rows)
                 fresh = False
         if n_moving == 0 and par.stop_at_rest and not waiting:
             status = AT_REST
             break
-        ke = counters[C_KE]
-        if (par.ke_fraction > 0.0 and not waiting and counters[C_PEAK_KE] > 0.0 and ke < counters[C_PREV_KE]
-                and ke < par.ke_fraction * counters[C_PEAK_KE]):
+        ke = counters.totals[C_KE]
+        peak = counters.totals[C_PEAK_KE]
+        if (par.ke_fraction > 0.0 and not waiting and peak > 0.0 and ke < counters.totals[C_PREV_KE]
+                and ke < par.ke_fraction * peak):
             status = ENERGY_DECAYED
             break
     if pending:

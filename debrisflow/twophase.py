@@ -39,19 +39,14 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from ._jit import kernel, parallel_kernel, prange
-from .fields import TWO_PHASE_PARAMETERS
 from .onephase import HV_FLOOR, accelerate, basal_step, law_of, resistance_drag
+from .records import TwoPhaseParams
 from .rheology import FRICTIONLESS
 from .sph import (ALIVE, DPB, DPM, ELL, FLUID, H, HS, HV, HW, OVX, OVY, PHASE, POR, PRES, PRESSURE_FIELDS, QB, SAT,
                   SOLID, SPEED, VELOCITY_FIELDS, VOL, VX, VY, ZX, ZY, copy_fields, sum_other_phase)
 
-# Layout of the two-phase parameter vector ``tp`` (float64) the kernels take: ``fields.TWO_PHASE_PARAMETERS``.
-(TP_ON, TP_RHO_S, TP_RHO_W, TP_NMIN, TP_SR, TP_DRAG, TP_K, TP_VT, TP_M, TP_KV, TP_PGRAD,
- TP_DNDT) = TWO_PHASE_PARAMETERS.indices()
-NTP = len(TWO_PHASE_PARAMETERS)
+# The kernels take the two-phase parameters as one record, ``tp`` (``records.TwoPhaseParams``).
 DARCY, ANDERSON_JACKSON = 0, 1
 PHASE_FLOOR = 1e-9  # m: below this a phase is absent at a node (no drag, no column)
 
@@ -59,22 +54,13 @@ PHASE_FLOOR = 1e-9  # m: below this a phase is absent at a node (no drag, no col
 def pack_params(*, two_phase: bool, solid_density: float, fluid_density: float, min_porosity: float,
                 residual_saturation: float, drag_law: str | None, hydraulic_conductivity: float | None,
                 terminal_velocity: float | None, exponent: float | None, bulk_modulus: float,
-                porosity_gradient: bool, porosity_rate: bool = True) -> np.ndarray:
-    """The ``tp`` vector of the kernels (SI units; see the module docstring for each quantity)."""
-    tp = np.zeros(NTP)
-    tp[TP_ON] = 1.0 if two_phase else 0.0
-    tp[TP_RHO_S] = solid_density
-    tp[TP_RHO_W] = fluid_density
-    tp[TP_NMIN] = min_porosity
-    tp[TP_SR] = residual_saturation
-    tp[TP_DRAG] = ANDERSON_JACKSON if drag_law == "anderson_jackson" else DARCY
-    tp[TP_K] = hydraulic_conductivity or 0.0
-    tp[TP_VT] = terminal_velocity or 0.0
-    tp[TP_M] = exponent or 0.0
-    tp[TP_KV] = bulk_modulus
-    tp[TP_PGRAD] = 1.0 if porosity_gradient else 0.0
-    tp[TP_DNDT] = 1.0 if porosity_rate else 0.0
-    return tp
+                porosity_gradient: bool, porosity_rate: bool = True) -> TwoPhaseParams:
+    """The ``tp`` record of the kernels (``records.TwoPhaseParams``; SI units, see the module docstring for each
+    quantity); every field has one type whether the run is two-phase or not, so the kernels compile once."""
+    return TwoPhaseParams(bool(two_phase), float(solid_density), float(fluid_density), float(min_porosity),
+                          float(residual_saturation), ANDERSON_JACKSON if drag_law == "anderson_jackson" else DARCY,
+                          float(hydraulic_conductivity or 0.0), float(terminal_velocity or 0.0),
+                          float(exponent or 0.0), float(bulk_modulus), bool(porosity_gradient), bool(porosity_rate))
 
 
 @kernel
@@ -82,9 +68,9 @@ def drag_coefficient(n, tp, g):
     """``Cd`` (kg m⁻³ s⁻¹) at porosity ``n`` (docs/model.md §4); 0 where a phase is missing (n = 0 or 1)."""
     if n <= 0.0 or n >= 1.0:
         return 0.0
-    if tp[TP_DRAG] == ANDERSON_JACKSON:
-        return n * (1.0 - n) * (tp[TP_RHO_S] - tp[TP_RHO_W]) * g / (tp[TP_VT] * n ** tp[TP_M])
-    return n * n * tp[TP_RHO_W] * g / tp[TP_K]
+    if tp.drag == ANDERSON_JACKSON:
+        return n * (1.0 - n) * (tp.rho_s - tp.rho_w) * g / (tp.vt * n ** tp.m)
+    return n * n * tp.rho_w * g / tp.k
 
 
 @kernel
@@ -93,7 +79,7 @@ def column_coefficients(n, tp, g):
     cd = drag_coefficient(n, tp, g)
     if cd <= 0.0:
         return 0.0, 0.0
-    return tp[TP_KV] * n * n / cd, n * n * tp[TP_RHO_W] * g / cd
+    return tp.kv * n * n / cd, n * n * tp.rho_w * g / cd
 
 
 @parallel_kernel
@@ -103,10 +89,10 @@ def phase_state(nodes, n, hv_own, other, g, kappa, ell_min, ell_max, dim, growth
     bulk height), ``HV`` (own vertical phase height), ``PRES`` (``Πs`` or ``Πw``), ``ELL`` and, on fluid nodes, the
     solid columns' ``DPM, DPB, QB`` seen there (module docstring); each row's ``sph.PRESSURE_FIELDS`` into ``pf``
     (``sph.copy_fields``, for the pressure pass)."""
-    rho_s = tp[TP_RHO_S]
-    rho_w = tp[TP_RHO_W]
-    n_min = tp[TP_NMIN]
-    sr = tp[TP_SR]
+    rho_s = tp.rho_s
+    rho_w = tp.rho_w
+    n_min = tp.n_min
+    sr = tp.sr
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             copy_fields(nodes, i, PRESSURE_FIELDS, pf)
@@ -162,7 +148,7 @@ def relaxation_rate(nodes, i, tp, g):
     hs = nodes[i, HS]
     hw = nodes[i, HW]
     cd = drag_coefficient(nodes[i, POR], tp, g)
-    return (hs + hw) * cd * (1.0 / (tp[TP_RHO_S] * hs) + 1.0 / (tp[TP_RHO_W] * hw))
+    return (hs + hw) * cd * (1.0 / (tp.rho_s * hs) + 1.0 / (tp.rho_w * hw))
 
 
 @kernel
@@ -174,8 +160,8 @@ def relax_drag(nodes, i, vx, vy, dt, tp, g):
     hw = nodes[i, HW]
     if hs <= PHASE_FLOOR or hw <= PHASE_FLOOR:
         return vx, vy
-    ms = tp[TP_RHO_S] * hs
-    mw = tp[TP_RHO_W] * hw
+    ms = tp.rho_s * hs
+    mw = tp.rho_w * hw
     m = ms + mw
     change = math.expm1(-relaxation_rate(nodes, i, tp, g) * dt)  # e^(-β dt) - 1, in (-1, 0]
     wx = nodes[i, OVX]
@@ -198,8 +184,8 @@ def basal_inertia(nodes, i, dt, tp, g, cos_theta):
     its own inertia and the fluid creeping after it."""
     hs = nodes[i, HS]
     hw = nodes[i, HW]
-    ms = tp[TP_RHO_S] * hs * cos_theta
-    mw = tp[TP_RHO_W] * hw * cos_theta
+    ms = tp.rho_s * hs * cos_theta
+    mw = tp.rho_w * hw * cos_theta
     if hs <= PHASE_FLOOR or hw <= PHASE_FLOOR:
         return 0.0, ms, mw
     return -math.expm1(-relaxation_rate(nodes, i, tp, g) * dt), ms, mw
@@ -220,10 +206,10 @@ def update_columns(nodes, n, dt, tp, g, por_old, col, dndt_term, h_now, hsat):
         cv, k = column_coefficients(por, tp, g)
         col[0, i] = cv
         col[1, i] = k
-        col[2, i] = (1.0 - por) * (tp[TP_RHO_S] - tp[TP_RHO_W])
+        col[2, i] = (1.0 - por) * (tp.rho_s - tp.rho_w)
         h_now[i] = nodes[i, H]
         hsat[i] = nodes[i, SAT] * nodes[i, H]
-        dndt_term[i] = tp[TP_DNDT] * tp[TP_KV] / (1.0 - por) * (por - por_old[i]) / dt if dt > 0.0 else 0.0
+        dndt_term[i] = (1.0 if tp.dndt else 0.0) * tp.kv / (1.0 - por) * (por - por_old[i]) / dt if dt > 0.0 else 0.0
 
 
 @kernel
@@ -269,10 +255,9 @@ def drag_and_basal(nodes, n, dt, g, basal, tp, bend, bed):
     """Drag (``twophase.relax_drag``), then the basal law, with the basal stress shared between the phases as
     far as the drag couples them (``twophase.basal_inertia``; see :func:`kick_two_phase`), and the resistance
     areas' drag, a deceleration that takes both phases alike (:func:`resistance_drag`, with the bulk height)."""
-    rho_s = tp[TP_RHO_S]
-    rho_w = tp[TP_RHO_W]
+    rho_s = tp.rho_s
+    rho_w = tp.rho_w
     rh = basal.rh
-    res = basal.res
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             continue
@@ -281,7 +266,7 @@ def drag_and_basal(nodes, n, dt, g, basal, tp, bend, bed):
         gg = bend[i, 1]
         c, ms, mw = basal_inertia(nodes, i, dt, tp, g, 1.0 / math.sqrt(gg))
         h = max(nodes[i, H], HV_FLOOR)
-        drag = resistance_drag(nodes, i, res, bed)
+        drag = resistance_drag(nodes, i, basal, bed)
         if nodes[i, PHASE] == SOLID:
             inertia = 1.0 / ((1.0 - c) / max(ms, 1e-300) + c / (ms + mw))
         elif c > 0.0:
@@ -307,12 +292,14 @@ def kick_two_phase(nodes, n, dt, g, basal, tp, lists, dom, bed, work):
     drag_and_basal(nodes, n, dt, g, basal, tp, work.bend, bed)
 
 
-def no_two_phase() -> np.ndarray:
-    """The two-phase parameters of a one-phase run (``TP_ON`` 0; Python side)."""
-    return np.zeros(NTP)
+def no_two_phase() -> TwoPhaseParams:
+    """The two-phase parameters of a one-phase run (``on`` False, every other field 0; Python side)."""
+    return pack_params(two_phase=False, solid_density=0.0, fluid_density=0.0, min_porosity=0.0,
+                       residual_saturation=0.0, drag_law=None, hydraulic_conductivity=None, terminal_velocity=None,
+                       exponent=None, bulk_modulus=0.0, porosity_gradient=False, porosity_rate=False)
 
 
-def two_phase_params(material, pore_pressure, two_phase, g: float) -> np.ndarray:
+def two_phase_params(material, pore_pressure, two_phase, g: float) -> TwoPhaseParams:
     """The two-phase parameters (:func:`pack_params`) of the material, the drag law and the skeleton stiffness
     (docs/model.md §3, §5; Python side); raises ``InputError`` for a missing drag law or an ``n_min`` not below the
     porosity."""

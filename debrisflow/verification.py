@@ -431,7 +431,8 @@ def seed_chapter4_run(*, terminal_velocity: float = 1.0, pore_pressure: bool = T
     for the back wall, as in chapter 3), ρs = 2400, ρw = 1000 kg/m³, n0 = 0.42, n_min = 0.4, liquefied at release
     (Ru = 1), Anderson–Jackson drag with ``terminal_velocity`` (m/s, exponent 2), Young's modulus ``stiffness``
     (Pa, ν = 0.3), frictional base. A screen of ``screen_length`` m starts ``screen_start`` m past the dam.
-    ``observer``, ``observe_interval`` go to ``simulate``'s :class:`Output`. Returns ``(result, runout past the dam in m)``; the runout is the farthest solid node past the dam."""
+    ``observer``, ``observe_interval`` go to ``simulate``'s :class:`Output`. Returns ``(result, runout past the dam
+    in m)``; the runout is the farthest solid node past the dam."""
     terrain = _flume(700.0, -300.0, 0.25)
     numerics = Numerics(dimension=1)
     nodes = _line_nodes(-10.0, 10.0, dx, 10.0, terrain.dy)

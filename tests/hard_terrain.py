@@ -76,8 +76,8 @@ def counter_slope_floor(drop: float = 30.0, down_deg: float = 30.0, bottom: floa
 
 
 class Watch:
-    """An observer for ``simulate(output=Output(observer=..., observe_interval=...))`` that checks what every state must satisfy
-    and keeps what the cases measure.
+    """An observer for ``simulate(output=Output(observer=..., observe_interval=...))`` that checks what every state
+    must satisfy and keeps what the cases measure.
 
     At every observation: every array of the state finite (``nonfinite`` counts the observations where one was
     not), and the free-fall bound. A node's kinetic head ``s² / 2g`` (``s`` its speed along the bed, m/s) may not

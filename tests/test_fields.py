@@ -26,11 +26,12 @@ from debrisflow.simulation import node_state_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 # module -> the tables whose constants it defines
-OWNERS = {"debrisflow.sph": (fields.NODE_COLUMNS,), "debrisflow.stepper": (fields.STATUS, fields.COUNTERS),
-          "debrisflow.maps": (fields.MAP_LAYERS,), "debrisflow.twophase": (fields.TWO_PHASE_PARAMETERS,)}
+OWNERS = {"debrisflow.sph": (fields.NODE_COLUMNS,), "debrisflow.stepper": (fields.STATUS, fields.TOTALS, fields.COUNTS),
+          "debrisflow.maps": (fields.MAP_LAYERS,)}
 # the size constants each owner defines next to its table
-SIZES = {"debrisflow.sph": {"NCOL": fields.NODE_COLUMNS}, "debrisflow.stepper": {"NCOUNTER": fields.COUNTERS},
-         "debrisflow.maps": {"NLAYER": fields.MAP_LAYERS}, "debrisflow.twophase": {"NTP": fields.TWO_PHASE_PARAMETERS}}
+SIZES = {"debrisflow.sph": {"NCOL": fields.NODE_COLUMNS},
+         "debrisflow.stepper": {"NTOTAL": fields.TOTALS, "NCOUNT": fields.COUNTS},
+         "debrisflow.maps": {"NLAYER": fields.MAP_LAYERS}}
 
 
 def test_committed_doc_is_the_generated_one(capsys):

@@ -8,10 +8,10 @@ import pytest
 
 from debrisflow import Material, NodeSet, Numerics, Output, Rheology, Stopping, Terrain, simulate
 from debrisflow.errors import InputError
-from debrisflow.records import Bed, Params
+from debrisflow.records import Bed, Counters, Params
 from debrisflow.refine import C_NEXT_ID, C_SPLITS, C_SPLITS_REFUSED, merge_rows, split_rows
 from debrisflow.sph import ALIVE, AX, ELL, H, HV, ID, NCOL, SPEED, VOL, VX, VY, X, Y
-from debrisflow.stepper import NCOUNTER
+from debrisflow.stepper import NCOUNT, NTOTAL
 
 
 def _bed(terrain):
@@ -55,8 +55,8 @@ def _par(**kw):
 
 
 def _split(rows, n, free_end):
-    counters = np.zeros(NCOUNTER)
-    counters[C_NEXT_ID] = 100.0
+    counters = Counters(np.zeros(NTOTAL), np.zeros(NCOUNT, dtype=np.int64))
+    counters.counts[C_NEXT_ID] = 100
     nbr, nown = _list(rows, n)
     m = split_rows(rows, n, n, free_end, _par(), nbr, nown, _bed(PLANE), np.empty(7), counters)
     return m, counters
@@ -69,7 +69,7 @@ def test_a_wide_front_node_splits_in_two_along_its_motion_with_volume_and_moment
     rows[1, ELL] = 0.5
     before = rows[0].copy()
     m, counters = _split(rows, 2, 8)
-    assert m == 3 and counters[C_SPLITS] == 1 and counters[C_NEXT_ID] == 101
+    assert m == 3 and counters.counts[C_SPLITS] == 1 and counters.counts[C_NEXT_ID] == 101
     a, b = rows[0], rows[2]
     assert a[VOL] + b[VOL] == before[VOL]
     for c in (VX, VY):
@@ -96,7 +96,7 @@ def test_a_node_that_is_not_a_stretched_thin_front_stays_whole(case):
         rows[0, H] = 1.5  # at least the release's median height (1 m here)
     n = len(points)
     m, counters = _split(rows, n, 8)
-    assert m == n and counters[C_SPLITS] == 0
+    assert m == n and counters.counts[C_SPLITS] == 0
     assert rows[0, VOL] == (1e-3 if case == "small" else 0.8) and rows[0, X] == 20.0
 
 
@@ -104,7 +104,7 @@ def test_a_split_without_a_free_row_is_refused_and_counted():
     rows = _rows([(20.0, 0.0), (19.2, 0.0)], ell=2.0, vol=0.8)
     rows[1, ELL] = 0.5
     m, counters = _split(rows, 2, 2)
-    assert m == 2 and counters[C_SPLITS] == 0 and counters[C_SPLITS_REFUSED] == 1
+    assert m == 2 and counters.counts[C_SPLITS] == 0 and counters.counts[C_SPLITS_REFUSED] == 1
     assert rows[0, VOL] == 0.8
 
 
