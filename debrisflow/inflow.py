@@ -38,12 +38,13 @@ import numpy as np
 
 from ._jit import kernel
 from .errors import InputError
-from .fields import COUNTERS
-from .sph import NCOL, VOL, VX, VY, X, Y
+from .fields import COUNTS, TOTALS
+from .records import Feed
+from .sph import FLUID, HV, ID, NCOL, PHASE, SOLID, VOL, VX, VY, X, Y
 from .terrain import Terrain, place_node
 
-C_INFLOW_NODES = COUNTERS["C_INFLOW_NODES"].index
-C_INFLOW_VOLUME = COUNTERS["C_INFLOW_VOLUME"].index
+C_INFLOW_NODES = COUNTS["C_INFLOW_NODES"].index
+C_INFLOW_VOLUME = TOTALS["C_INFLOW_VOLUME"].index
 
 #: Design-event shapes :meth:`Hydrograph.design_event` knows.
 SHAPES = ("triangular", "rectangular")
@@ -191,7 +192,7 @@ class Inflow:
     velocity at entry (m/s). volume : node volume (m³, the mixture's). height : bed-normal height at entry (m).
     initial_ratio : pore-pressure ratio ``Ru`` of each node (-, 0..1.5; None: ``PorePressure.initial_ratio``).
     solid_fraction : solid volume fraction of each node in the two-phase model (-, in (0, 1); None: one minus the
-    material's porosity). rheology_index : index into ``simulate(rheologies=[...])`` (None: 0).
+    material's porosity). rheology_index : index into ``Physics(rheologies=[...])`` (None: 0).
     planned : ``∫ Q dt`` of the hydrographs (m³), what the nodes carry. lines : ``(x0, y0, x1, y1, width)`` of each
     entry line, for reports.
     """
@@ -354,7 +355,7 @@ class Inflow:
 @kernel
 def enter_rows(nodes, n, t, feed, counters, bed, cols, sample):
     """Move the waiting inflow rows whose entry time is ``<= t`` into the live block ``nodes[:n]``: row ``p``
-    (``p >= n``, the next waiting one, ``first + counters[C_INFLOW_NODES]``) is copied to row ``n`` with its pore
+    (``p >= n``, the next waiting one, ``first + counters.counts[C_INFLOW_NODES]``) is copied to row ``n`` with its pore
     column and column coefficients, and placed ``(t - entry[p]) v`` downstream of its entry point (terrain
     resampled there; it stays on the line if that point is off the terrain). ``feed`` the rows' entry times and
     first row, ``bed`` the terrain, ``cols`` the pore-pressure columns (``records.Feed``, ``records.Bed``,
@@ -365,7 +366,7 @@ def enter_rows(nodes, n, t, feed, counters, bed, cols, sample):
     dp = cols.dp
     col = cols.col
     total = nodes.shape[0]
-    p = first + int(counters[C_INFLOW_NODES])
+    p = first + counters.counts[C_INFLOW_NODES]
     while p < total and entry[p] <= t:
         if p != n:
             for c in range(NCOL):
@@ -379,17 +380,62 @@ def enter_rows(nodes, n, t, feed, counters, bed, cols, sample):
         if lag > 0.0:
             # off the terrain there, it stays on the line
             place_node(nodes, n, nodes[n, X] + lag * nodes[n, VX], nodes[n, Y] + lag * nodes[n, VY], bed, sample)
-        counters[C_INFLOW_VOLUME] += nodes[n, VOL]
+        counters.totals[C_INFLOW_VOLUME] += nodes[n, VOL]
         n += 1
         p += 1
-    counters[C_INFLOW_NODES] = p - first
+    counters.counts[C_INFLOW_NODES] = p - first
     return n
 
 
 def next_entry(entry, first, counters) -> float:
     """The entry time of the next waiting row (s), +inf when none waits (Python side)."""
-    p = first + int(counters[C_INFLOW_NODES])
+    p = first + counters.counts[C_INFLOW_NODES]
     return float(entry[p]) if p < entry.size else math.inf
 
 
-__all__ = ["Hydrograph", "Inflow", "SHAPES", "RISE_FRACTION", "row_intervals", "enter_rows"]
+def with_inflow(nodes, inflow):
+    """One node set of the block release's nodes and then the inflow's (at their entry points), for the rows
+    (Python side)."""
+    from .nodes import NodeSet
+
+    if inflow is None:
+        return nodes
+    parts = ([nodes] if nodes is not None else []) + [inflow]
+    return NodeSet(x=np.concatenate([p.x for p in parts]), y=np.concatenate([p.y for p in parts]),
+                   volume=np.concatenate([p.volume for p in parts]), height=np.concatenate([p.height for p in parts]),
+                   vx=np.concatenate([p.vx for p in parts]), vy=np.concatenate([p.vy for p in parts]))
+
+
+def solid_fraction(inflow, porosity: float) -> np.ndarray:
+    """Each inflow node's solid fraction: its own, or one minus the material's porosity (NaN or unset)."""
+    default = 1.0 - porosity
+    if inflow.solid_fraction is None:
+        return np.full(inflow.count, default)
+    return np.where(np.isnan(inflow.solid_fraction), default, inflow.solid_fraction)
+
+
+def split_inflow(rows: np.ndarray, inflow, porosity: float, first_id: int) -> np.ndarray:
+    """Two-phase rows of the inflow's mixture rows: each node's solid row then its fluid row, side by side (both
+    enter at the node's entry time), with the volumes and heights of the node's solid fraction; ids from
+    ``first_id`` on (Python side)."""
+    if rows.shape[0] == 0:
+        return rows
+    sf = solid_fraction(inflow, porosity)
+    out = np.repeat(rows, 2, axis=0)
+    out[0::2, PHASE] = SOLID
+    out[1::2, PHASE] = FLUID
+    for c in (VOL, HV):
+        out[0::2, c] *= sf
+        out[1::2, c] *= 1.0 - sf
+    out[:, ID] = first_id + np.arange(out.shape[0])
+    return out
+
+
+def feed_rows(entry: np.ndarray, first: int) -> Feed:
+    """The inflow's kernel record (``records.Feed``): the entry time per row (s; 0 for the live block) and the
+    first inflow row (Python side)."""
+    return Feed(entry, int(first))
+
+
+__all__ = ["Hydrograph", "Inflow", "SHAPES", "RISE_FRACTION", "row_intervals", "enter_rows", "with_inflow",
+           "solid_fraction", "split_inflow", "feed_rows"]

@@ -43,15 +43,15 @@ class Release:
         """The same release with a per-node initial pore-pressure ratio Ru (the core's ``NodeSet.initial_ratio``)."""
         n = self.nodes
         nodes = debrisflow.NodeSet(x=n.x, y=n.y, volume=n.volume, height=n.height, initial_ratio=ratio,
-                                   rheology_index=n.rheology_index)
+                                   rheology_index=n.rheology_index, spacing=n.spacing)
         return dataclasses.replace(self, nodes=nodes)
 
     def with_rheologies(self, rheologies: list, index: np.ndarray) -> Release:
         """The same release with a basal law per node: node ``i`` uses ``rheologies[index[i]]`` (release areas of
-        their own material; the core's ``simulate(rheologies=...)``)."""
+        their own material; the core's ``Physics(rheologies=...)``)."""
         n = self.nodes
         nodes = debrisflow.NodeSet(x=n.x, y=n.y, volume=n.volume, height=n.height, initial_ratio=n.initial_ratio,
-                                   rheology_index=index)
+                                   rheology_index=index, spacing=n.spacing)
         return dataclasses.replace(self, nodes=nodes, rheologies=list(rheologies))
 
     def summary(self) -> dict:
@@ -103,7 +103,7 @@ def seed_polygons(terrain: debrisflow.Terrain, polygons: list, thickness: np.nda
         v_k = polygon_volume(terrain, poly, float(thickness[k]))
         volume[inside] *= v_k / float(volume[inside].sum())
         expected += v_k
-    nodes = debrisflow.NodeSet(x=nodes.x, y=nodes.y, volume=volume, height=nodes.height)
+    nodes = debrisflow.NodeSet(x=nodes.x, y=nodes.y, volume=volume, height=nodes.height, spacing=nodes.spacing)
     return Release(nodes=nodes, polygon_of_node=which, area_m2=float(sum(p.area for p in effective)),
                    expected_volume_m3=expected, thickness_m=list(np.asarray(thickness, dtype=float)))
 
@@ -154,11 +154,6 @@ def polygon_volume(terrain: debrisflow.Terrain, poly, thickness: float) -> float
     s = terrain.surface_grids()[j0:j1, i0:i1]
     secant = np.sqrt(1.0 + s[..., 1] ** 2 + s[..., 2] ** 2)
     return float(thickness * np.sum(inside * secant))
-
-
-def _lattice_cell(spacing: float) -> float:
-    """Plan area of one node of the core's hexagonal lattice (m²)."""
-    return spacing * spacing * np.sqrt(3.0) / 2.0
 
 
 __all__ = ["Release", "polygon_volume", "seed_polygons", "seed_raster"]

@@ -231,40 +231,43 @@ def prepare(scene: Scene, *, memory_limit: float | None = None) -> PreparedScene
 
 def simulate_arguments(p: PreparedScene, observer=None) -> tuple[tuple, dict]:
     """Every argument of ``debrisflow.simulate`` for the prepared scene ``p``, the one place a scene's keys become
-    the core's inputs: ``(terrain, nodes, material)`` and the keywords (the model level with the path length, the
-    two-phase material, erosion, resistance areas, integer screen labels, per-area basal laws, inflow, the run's
-    numerics, output and stopping, the pore-pressure columns). Dams reach the core as the terrain itself (the
-    raised bed, ``p.grid.terrain``). ``observer(t, state)`` is called every ``[run] observe_interval``."""
+    the core's inputs: ``(terrain, nodes, material)`` and the keywords ``end_time`` and the run groups ``physics``
+    (the level with the path length, pore pressure, the two-phase material, erosion, resistance areas, integer
+    screen labels, per-area basal laws, inflow), ``numerics``, ``output`` (maps, the snapshot times, ``observer(t,
+    state)`` every ``[run] observe_interval`` s) and ``stopping``. Dams reach the core as the terrain itself (the
+    raised bed, ``p.grid.terrain``)."""
     import math
 
     scene = p.scene
     run = scene.run
-    kwargs: dict = {"observer": observer, "observe_interval": run.observe_interval, "model": run.model}
+    physics: dict = {"model": run.model, "pore_pressure": p.pore_pressure}
     if p.path_line is not None:
-        kwargs["path_length"] = float(p.path_line.length)  # sets the propagation time of the auto choice
+        physics["path_length"] = float(p.path_line.length)  # sets the propagation time of the auto choice
     if p.pore_pressure is not None:
         # Describing the two-phase material lets "auto" pick 2P when the phases can separate (docs/model.md §2).
-        kwargs["two_phase"] = debrisflow.TwoPhase(min_porosity=scene.material.min_porosity,
-                                                  residual_saturation=scene.material.residual_saturation)
+        physics["two_phase"] = debrisflow.TwoPhase(min_porosity=scene.material.min_porosity,
+                                                   residual_saturation=scene.material.residual_saturation)
     if p.erodible_depth is not None and scene.erosion.rate > 0:
-        kwargs["erosion"] = debrisflow.Erosion(depth=p.erodible_depth, rate=scene.erosion.rate)
+        physics["erosion"] = debrisflow.Erosion(depth=p.erodible_depth, rate=scene.erosion.rate)
     if p.resistance_coefficient is not None:
-        kwargs["resistance"] = debrisflow.Resistance(
+        physics["resistance"] = debrisflow.Resistance(
             p.resistance_coefficient,
             effective_height=math.inf if p.resistance_height is None else p.resistance_height)
     if p.screen_labels is not None:
-        kwargs["screens"] = p.screen_labels  # integer labels, kept integer by the core
+        physics["screens"] = p.screen_labels  # integer labels, kept integer by the core
     if p.release is not None and p.release.rheologies is not None:
-        kwargs["rheologies"] = p.release.rheologies
+        physics["rheologies"] = p.release.rheologies
     if p.inflow is not None:
-        kwargs["inflow"] = p.inflow
-    kwargs.update(
-        end_time=run.end_time,
-        numerics=debrisflow.Numerics(cfl=run.cfl, min_smoothing_ratio=run.min_smoothing_ratio),
-        output=debrisflow.Output(snapshot_times=tuple(float(t) for t in scene.output.snapshot_times), maps=True,
-                                 arrival_threshold=run.arrival_threshold, progress=False),
-        stopping=debrisflow.Stopping(at_rest=run.stop_at_rest, kinetic_energy_fraction=run.kinetic_energy_fraction),
-        pore_pressure=p.pore_pressure)
+        physics["inflow"] = p.inflow
+    output = debrisflow.Output(snapshot_times=tuple(float(t) for t in scene.output.snapshot_times), maps=True,
+                               arrival_threshold=run.arrival_threshold, progress=False, observer=observer,
+                               observe_interval=run.observe_interval)
+    kwargs = {"end_time": run.end_time,
+              "physics": debrisflow.Physics(**physics),
+              "numerics": debrisflow.Numerics(cfl=run.cfl, min_smoothing_ratio=run.min_smoothing_ratio),
+              "output": output,
+              "stopping": debrisflow.Stopping(at_rest=run.stop_at_rest,
+                                              kinetic_energy_fraction=run.kinetic_energy_fraction)}
     return (p.grid.terrain, p.release.nodes if p.release is not None else None, p.material), kwargs
 
 
