@@ -1,5 +1,6 @@
-"""The ``debrisflow`` command: ``demo``, ``verify``, ``bench``; and ``fields``, which prints ``docs/fields.md``
-(``python -m debrisflow.cli fields > docs/fields.md``).
+"""The ``debrisflow`` command: ``demo``, ``verify``, ``bench``; ``fields``, which prints ``docs/fields.md``
+(``python -m debrisflow.cli fields > docs/fields.md``); and ``laws``, which prints the basal laws' table
+(``python -m debrisflow.cli laws --docs`` rewrites it in ``docs/model.md`` §4.1).
 
 Exit codes: 0 done, 2 bad input (the message says what and how to fix it), 1 solver failure or a failed check.
 """
@@ -74,8 +75,21 @@ def main(argv=None) -> int:
     b.add_argument("--csv", default="bench.csv", help="where to write the table")
     b.add_argument("--models", default="1P,1P+pwp,2P,2P+pwp", help="comma-separated model levels")
     sub.add_parser("fields", help="print the state layer's tables as Markdown (docs/fields.md)")
+    laws = sub.add_parser("laws", help="print the basal laws' table as Markdown (docs/model.md §4.1)")
+    laws.add_argument("--docs", action="store_true", help="rewrite the table in docs/model.md instead")
     args = p.parse_args(argv)
     try:
+        if args.command == "laws":
+            from pathlib import Path
+
+            from .rheology import law_table, update_docs
+
+            if not args.docs:
+                print(law_table())
+                return 0
+            model = Path(__file__).resolve().parent.parent / "docs" / "model.md"
+            print(f"{model}: {'updated' if update_docs(model) else 'already up to date'}")
+            return 0
         if args.command == "fields":
             from .fields import markdown
 

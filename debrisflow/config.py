@@ -292,9 +292,11 @@ class Stopping:
 
 
 def to_dict(obj) -> dict:
-    """A dataclass (nested) as a plain dict of JSON-ready values."""
+    """A dataclass (nested) as a plain dict of JSON-ready values. A field whose metadata says ``omit_unset`` is left
+    out while it is ``None`` (a basal-law parameter added after hashes were first recorded: :mod:`.rheology`)."""
     if is_dataclass(obj):
-        return {f.name: to_dict(getattr(obj, f.name)) for f in fields(obj) if not f.name.startswith("_")}
+        return {f.name: to_dict(getattr(obj, f.name)) for f in fields(obj) if not f.name.startswith("_")
+                and not (f.metadata.get("omit_unset") and getattr(obj, f.name) is None)}
     if isinstance(obj, (list, tuple)):
         return [to_dict(v) for v in obj]
     return obj

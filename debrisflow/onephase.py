@@ -57,13 +57,13 @@ def node_state(nodes, n, hv_new, g, kappa, ell_min, ell_max, dim, pf):
 
 
 @kernel
-def basal_step(nodes, i, vx, vy, dt, g, curv, gg, law, density, loading_density, height, drag):
+def basal_step(nodes, i, vx, vy, dt, g, curv, gg, law, rh, density, loading_density, height, drag):
     """Apply the basal law implicitly to the trial plan velocity ``(vx, vy)`` of node ``i``: effective normal
     stress ``σ'b = ρ_load g_n h - Δpb`` (≥ 0), ``g_n = (g + κ)/sqrt(1 + |∇Z|²)``; the deceleration
     ``τb / (density · height)`` and the resistance areas' ``drag · s²`` (1/m; ``resistance.node_drag``), in one
-    implicit update (``rheology.implicit_speed``). ``law`` is a rheology row ``(code, tan φ, 1/ξ, μ, τy)``
-    (:func:`law_of`). Writes ``VX, VY, SPEED``."""
-    code, tan_phi, inv_xi, viscosity, yield_stress = law
+    implicit update (``rheology.implicit_speed``). ``law`` is ``(code, row)``, the law's code and its row of the
+    rheology table ``rh`` (:func:`law_of`). Writes ``VX, VY, SPEED``."""
+    code, row = law
     zx = nodes[i, ZX]
     zy = nodes[i, ZY]
     vz = zx * vx + zy * vy
@@ -74,7 +74,7 @@ def basal_step(nodes, i, vx, vy, dt, g, curv, gg, law, density, loading_density,
     sigma = loading_density * gn * nodes[i, H] - nodes[i, DPB]
     if sigma < 0.0:
         sigma = 0.0
-    s = implicit_speed(code, trial, dt, height, density, sigma, tan_phi, inv_xi, viscosity, yield_stress, g, drag)
+    s = implicit_speed(code, rh, row, trial, dt, height, density, sigma, g, drag)
     if trial > 0.0:
         f = s / trial
         vx *= f
@@ -89,10 +89,10 @@ def basal_step(nodes, i, vx, vy, dt, g, curv, gg, law, density, loading_density,
 
 @kernel
 def law_of(nodes, i, rh):
-    """Node ``i``'s basal law: its row of the rheology table ``rh`` (``RH`` picks it) as ``(code, tan φ, 1/ξ,
-    μ, τy)``."""
+    """Node ``i``'s basal law as ``(code, row)``: its row of the rheology table ``rh`` (``RH`` picks it) and the
+    law's code in that row's column 0 (``rheology.Rheology.kernel_args``)."""
     r = int(nodes[i, RH])
-    return int(rh[r, 0]), rh[r, 1], rh[r, 2], rh[r, 3], rh[r, 4]
+    return int(rh[r, 0]), r
 
 
 @kernel
@@ -140,5 +140,5 @@ def kick(nodes, n, dt, g, basal, bed):
             continue
         vx, vy, curv, gg = accelerate(nodes, i, dt, g)
         drag = resistance_drag(nodes, i, res, bed)
-        basal_step(nodes, i, vx, vy, dt, g, curv, gg, law_of(nodes, i, rh), density, loading_density, nodes[i, H],
-                   drag)
+        basal_step(nodes, i, vx, vy, dt, g, curv, gg, law_of(nodes, i, rh), rh, density, loading_density,
+                   nodes[i, H], drag)

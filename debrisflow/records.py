@@ -92,8 +92,8 @@ class Params(NamedTuple):
 class Basal(NamedTuple):
     """What resists the flow at its base (docs/model.md §4, §4.5).
 
-    rh : the rheology table, one row ``(law, tan φ, 1/ξ, μ, τy)`` per basal law (a node's ``RH`` column picks
-    its row; ``rheology.Rheology.kernel_args``). density : the mixture density (kg/m³). loading_density : the
+    rh : the rheology table, one row per basal law: the law's code, then its parameters (``rheology.LAWS``;
+    ``rheology.ROW_WIDTH`` wide; a node's ``RH`` column picks its row; ``rheology.Rheology.kernel_args``). density : the mixture density (kg/m³). loading_density : the
     density that loads the base (kg/m³). res : the resistance areas, ``(on, h_eff, coefficient grid)``
     (``onephase.resistance_drag``)."""
 

@@ -1,172 +1,135 @@
-"""Basal laws (docs/model.md §4) and their implicit update of a node's speed (docs/model.md §8).
+"""Basal laws (docs/model.md §4.1) and their implicit update of a node's speed (docs/model.md §4.2).
 
-Each law gives the basal shear stress ``τb`` against the node's velocity. The stepper first adds every other
-force over the step to get a trial speed ``s*`` (along the bed), then solves
+Each law gives the basal shear stress ``τb`` against the node's speed ``s`` along the bed. The stepper first adds
+every other force over the step to get a trial speed ``s*``, then solves
 
     s = s* - dt τb(s) / (ρ h)            (implicit in s; a node whose resistance over the step exceeds s* stops)
 
 so friction and yield stress stop a node exactly instead of reversing it, and a deposit stays put: at rest a node
-only moves when the driving acceleration exceeds the static resistance (Coulomb: ``σ'b tan φ/(ρ h)``; Bingham:
-``τy/(ρ h)``), the static criterion of docs/model.md §4. The obstacle drag of resistance areas, ``drag · s²``,
-enters the same equation (docs/model.md §4.5).
+only moves when the driving acceleration exceeds the static resistance (Coulomb: ``σ'b tan φ/(ρ h)``; a yield
+stress: ``τy/(ρ h)``), the static criterion of docs/model.md §4.2. The obstacle drag of resistance areas,
+``drag · s²``, enters the same equation (docs/model.md §4.5).
 
-Laws (integer codes used by the kernels):
+The laws are one table, :data:`LAWS`: one :class:`BasalLaw` per law with its name, aliases, integer code, its
+parameters (:class:`Parameter`: unit and valid range), the values it hands the kernels and its speed-update kernel.
+Everything else derives from it: the keywords and the validation of :class:`Rheology`, the width of the kernels'
+rheology table (:data:`ROW_WIDTH`), the one dispatch by code (:func:`implicit_speed`), the law table of
+docs/model.md §4.1 (:func:`law_table`) and the laws and keys of a scene's ``[material]`` section (``hazard``).
 
-- ``frictionless`` (0): τb = 0.
-- ``newtonian`` (1), viscosity μ (Pa s): τb = 3 μ |v| / h (thesis 3.9).
-- ``bingham`` (2), yield stress τy (Pa) and viscosity μ: τb is the root ≥ τy of
-  ``2 τb³ - (3 τy + 6 μ |v|/h) τb² + τy³ = 0`` (thesis 3.15).
-- ``frictional`` / ``voellmy`` (3), friction angle φb and optional turbulence coefficient ξ (m/s²):
-  τb = σ'b tan φb + ρ g |v|² / ξ (thesis 3.16), with σ'b = ρ_b g_n h - Δpb clamped at ≥ 0, where ρ_b is the
-  density that loads the base (the mixture density for a dry flow, the submerged density for a drained one)
-  and Δpb the basal excess pore pressure (zero in the one-phase model).
+A new law is one :class:`BasalLaw` entry in :data:`LAWS`, one kernel with the signature of
+:func:`frictionless_speed`, and one branch in :func:`implicit_speed`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, make_dataclass
 
 from ._jit import kernel
-from .errors import InputError, check_finite_positive
+from .errors import InputError
 
-FRICTIONLESS, NEWTONIAN, BINGHAM, FRICTIONAL = 0, 1, 2, 3
-LAW_CODES = {"frictionless": FRICTIONLESS, "newtonian": NEWTONIAN, "bingham": BINGHAM,
-             "frictional": FRICTIONAL, "voellmy": FRICTIONAL, "coulomb": FRICTIONAL}
+# ---------------------------------------------------------------------------------------------------------------
+# Parameters
+# ---------------------------------------------------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class Parameter:
+    """One parameter of a basal law: its keyword (of :class:`Rheology` and of a scene's ``[material]``), symbol,
+    unit, meaning and valid range ``low .. high`` (each end open or closed; ``high = inf`` closed admits ``inf``).
+    ``optional`` parameters may be left unset (``None``)."""
 
-@dataclass(frozen=True, kw_only=True)
-class Rheology:
-    """A basal law and its parameters.
-
-    Parameters
-    ----------
-    law : one of ``frictionless``, ``newtonian``, ``bingham``, ``frictional`` (alias ``coulomb``), ``voellmy``.
-    friction_angle : basal friction angle φb (degrees, 0 < φb < 90); frictional/Voellmy.
-    turbulence : Voellmy turbulence coefficient ξ (m/s²), > 0; ``None`` (or inf) leaves the term out.
-    viscosity : dynamic viscosity μ (Pa s), ≥ 0; Newtonian and Bingham.
-    yield_stress : Bingham yield stress τy (Pa), ≥ 0.
-    """
-
-    law: str = "frictional"
-    friction_angle: float | None = None
-    turbulence: float | None = None
-    viscosity: float | None = None
-    yield_stress: float | None = None
-
-    def __post_init__(self):
-        if not isinstance(self.law, str) or self.law.lower() not in LAW_CODES:
-            raise InputError(f"unknown rheology {self.law!r}; choose one of {sorted(LAW_CODES)}")
-        object.__setattr__(self, "law", self.law.lower())
-        code = self.code
-        if code == FRICTIONAL:
-            if self.friction_angle is None:
-                raise InputError(f"rheology {self.law!r} needs friction_angle (degrees, 0 < angle < 90)")
-            phi = float(self.friction_angle)
-            if not (0.0 < phi < 90.0):
-                raise InputError(f"friction_angle must lie in (0, 90) degrees, got {self.friction_angle}")
-            object.__setattr__(self, "friction_angle", phi)
-            if self.turbulence is not None:
-                object.__setattr__(self, "turbulence",
-                                   check_finite_positive("turbulence (Voellmy xi, m/s2)", self.turbulence,
-                                                         allow_inf=True))
-        if code in (NEWTONIAN, BINGHAM):
-            if self.viscosity is None:
-                raise InputError(f"rheology {self.law!r} needs viscosity (Pa s, >= 0)")
-            object.__setattr__(self, "viscosity", check_finite_positive("viscosity (Pa s)", self.viscosity,
-                                                                        allow_zero=True))
-        if code == BINGHAM:
-            if self.yield_stress is None:
-                raise InputError("rheology 'bingham' needs yield_stress (Pa, >= 0)")
-            object.__setattr__(self, "yield_stress",
-                               check_finite_positive("yield_stress (Pa)", self.yield_stress, allow_zero=True))
-            if self.viscosity == 0.0 and self.yield_stress == 0.0:
-                raise InputError("bingham with viscosity 0 and yield_stress 0 is frictionless; say so instead")
-        unused = {
-            "friction_angle": code != FRICTIONAL, "turbulence": code != FRICTIONAL,
-            "viscosity": code not in (NEWTONIAN, BINGHAM), "yield_stress": code != BINGHAM,
-        }
-        for name, is_unused in unused.items():
-            if is_unused and getattr(self, name) is not None:
-                raise InputError(f"rheology {self.law!r} does not take {name}; remove it or change the law")
+    name: str
+    symbol: str
+    unit: str
+    meaning: str
+    low: float = 0.0
+    high: float = math.inf
+    low_open: bool = False
+    high_open: bool = True
+    optional: bool = False
+    note: str = ""
 
     @property
-    def code(self) -> int:
-        return LAW_CODES[self.law]
+    def range_text(self) -> str:
+        """The valid range as text: ``> 0``, ``>= 0``, ``(0, 90)``."""
+        if math.isinf(self.high):
+            return f"{'>' if self.low_open else '>='} {self.low:g}"
+        return f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}{')' if self.high_open else ']'}"
 
-    def kernel_args(self) -> tuple[int, float, float, float, float]:
-        """``(law, tan φ, 1/ξ, μ, τy)`` for the kernels; absent parameters become 0."""
-        tan_phi = math.tan(math.radians(self.friction_angle)) if self.friction_angle is not None else 0.0
-        inv_xi = 0.0 if self.turbulence is None or math.isinf(self.turbulence) else 1.0 / self.turbulence
-        return (self.code, tan_phi, inv_xi, float(self.viscosity or 0.0), float(self.yield_stress or 0.0))
+    def problem(self, value) -> str | None:
+        """What is wrong with ``value`` for this parameter (``"must be > 0, got -1.0"``), or None."""
+        if isinstance(value, bool):
+            return f"must be a number, got {value!r}"
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            return f"must be a number, got {value!r}"
+        if math.isnan(v):
+            return "is NaN; give a finite value"
+        if math.isinf(v) and not (v > 0 and math.isinf(self.high) and not self.high_open):
+            return "is infinite; give a finite value"
+        below = v <= self.low if self.low_open else v < self.low
+        above = v >= self.high if self.high_open else v > self.high
+        if below or above:
+            return f"must be {self.range_text}, got {v}" if math.isinf(self.high) else \
+                f"must lie in {self.range_text}, got {v}"
+        return None
 
-    def to_dict(self) -> dict:
-        return {k: v for k, v in asdict(self).items() if v is not None}
+    def check(self, value) -> float:
+        """``float(value)``, or an :class:`InputError` naming the parameter, its unit and its range."""
+        problem = self.problem(value)
+        if problem:
+            raise InputError(f"{self.name} ({self.meaning}, {self.unit}) {problem}")
+        return float(value)
+
+
+FRICTION_ANGLE = Parameter("friction_angle", "φb", "°", "basal friction angle", low=0.0, high=90.0, low_open=True)
+TURBULENCE = Parameter("turbulence", "ξ", "m/s²", "Voellmy turbulence coefficient", low=0.0, low_open=True,
+                       high_open=False, optional=True, note="unset leaves the term out")
+VISCOSITY = Parameter("viscosity", "μ", "Pa s", "dynamic viscosity")
+YIELD_STRESS = Parameter("yield_stress", "τy", "Pa", "yield stress")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The laws' kernels: one per law, each the implicit speed update of docs/model.md §4.2 with that law's τb
+# ---------------------------------------------------------------------------------------------------------------
+# Every law's kernel takes (rh, r, s, dt, h, density, normal_stress, g, drag): its parameters are row r of the
+# rheology table rh (column 0 the law's code, then the values of BasalLaw.row), s > 0 the trial speed (m/s), dt
+# (s), h the height (m), density (kg/m³; density x h is the inertia per bed area), normal_stress σ'b (Pa, >= 0),
+# g (m/s²) and the resistance areas' drag (1/m, >= 0; with drag = 0 each law takes the arithmetic it took before
+# drag existed, bit for bit). Each returns the speed after the step, in [0, s].
+
+@kernel
+def frictionless_speed(rh, r, s, dt, h, density, normal_stress, g, drag):
+    """``τb = 0``: the speed is the trial speed, less the drag ``dt · drag · s²`` solved implicitly (m/s)."""
+    if drag > 0.0:
+        return _quadratic_root(dt * drag, s)
+    return s
 
 
 @kernel
-def bingham_stress(speed, h, viscosity, yield_stress):
-    """Basal shear stress (Pa) of a Bingham layer of height h (m) moving at ``speed`` (m/s): the root ≥ τy of
-    ``2 τ³ - (3 τy + 6 μ s/h) τ² + τy³ = 0`` (docs/model.md §4), by Newton's method from above (the cubic is convex
-    past its larger root, so the iterates decrease monotonically onto it)."""
-    if yield_stress <= 0.0:
-        return 3.0 * viscosity * speed / h
-    b = 3.0 * yield_stress + 6.0 * viscosity * speed / h
-    tau = max(b / 2.0, yield_stress)  # above the larger root: Newton then decreases onto it
-    for _ in range(60):
-        f = 2.0 * tau ** 3 - b * tau ** 2 + yield_stress ** 3
-        df = 6.0 * tau ** 2 - 2.0 * b * tau
-        if df <= 0.0:
-            break
-        step = f / df
-        tau -= step
-        if abs(step) <= 1e-12 * tau:
-            break
-    return max(tau, yield_stress)
-
-
-@kernel
-def implicit_speed(law, trial_speed, dt, h, density, normal_stress, tan_phi, inv_xi, viscosity, yield_stress,
-                   g, drag=0.0):
-    """Speed (m/s) after the basal stress acts implicitly over ``dt`` on a node of height ``h`` (m), density
-    ``density`` (kg/m³) and basal effective normal stress ``normal_stress`` (Pa, σ'b ≥ 0), starting from the
-    trial speed ``trial_speed`` reached by every other force. Returns 0 when the resistance over the step
-    exceeds the trial speed (exact stop).
-
-    ``drag`` (1/m, ≥ 0) adds a deceleration ``drag · s²`` in the same implicit equation,
-    ``s = s* - dt τb(s)/(ρ h) - dt drag s²``: the resistance areas' obstacle drag (:mod:`debrisflow.resistance`).
-    It only slows a node, never reverses it (the root stays in [0, s*]); with ``drag = 0`` every law takes the
-    arithmetic it took without it, bit for bit."""
-    s = trial_speed
-    if s <= 0.0:
-        return 0.0
-    if law == FRICTIONLESS:
-        if drag > 0.0:
-            return _quadratic_root(dt * drag, s)
-        return s
+def newtonian_speed(rh, r, s, dt, h, density, normal_stress, g, drag):
+    """``τb = 3 μ s / h`` (thesis 3.9; the depth average of a Newtonian layer's parabolic profile), linear in
+    ``s``: ``s = s* / (1 + 3 μ dt / (ρ h²))`` (m/s). Row: ``(code, μ)``."""
+    viscosity = rh[r, 1]
     rho_h = density * h
-    if law == NEWTONIAN:
-        # τb = 3 μ s / h is linear in s: s = s* / (1 + 3 μ dt / (ρ h²)).
-        lin = 1.0 + 3.0 * viscosity * dt / (rho_h * h)
-        if drag > 0.0:
-            # dt drag s² + lin s - s* = 0
-            return _quadratic_root(dt * drag / lin, s / lin)
-        return s / lin
-    if law == FRICTIONAL:
-        b = s - dt * normal_stress * tan_phi / rho_h
-        if b <= 0.0:
-            return 0.0
-        a = dt * g * inv_xi / h
-        if drag > 0.0:
-            a += dt * drag  # the Voellmy term and the drag are both quadratic in s
-        if a <= 0.0:
-            return b
-        # a s² + s - b = 0, the positive root written so that it stays accurate when a b is small.
-        return 2.0 * b / (1.0 + math.sqrt(1.0 + 4.0 * a * b))
-    # Bingham: parametrise by the stress. Given τ ≥ τy the speed is explicit,
-    #   s(τ) = h/(6 μ) (2 τ - 3 τy + τy³/τ²),
-    # and s(τ) + dt τ/(ρ h) - s* = 0 is convex and increasing in τ, so Newton from an upper bound converges
-    # monotonically.
+    lin = 1.0 + 3.0 * viscosity * dt / (rho_h * h)
+    if drag > 0.0:
+        # dt drag s² + lin s - s* = 0
+        return _quadratic_root(dt * drag / lin, s / lin)
+    return s / lin
+
+
+@kernel
+def bingham_speed(rh, r, s, dt, h, density, normal_stress, g, drag):
+    """Bingham (thesis 3.15): ``τb`` the root ``≥ τy`` of ``2 τb³ - (3 τy + 6 μ s/h) τb² + τy³ = 0``, the exact
+    depth average of a Bingham layer's steady profile (a sheared layer under a plug). Parametrised by the stress,
+    the speed is explicit, ``s(τ) = h/(6 μ) (2 τ - 3 τy + τy³/τ²)``, and ``s(τ) + dt τ/(ρ h) - s* = 0`` is convex
+    and increasing in ``τ``: Newton from an upper bound converges monotonically (m/s). Row: ``(code, μ, τy)``."""
+    viscosity = rh[r, 1]
+    yield_stress = rh[r, 2]
+    rho_h = density * h
     if s <= dt * yield_stress / rho_h:
         return 0.0
     if viscosity <= 0.0:
@@ -185,13 +148,13 @@ def implicit_speed(law, trial_speed, dt, h, density, normal_stress, tan_phi, inv
         else:
             sv = c * 2.0 * tau
             dsv = 2.0 * c
-        r = sv + dt * tau / rho_h - s
-        dr = dsv + dt / rho_h
+        res = sv + dt * tau / rho_h - s
+        dres = dsv + dt / rho_h
         if drag > 0.0:
             # s(τ)² is convex and increasing too: Newton from above still decreases monotonically onto the root
-            r += dt * drag * sv * sv
-            dr += 2.0 * dt * drag * sv * dsv
-        step = r / dr
+            res += dt * drag * sv * sv
+            dres += 2.0 * dt * drag * sv * dsv
+        step = res / dres
         tau -= step
         if tau < ty:
             tau = ty
@@ -204,9 +167,276 @@ def implicit_speed(law, trial_speed, dt, h, density, normal_stress, tan_phi, inv
 
 
 @kernel
+def frictional_speed(rh, r, s, dt, h, density, normal_stress, g, drag):
+    """Coulomb / Voellmy (thesis 3.16): ``τb = σ'b tan φb + ρ g s² / ξ``, with ``σ'b = ρ_b g_n h - Δpb ≥ 0``
+    (docs/model.md §4.1). Quadratic in ``s``: ``a s² + s - b = 0`` with ``b = s* - dt σ'b tan φb / (ρ h)`` (the
+    node stops when ``b ≤ 0``) and ``a = dt g / (ξ h)`` (+ ``dt drag``) (m/s). Row: ``(code, tan φb, 1/ξ)``."""
+    tan_phi = rh[r, 1]
+    inv_xi = rh[r, 2]
+    rho_h = density * h
+    b = s - dt * normal_stress * tan_phi / rho_h
+    if b <= 0.0:
+        return 0.0
+    a = dt * g * inv_xi / h
+    if drag > 0.0:
+        a += dt * drag  # the Voellmy term and the drag are both quadratic in s
+    if a <= 0.0:
+        return b
+    # a s² + s - b = 0, the positive root written so that it stays accurate when a b is small.
+    return 2.0 * b / (1.0 + math.sqrt(1.0 + 4.0 * a * b))
+
+
+@kernel
 def _quadratic_root(a, b):
     """The root in [0, b] of ``a s² + s - b = 0`` (a > 0, m/s), written so that it stays accurate when a b is
     small; 0 for b ≤ 0."""
     if b <= 0.0:
         return 0.0
     return 2.0 * b / (1.0 + math.sqrt(1.0 + 4.0 * a * b))
+
+
+@kernel
+def bingham_stress(speed, h, viscosity, yield_stress):
+    """Basal shear stress (Pa) of a Bingham layer of height h (m) moving at ``speed`` (m/s): the root ≥ τy of
+    ``2 τ³ - (3 τy + 6 μ s/h) τ² + τy³ = 0`` (docs/model.md §4.1), by Newton's method from above (the cubic is
+    convex past its larger root, so the iterates decrease monotonically onto it)."""
+    if yield_stress <= 0.0:
+        return 3.0 * viscosity * speed / h
+    b = 3.0 * yield_stress + 6.0 * viscosity * speed / h
+    tau = max(b / 2.0, yield_stress)  # above the larger root: Newton then decreases onto it
+    for _ in range(60):
+        f = 2.0 * tau ** 3 - b * tau ** 2 + yield_stress ** 3
+        df = 6.0 * tau ** 2 - 2.0 * b * tau
+        if df <= 0.0:
+            break
+        step = f / df
+        tau -= step
+        if abs(step) <= 1e-12 * tau:
+            break
+    return max(tau, yield_stress)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The table of laws
+# ---------------------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class BasalLaw:
+    """One basal law: its ``name`` and ``aliases`` (what ``Rheology(law=...)`` and a scene's ``[material] law``
+    accept), its integer ``code`` (column 0 of its row of the kernels' rheology table, the key of the dispatch in
+    :func:`implicit_speed`), its ``parameters``, ``stress`` (``τb`` as text for the docs' table), ``row`` (the
+    values its kernel reads after the code, from the checked parameters), ``speed`` (its kernel), ``rule`` (a
+    check between its parameters: a message, or None) and ``section`` (its docs/model.md section)."""
+
+    name: str
+    code: int
+    parameters: tuple[Parameter, ...]
+    stress: str
+    row: Callable[[dict], tuple[float, ...]]
+    speed: Callable
+    aliases: tuple[str, ...] = ()
+    rule: Callable[[dict], str | None] | None = None
+    section: str = "§4.1"
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return (self.name, *self.aliases)
+
+
+def _inverse_or_zero(value):
+    return 0.0 if value is None or math.isinf(value) else 1.0 / value
+
+
+def _bingham_rule(p: dict) -> str | None:
+    if p["viscosity"] == 0.0 and p["yield_stress"] == 0.0:
+        return "bingham with viscosity 0 and yield_stress 0 is frictionless; say so instead"
+    return None
+
+
+FRICTIONLESS, NEWTONIAN, BINGHAM, FRICTIONAL = 0, 1, 2, 3
+
+#: The basal laws, in code order (``LAWS[code].code == code``).
+LAWS: tuple[BasalLaw, ...] = (
+    BasalLaw("frictionless", FRICTIONLESS, (), "0", lambda p: (), frictionless_speed),
+    BasalLaw("newtonian", NEWTONIAN, (VISCOSITY,), "3 μ s / h", lambda p: (p["viscosity"],), newtonian_speed),
+    BasalLaw("bingham", BINGHAM, (YIELD_STRESS, VISCOSITY),
+             "root τb ≥ τy of 2 τb³ - (3 τy + 6 μ s/h) τb² + τy³ = 0",
+             lambda p: (p["viscosity"], p["yield_stress"]), bingham_speed, rule=_bingham_rule),
+    BasalLaw("frictional", FRICTIONAL, (FRICTION_ANGLE, TURBULENCE), "σ'b tan φb + ρ g s² / ξ",
+             lambda p: (math.tan(math.radians(p["friction_angle"])), _inverse_or_zero(p["turbulence"])),
+             frictional_speed, aliases=("voellmy", "coulomb")),
+)
+
+
+def _parameters(laws) -> tuple[Parameter, ...]:
+    out: dict[str, Parameter] = {}
+    for law in laws:
+        for p in law.parameters:
+            if out.setdefault(p.name, p) is not p:
+                raise ImportError(f"two basal-law parameters are named {p.name!r}: declare it once and share it")
+    return tuple(out.values())
+
+
+def _law_codes(laws) -> dict[str, int]:
+    codes: dict[str, int] = {}
+    for k, law in enumerate(laws):
+        if law.code != k:
+            raise ImportError(f"basal law {law.name!r} has code {law.code} at position {k} of LAWS")
+        for name in law.names:
+            if codes.setdefault(name, law.code) != law.code:
+                raise ImportError(f"two basal laws are named {name!r}")
+    return codes
+
+
+#: Every parameter of every law, once each (the keywords of :class:`Rheology`).
+PARAMETERS: tuple[Parameter, ...] = _parameters(LAWS)
+#: Law name or alias -> code.
+LAW_CODES: dict[str, int] = _law_codes(LAWS)
+#: Width of a row of the kernels' rheology table: the code, then the widest law's values.
+ROW_WIDTH: int = 1 + max(len(law.row({p.name: 1.0 for p in law.parameters})) for law in LAWS)
+#: The parameters configuration hashes (``config.config_hash``) have held from the start, set or not; a later
+#: one enters a hash only when set, so adding a law leaves the hash of every configuration that does not use it.
+_ALWAYS_HASHED = ("friction_angle", "turbulence", "viscosity", "yield_stress")
+
+
+def law_named(name: str) -> BasalLaw:
+    """The :class:`BasalLaw` of a name or alias (case-insensitive); :class:`InputError` for an unknown one."""
+    code = LAW_CODES.get(name.lower()) if isinstance(name, str) else None
+    if code is None:
+        raise InputError(f"unknown rheology {name!r}; choose one of {sorted(LAW_CODES)}")
+    return LAWS[code]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Rheology: a law and its parameters
+# ---------------------------------------------------------------------------------------------------------------
+
+class _RheologyMethods:
+    def __post_init__(self):
+        law = law_named(self.law)
+        object.__setattr__(self, "law", self.law.lower())
+        taken = {p.name for p in law.parameters}
+        for name in (p.name for p in PARAMETERS):
+            if name not in taken and getattr(self, name) is not None:
+                raise InputError(f"rheology {self.law!r} does not take {name}; remove it or change the law")
+        values = {}
+        for p in law.parameters:
+            value = getattr(self, p.name)
+            if value is None:
+                if not p.optional:
+                    raise InputError(f"rheology {self.law!r} needs {p.name} ({p.meaning} {p.symbol}, {p.unit}, "
+                                     f"{p.range_text})")
+            else:
+                value = p.check(value)
+                object.__setattr__(self, p.name, value)
+            values[p.name] = value
+        problem = law.rule(values) if law.rule is not None else None
+        if problem:
+            raise InputError(problem)
+
+    @property
+    def code(self) -> int:
+        """The law's integer code (column 0 of its kernel row)."""
+        return LAW_CODES[self.law]
+
+    @property
+    def basal_law(self) -> BasalLaw:
+        return LAWS[self.code]
+
+    def kernel_args(self) -> tuple:
+        """The law's row of the kernels' rheology table: ``(code, *BasalLaw.row)``, padded with 0 to
+        :data:`ROW_WIDTH`."""
+        law = self.basal_law
+        values = law.row({p.name: getattr(self, p.name) for p in law.parameters})
+        return (self.code, *values, *(0.0,) * (ROW_WIDTH - 1 - len(values)))
+
+    def to_dict(self) -> dict:
+        return {k: v for k, v in asdict(self).items() if v is not None}
+
+
+def _rheology_doc() -> str:
+    lines = ["A basal law and its parameters (docs/model.md §4.1); the table :data:`LAWS` declares them.", "",
+             "Parameters", "----------",
+             "law : one of " + ", ".join(f"``{n}``" for law in LAWS for n in law.names) + "."]
+    for p in PARAMETERS:
+        users = ", ".join(law.name for law in LAWS if p in law.parameters)
+        note = f"; {p.note}" if p.note else ""
+        lines.append(f"{p.name} : {p.meaning} {p.symbol} ({p.unit}), {p.range_text}{note}; {users}.")
+    return "\n".join(lines)
+
+
+Rheology = make_dataclass(
+    "Rheology",
+    [("law", str, field(default="frictional"))]
+    + [(p.name, "float | None", field(default=None, metadata={"omit_unset": p.name not in _ALWAYS_HASHED}))
+       for p in PARAMETERS],
+    bases=(_RheologyMethods,), frozen=True, kw_only=True,
+    namespace={"__module__": __name__, "__qualname__": "Rheology", "__doc__": _rheology_doc()},
+)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The dispatch
+# ---------------------------------------------------------------------------------------------------------------
+
+@kernel
+def implicit_speed(code, rh, r, trial_speed, dt, h, density, normal_stress, g, drag=0.0):
+    """Speed (m/s) after the basal stress of law ``code`` (parameters: row ``r`` of the rheology table ``rh``)
+    acts implicitly over ``dt`` on a node of height ``h`` (m), density ``density`` (kg/m³) and basal effective
+    normal stress ``normal_stress`` (Pa, σ'b ≥ 0), starting from the trial speed ``trial_speed`` reached by every
+    other force: ``s = s* - dt τb(s)/(ρ h) - dt drag s²`` (docs/model.md §4.2). Returns 0 when the resistance over
+    the step exceeds the trial speed (exact stop).
+
+    ``drag`` (1/m, ≥ 0) is the resistance areas' obstacle drag (:mod:`debrisflow.resistance`): it only slows a
+    node, never reverses it. The one place a law's code picks its kernel; an unknown code gives NaN, which the
+    state's checks report."""
+    s = trial_speed
+    if s <= 0.0:
+        return 0.0
+    if code == FRICTIONAL:
+        return frictional_speed(rh, r, s, dt, h, density, normal_stress, g, drag)
+    if code == BINGHAM:
+        return bingham_speed(rh, r, s, dt, h, density, normal_stress, g, drag)
+    if code == NEWTONIAN:
+        return newtonian_speed(rh, r, s, dt, h, density, normal_stress, g, drag)
+    if code == FRICTIONLESS:
+        return frictionless_speed(rh, r, s, dt, h, density, normal_stress, g, drag)
+    return math.nan
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The docs' table
+# ---------------------------------------------------------------------------------------------------------------
+
+DOCS_START = "<!-- basal-laws:start (generated: python -m debrisflow.cli laws --docs) -->"
+DOCS_END = "<!-- basal-laws:end -->"
+
+
+def law_table() -> str:
+    """The laws as the Markdown table of docs/model.md §4.1 (law and aliases, code, ``τb``, parameters)."""
+    rows = ["| law | code | `τb` (Pa) | parameters | section |", "|---|---|---|---|---|"]
+    for law in LAWS:
+        names = ", ".join(f"`{n}`" for n in law.names)
+        params = "; ".join(f"`{p.name}` {p.symbol} ({p.unit}, {p.range_text}{', optional: ' + p.note if p.note else ''})"
+                           for p in law.parameters) or "-"
+        rows.append(f"| {names} | {law.code} | `{law.stress}` | {params} | {law.section} |")
+    return "\n".join(rows)
+
+
+def update_docs(path) -> bool:
+    """Rewrite the law table between the markers of the Markdown file ``path`` from :func:`law_table`; True if it
+    changed."""
+    from pathlib import Path
+
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    start = text.index(DOCS_START) + len(DOCS_START)
+    end = text.index(DOCS_END)
+    new = text[:start] + "\n" + law_table() + "\n" + text[end:]
+    if new != text:
+        path.write_text(new, encoding="utf-8")
+    return new != text
+
+
+__all__ = ["BINGHAM", "FRICTIONAL", "FRICTIONLESS", "LAWS", "LAW_CODES", "NEWTONIAN", "PARAMETERS", "ROW_WIDTH",
+           "BasalLaw", "Parameter", "Rheology", "bingham_stress", "implicit_speed", "law_named", "law_table"]

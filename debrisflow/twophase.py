@@ -287,11 +287,11 @@ def drag_and_basal(nodes, n, dt, g, basal, tp, bend, bed):
         elif c > 0.0:
             inertia = (ms + mw) / c
         else:
-            basal_step(nodes, i, vx, vy, dt, g, curv, gg, (FRICTIONLESS, 0.0, 0.0, 0.0, 0.0), rho_w, 0.0, h, drag)
+            basal_step(nodes, i, vx, vy, dt, g, curv, gg, (FRICTIONLESS, 0), rh, rho_w, 0.0, h, drag)
             continue
         loading = (1.0 - nodes[i, POR]) * (rho_s - nodes[i, SAT] * rho_w)
         # implicit_speed takes the inertia per bed area as density x height
-        basal_step(nodes, i, vx, vy, dt, g, curv, gg, law_of(nodes, i, rh), inertia / h, loading, h, drag)
+        basal_step(nodes, i, vx, vy, dt, g, curv, gg, law_of(nodes, i, rh), rh, inertia / h, loading, h, drag)
 
 
 @kernel

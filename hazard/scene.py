@@ -7,7 +7,8 @@ A scene file groups its keys by concern::
                    (optional when the scene has an [inflow])
     [inflow]       path, layer, width, hydrograph | discharge | volume + peak_discharge (shape, rise_time),
                    start, solid_fraction, initial_ratio
-    [material]     law, density, porosity, fluid_density, friction_angle, turbulence, viscosity, yield_stress
+    [material]     law, density, porosity, fluid_density, the law's parameters (friction_angle, turbulence, ...:
+                   one key per debrisflow.rheology.PARAMETERS)
     [pore_pressure] points, hydraulic_conductivity | terminal_velocity + exponent,
                    stiffness + poisson_ratio | oedometer_modulus, consolidation_coefficient
     [screens]      path, layer, permeability_attribute
@@ -49,7 +50,8 @@ import debrisflow
 from .errors import HazardInputError, HazardInputErrors, raise_all
 
 MODELS = ("auto", "1P", "1P+pwp", "2P", "2P+pwp")
-LAWS = ("voellmy", "frictional", "coulomb", "bingham", "newtonian", "frictionless")
+#: The basal laws' names and aliases, from the core's table (``debrisflow.rheology.LAWS``).
+LAWS = tuple(name for law in debrisflow.rheology.LAWS for name in law.names)
 
 
 def _key(default, unit: str, doc: str, kind: str, *, required: bool = False):
@@ -89,6 +91,33 @@ class ReleaseSection:
                                             "turbulence ξ (m/s²; overrides `[material] turbulence` there)", "str")
 
 
+#: Scene defaults of basal-law parameters (the core has none); left out for a law that does not take them.
+LAW_PARAMETER_DEFAULTS = {"friction_angle": 20.0}
+
+
+def _law_parameter_kind(p) -> str:
+    """The scene-key kind that checks a core :class:`debrisflow.rheology.Parameter`'s range."""
+    ranges = {(0.0, 90.0, True, True): "angle", (0.0, math.inf, True, True): "pos",
+              (0.0, math.inf, True, False): "pos", (0.0, math.inf, False, True): "nonneg"}
+    kind = ranges.get((p.low, p.high, p.low_open, p.high_open))
+    if kind is None:
+        raise ImportError(f"basal-law parameter {p.name!r} has a range {p.range_text} no scene-key kind checks")
+    return kind
+
+
+def _law_parameter_keys(annotations: dict) -> dict:
+    """The ``[material]`` keys of every basal-law parameter (``debrisflow.rheology.PARAMETERS``): added to
+    ``annotations`` and returned as the class attributes that carry their defaults and metadata."""
+    out = {}
+    for p in debrisflow.rheology.PARAMETERS:
+        users = ", ".join(n for law in debrisflow.rheology.LAWS if p in law.parameters for n in law.names)
+        limits = p.range_text if math.isinf(p.high) else f"in {p.range_text}"
+        doc = f"{p.meaning} {p.symbol} ({users}), {limits}" + (f"; {p.note}" if p.note else "")
+        annotations[p.name] = "float | None"
+        out[p.name] = _key(LAW_PARAMETER_DEFAULTS.get(p.name), p.unit, doc, _law_parameter_kind(p))
+    return out
+
+
 @dataclass(frozen=True, kw_only=True)
 class MaterialSection:
     """``[material]``: the flowing mixture and its basal law (docs/model.md §1, §4)."""
@@ -98,11 +127,7 @@ class MaterialSection:
     porosity: float | None = _key(None, "-", "porosity n (fluid volume fraction) of the saturated mixture, 0..1; "
                                   "needed with `[pore_pressure]`", "fraction")
     fluid_density: float = _key(1000.0, "kg/m³", "pore-fluid density ρw", "pos")
-    friction_angle: float | None = _key(20.0, "°", "basal friction angle φb (voellmy, frictional), 0..90", "angle")
-    turbulence: float | None = _key(None, "m/s²", "Voellmy turbulence coefficient ξ; unset leaves the term out",
-                                    "pos")
-    viscosity: float | None = _key(None, "Pa s", "dynamic viscosity μ (newtonian, bingham)", "nonneg")
-    yield_stress: float | None = _key(None, "Pa", "Bingham yield stress τy", "nonneg")
+    locals().update(_law_parameter_keys(__annotations__))  # the basal laws' parameters, from the core's table
     min_porosity: float = _key(0.0, "-", "two-phase model: n_min, the tightest packing; fluid lost below it leaves "
                                "the upper layer unsaturated (docs/model.md §6), 0 <= n_min < porosity", "fraction0")
     residual_saturation: float = _key(0.0, "-", "two-phase model: saturation Sr of the unsaturated upper layer, "
@@ -297,6 +322,11 @@ LATER_SECTIONS = ("dams", "resistance", "zones", "inflow")
 #: Keys added to a section after scene hashes were first recorded, with their defaults: at the default they stay
 #: out of :meth:`Scene.hash` for the same reason.
 LATER_KEYS = {("run", "min_smoothing_ratio"): 0.25}
+#: Basal-law parameters the scene hash has held from the start; any other (a law added later) stays out of it
+#: while unset, so adding a law to the core keeps every scene's hash.
+_HASHED_LAW_PARAMETERS = ("friction_angle", "turbulence", "viscosity", "yield_stress")
+LATER_KEYS.update({("material", p.name): None for p in debrisflow.rheology.PARAMETERS
+                   if p.name not in _HASHED_LAW_PARAMETERS})
 TOP_LEVEL_KEYS = {"title": "a title for the run, written into the outputs"}
 
 
@@ -887,13 +917,15 @@ def min_porosity_not_below_porosity(scene: Scene) -> bool:
 
 
 def rheology_of(m: MaterialSection) -> debrisflow.Rheology:
-    """The core's :class:`debrisflow.Rheology` for a ``[material]`` section. The default friction angle is left
-    out for laws without friction; any other key the law does not take is an error (the core says which)."""
-    kwargs = {name: getattr(m, name) for name in ("friction_angle", "turbulence", "viscosity", "yield_stress")
-              if getattr(m, name) is not None}
-    if m.law not in ("voellmy", "frictional", "coulomb") and kwargs.get("friction_angle") == \
-            MaterialSection.friction_angle:
-        del kwargs["friction_angle"]
+    """The core's :class:`debrisflow.Rheology` for a ``[material]`` section. A parameter at its scene default
+    (:data:`LAW_PARAMETER_DEFAULTS`: the friction angle) is left out for a law that does not take it; any other key
+    the law does not take is an error (the core says which)."""
+    kwargs = {p.name: getattr(m, p.name) for p in debrisflow.rheology.PARAMETERS if getattr(m, p.name) is not None}
+    law = debrisflow.rheology.LAW_CODES.get(m.law)
+    taken = {p.name for p in debrisflow.rheology.LAWS[law].parameters} if law is not None else set()
+    for name, default in LAW_PARAMETER_DEFAULTS.items():
+        if name not in taken and kwargs.get(name) == default:
+            del kwargs[name]
     return debrisflow.Rheology(law=m.law, **kwargs)
 
 

@@ -172,3 +172,12 @@ def test_model_document_names_only_real_verification_cases_and_places_every_case
     named = set(CASE.findall(MODEL.read_text(encoding="utf-8")))
     assert named - set(CASES) == set(), f"unknown cases: {sorted(named - set(CASES))}"
     assert set(CASES) - named == set(), f"cases docs/model.md does not place: {sorted(set(CASES) - named)}"
+
+
+def test_model_document_has_the_current_law_table():
+    """docs/model.md §4.1 carries the table ``debrisflow.rheology.law_table`` prints from the laws' declarations."""
+    from debrisflow.rheology import DOCS_END, DOCS_START, law_table
+
+    text = MODEL.read_text(encoding="utf-8")
+    block = text.split(DOCS_START)[1].split(DOCS_END)[0]
+    assert block.strip() == law_table(), "the law table is stale: python -m debrisflow.cli laws --docs"

@@ -113,7 +113,7 @@ def test_one_problem_keeps_the_one_line_message(tmp_path):
         Scene.from_toml(path)
     assert type(e.value) is HazardInputError
     assert str(e.value) == (f"{path}: [material] friction_angle: must lie in (0, 90) degrees, got 95.0; give basal "
-                            "friction angle φb (voellmy, frictional), 0..90 (°)")
+                            "friction angle φb (frictional, voellmy, coulomb), in (0, 90) (°)")
 
 
 def test_screens_need_pore_pressure_and_the_reference_says_so(tmp_path):
@@ -191,3 +191,29 @@ def test_readme_summary_excerpt_has_the_demo_scene_hash():
     shown = _json.loads(excerpt)["scene_hash"]
     demo = Scene.from_toml(README.parent / "data" / "kot" / "scene.toml")
     assert shown == demo.hash()
+
+
+def test_laws_and_their_keys_are_the_cores():
+    """The scene's basal laws and ``[material]`` law keys come from the core's table (``debrisflow.rheology``):
+    every name and alias, every parameter with its unit; a parameter the scene defaults (the friction angle) is
+    left out for a law that does not take it."""
+    import debrisflow
+    from debrisflow import rheology
+    from hazard.scene import LAWS, rheology_of
+
+    assert set(LAWS) == set(rheology.LAW_CODES)
+    keys = {f.name: f for f in MaterialSection.__dataclass_fields__.values()}
+    for p in rheology.PARAMETERS:
+        assert keys[p.name].metadata["unit"] == p.unit and p.meaning in keys[p.name].metadata["doc"]
+    assert rheology_of(MaterialSection(law="newtonian", viscosity=10.0)) == debrisflow.Rheology(
+        law="newtonian", viscosity=10.0)
+    assert rheology_of(MaterialSection(law="coulomb")).friction_angle == 20.0
+
+
+def test_the_demo_scene_keeps_its_hash():
+    """The hash README.md shows for the demo scene: a basal law (and its keys) added to the core since stays out of
+    the hash of a scene that does not use it."""
+    from hazard.demo import scene_path
+
+    assert Scene.from_toml(scene_path()).hash() == "9f4e03e3619c98a67c145e4459cf44e068f5f92a5b01b7c399914ee35950dbdc"
+    assert "9f4e03e3619c98a67c145e4459cf44e068f5f92a5b01b7c399914ee35950dbdc" in README.read_text()

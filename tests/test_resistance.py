@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import debrisflow as df
-from debrisflow.rheology import BINGHAM, FRICTIONAL, FRICTIONLESS, NEWTONIAN, implicit_speed
+from debrisflow.rheology import implicit_speed
 from debrisflow.sph import VOL, X
 from hazard import HazardInputError, Scene, run_scene
 from hazard.prepare import prepare
@@ -76,27 +76,27 @@ def test_effective_height_caps_the_column_the_drag_acts_on():
     np.testing.assert_array_equal(tall, whole)
 
 
-@pytest.mark.parametrize("law, args", [
-    (FRICTIONLESS, (0.0, 0.0, 0.0, 0.0, 0.0)),
-    (NEWTONIAN, (0.0, 0.0, 0.0, 20.0, 0.0)),
-    (FRICTIONAL, (2e4, math.tan(math.radians(20.0)), 1 / 400.0, 0.0, 0.0)),
-    (BINGHAM, (0.0, 0.0, 0.0, 20.0, 200.0)),
-])
-def test_implicit_drag_slows_never_reverses_and_solves_the_update(law, args):
-    sigma, tan_phi, inv_xi, mu, ty = args
+@pytest.mark.parametrize("rheology, sigma", [
+    (df.Rheology(law="frictionless"), 0.0),
+    (df.Rheology(law="newtonian", viscosity=20.0), 0.0),
+    (df.Rheology(law="voellmy", friction_angle=20.0, turbulence=400.0), 2e4),
+    (df.Rheology(law="bingham", viscosity=20.0, yield_stress=200.0), 0.0),
+], ids=lambda v: getattr(v, "law", None))
+def test_implicit_drag_slows_never_reverses_and_solves_the_update(rheology, sigma):
     h, rho, dt, trial = 1.0, 2000.0, 0.1, 12.0
-    without = implicit_speed(law, trial, dt, h, rho, sigma, tan_phi, inv_xi, mu, ty, G)
-    assert implicit_speed(law, trial, dt, h, rho, sigma, tan_phi, inv_xi, mu, ty, G, 0.0) == without
+    law, rh = rheology.code, np.array([rheology.kernel_args()])
+    without = implicit_speed(law, rh, 0, trial, dt, h, rho, sigma, G)
+    assert implicit_speed(law, rh, 0, trial, dt, h, rho, sigma, G, 0.0) == without
     previous = without
     for drag in (1e-3, 1e-2, 1.0, 1e3, 1e9):
-        s = implicit_speed(law, trial, dt, h, rho, sigma, tan_phi, inv_xi, mu, ty, G, drag)
+        s = implicit_speed(law, rh, 0, trial, dt, h, rho, sigma, G, drag)
         assert 0.0 < s < previous <= trial
         previous = s
     # the speed solves s = s* - dt tau_b(s)/(rho h) - dt drag s^2 (tau_b from the law's own update without drag)
     drag = 0.05
-    s = implicit_speed(law, trial, dt, h, rho, sigma, tan_phi, inv_xi, mu, ty, G, drag)
+    s = implicit_speed(law, rh, 0, trial, dt, h, rho, sigma, G, drag)
     # the basal law alone, started from the trial speed less the drag, lands on the same s
-    back = implicit_speed(law, trial - dt * drag * s * s, dt, h, rho, sigma, tan_phi, inv_xi, mu, ty, G)
+    back = implicit_speed(law, rh, 0, trial - dt * drag * s * s, dt, h, rho, sigma, G)
     assert back == pytest.approx(s, rel=1e-10)
 
 
