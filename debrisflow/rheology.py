@@ -89,6 +89,9 @@ TURBULENCE = Parameter("turbulence", "ξ", "m/s²", "Voellmy turbulence coeffici
                        high_open=False, optional=True, note="unset leaves the term out")
 VISCOSITY = Parameter("viscosity", "μ", "Pa s", "dynamic viscosity")
 YIELD_STRESS = Parameter("yield_stress", "τy", "Pa", "yield stress")
+CONSISTENCY = Parameter("consistency", "K", "Pa sⁿ", "consistency", low=0.0, low_open=True)
+FLOW_INDEX = Parameter("flow_index", "n", "-", "flow index", low=0.0, low_open=True,
+                       note="below 1 shear-thinning; 1 is Bingham with μ = K")
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -216,6 +219,108 @@ def bingham_stress(speed, h, viscosity, yield_stress):
     return max(tau, yield_stress)
 
 
+@kernel
+def herschel_bulkley_velocity(tau, h, yield_stress, consistency, flow_index):
+    """Depth-averaged speed (m/s) of a Herschel–Bulkley layer of height ``h`` (m) in steady uniform flow whose basal
+    shear stress is ``tau`` (Pa) (docs/model.md §4.1.1). With ``τ(z) = τb (1 - z/h)`` over the depth and
+    ``τ = τy + K (du/dz)^n`` where it exceeds ``τy``, the profile integrates to, with ``m = 1/n``,
+
+        U(τb) = h (τb - τy)^(m+1) ((m+1) τb + τy) / ((m+1) (m+2) K^m τb²)     (τb > τy; 0 otherwise)
+
+    (``n = 1``: Bingham's ``h/(6 μ) (2 τb - 3 τy + τy³/τb²)``; ``τy = 0``: ``h (τb/K)^m / (m+2)``; the uniform
+    flow of Huang and García 1998). The power is taken of the basal shear rate ``((τb - τy)/K)^m`` (1/s), so it
+    overflows to inf only where the speed does."""
+    x = tau - yield_stress
+    if x <= 0.0:
+        return 0.0
+    m = 1.0 / flow_index
+    rate = (x / consistency) ** m
+    return h * rate * x * ((m + 1.0) * tau + yield_stress) / ((m + 1.0) * (m + 2.0) * tau * tau)
+
+
+@kernel
+def _hb_slope(u, tau, yield_stress, flow_index):
+    """``dU/dτb`` (m/(s Pa)) of :func:`herschel_bulkley_velocity` at ``τb = tau > τy`` where it is ``u``:
+    ``U ((m+1)/(τb - τy) + (m+1)/((m+1) τb + τy) - 2/τb)``."""
+    m1 = 1.0 / flow_index + 1.0
+    return u * (m1 / (tau - yield_stress) + m1 / (m1 * tau + yield_stress) - 2.0 / tau)
+
+
+@kernel
+def _hb_upper_bound(speed, h, yield_stress, consistency, flow_index):
+    """A stress (Pa) at which the Herschel–Bulkley speed is at least ``speed`` (m/s):
+    ``max(2 τy, 2 K (2 (m+2) s/h)^n)``. Above ``2 τy``, ``τb - τy ≥ τb/2`` gives
+    ``U(τb) ≥ h (τb/(2K))^m / (2 (m+2))``, which is ``s`` there."""
+    m = 1.0 / flow_index
+    return max(2.0 * yield_stress, 2.0 * consistency * (2.0 * (m + 2.0) * speed / h) ** flow_index)
+
+
+@kernel
+def _hb_root(target, a, d, h, yield_stress, consistency, flow_index, lo, hi):
+    """The stress ``τ`` (Pa) in ``[lo, hi]`` where ``U(τ) + a τ + d U(τ)² = target``, ``U`` the Herschel–Bulkley
+    speed (:func:`herschel_bulkley_velocity`): increasing in ``τ``, below ``target`` at ``lo`` and not below it at
+    ``hi``. Newton's method from ``hi``, safeguarded by bisection (Press et al.'s ``rtsafe``): a bisection whenever
+    a Newton step would leave the bracket or would not halve the step before last, as it would not for a steep
+    power (small n) far above the root, or for an overflowed speed."""
+    tau = hi
+    dx_old = hi - lo
+    dx = dx_old
+    for _ in range(200):
+        u = herschel_bulkley_velocity(tau, h, yield_stress, consistency, flow_index)
+        f = u + a * tau + d * u * u - target
+        if f > 0.0:
+            hi = tau
+        elif f < 0.0:
+            lo = tau
+        else:
+            return tau
+        du = _hb_slope(u, tau, yield_stress, flow_index) if tau > yield_stress else 0.0
+        df = du + a + 2.0 * d * u * du
+        newton = tau - f / df
+        dx_old, dx = dx, tau - newton
+        if not (lo < newton < hi) or abs(2.0 * f) > abs(dx_old * df):
+            dx = 0.5 * (hi - lo)
+            tau = lo + dx
+        else:
+            tau = newton
+        if abs(dx) <= 1e-15 * tau:
+            return tau
+    return tau
+
+
+@kernel
+def herschel_bulkley_stress(speed, h, yield_stress, consistency, flow_index):
+    """Basal shear stress (Pa) of a Herschel–Bulkley layer of height ``h`` (m) moving at the depth-averaged speed
+    ``speed`` (m/s): the inverse of :func:`herschel_bulkley_velocity` (``τy`` at rest), on the bracket
+    ``[τy, _hb_upper_bound]`` (docs/model.md §4.1.1)."""
+    if speed <= 0.0:
+        return yield_stress
+    hi = _hb_upper_bound(speed, h, yield_stress, consistency, flow_index)
+    return _hb_root(speed, 0.0, 0.0, h, yield_stress, consistency, flow_index, yield_stress, hi)
+
+
+@kernel
+def herschel_bulkley_speed(rh, r, s, dt, h, density, normal_stress, g, drag):
+    """Herschel–Bulkley (docs/model.md §4.1.1): ``τb`` the stress whose steady uniform depth-averaged speed
+    (:func:`herschel_bulkley_velocity`, the exact integral of ``τ = τy + K (du/dz)^n`` over the depth, as the
+    Bingham law takes its cubic) is ``s``. Solved on the stress as Bingham is: the node stops when
+    ``s* ≤ dt τy/(ρ h)``; otherwise ``F(τ) = U(τ) + dt τ/(ρ h) + dt drag U(τ)² - s*`` is increasing on
+    ``[τy, min(ρ h s*/dt, _hb_upper_bound(s*))]``, negative at the left end and not negative at the right, and
+    :func:`_hb_root` finds its root; then ``s = s* - dt τb/(ρ h) - dt drag U²`` (m/s). Row: ``(code, τy, K, n)``."""
+    ty = rh[r, 1]
+    k = rh[r, 2]
+    n = rh[r, 3]
+    rho_h = density * h
+    if s <= dt * ty / rho_h:
+        return 0.0
+    hi = min(rho_h * s / dt, _hb_upper_bound(s, h, ty, k, n))
+    tau = _hb_root(s, dt / rho_h, dt * drag, h, ty, k, n, ty, hi)
+    out = s - dt * tau / rho_h
+    if drag > 0.0:
+        u = herschel_bulkley_velocity(tau, h, ty, k, n)
+        out -= dt * drag * u * u
+    return min(max(out, 0.0), s)
+
 # ---------------------------------------------------------------------------------------------------------------
 # The table of laws
 # ---------------------------------------------------------------------------------------------------------------
@@ -253,7 +358,7 @@ def _bingham_rule(p: dict) -> str | None:
     return None
 
 
-FRICTIONLESS, NEWTONIAN, BINGHAM, FRICTIONAL = 0, 1, 2, 3
+FRICTIONLESS, NEWTONIAN, BINGHAM, FRICTIONAL, HERSCHEL_BULKLEY = 0, 1, 2, 3, 4
 
 #: The basal laws, in code order (``LAWS[code].code == code``).
 LAWS: tuple[BasalLaw, ...] = (
@@ -265,6 +370,10 @@ LAWS: tuple[BasalLaw, ...] = (
     BasalLaw("frictional", FRICTIONAL, (FRICTION_ANGLE, TURBULENCE), "σ'b tan φb + ρ g s² / ξ",
              lambda p: (math.tan(math.radians(p["friction_angle"])), _inverse_or_zero(p["turbulence"])),
              frictional_speed, aliases=("voellmy", "coulomb")),
+    BasalLaw("herschel_bulkley", HERSCHEL_BULKLEY, (YIELD_STRESS, CONSISTENCY, FLOW_INDEX),
+             "root τb ≥ τy of U(τb) = s, U the steady uniform speed of τ = τy + K (du/dz)^n",
+             lambda p: (p["yield_stress"], p["consistency"], p["flow_index"]), herschel_bulkley_speed,
+             section="§4.1.1"),
 )
 
 
@@ -401,6 +510,8 @@ def implicit_speed(code, rh, r, trial_speed, dt, h, density, normal_stress, g, d
         return newtonian_speed(rh, r, s, dt, h, density, normal_stress, g, drag)
     if code == FRICTIONLESS:
         return frictionless_speed(rh, r, s, dt, h, density, normal_stress, g, drag)
+    if code == HERSCHEL_BULKLEY:
+        return herschel_bulkley_speed(rh, r, s, dt, h, density, normal_stress, g, drag)
     return math.nan
 
 
@@ -417,7 +528,8 @@ def law_table() -> str:
     rows = ["| law | code | `τb` (Pa) | parameters | section |", "|---|---|---|---|---|"]
     for law in LAWS:
         names = ", ".join(f"`{n}`" for n in law.names)
-        params = "; ".join(f"`{p.name}` {p.symbol} ({p.unit}, {p.range_text}{', optional: ' + p.note if p.note else ''})"
+        params = "; ".join(f"`{p.name}` {p.symbol} ({p.unit}, {p.range_text}"
+                           + (f", optional: {p.note})" if p.optional else f"; {p.note})" if p.note else ")")
                            for p in law.parameters) or "-"
         rows.append(f"| {names} | {law.code} | `{law.stress}` | {params} | {law.section} |")
     return "\n".join(rows)
@@ -438,5 +550,6 @@ def update_docs(path) -> bool:
     return new != text
 
 
-__all__ = ["BINGHAM", "FRICTIONAL", "FRICTIONLESS", "LAWS", "LAW_CODES", "NEWTONIAN", "PARAMETERS", "ROW_WIDTH",
-           "BasalLaw", "Parameter", "Rheology", "bingham_stress", "implicit_speed", "law_named", "law_table"]
+__all__ = ["BINGHAM", "FRICTIONAL", "FRICTIONLESS", "HERSCHEL_BULKLEY", "LAWS", "LAW_CODES", "NEWTONIAN",
+           "PARAMETERS", "ROW_WIDTH", "BasalLaw", "Parameter", "Rheology", "bingham_stress", "herschel_bulkley_speed",
+           "herschel_bulkley_stress", "herschel_bulkley_velocity", "implicit_speed", "law_named", "law_table"]

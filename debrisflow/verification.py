@@ -243,6 +243,56 @@ def case_bingham_arrest(level: int):
     return res, f"spacing={spacing} m", measures, total_nodes
 
 
+HB = dict(slope_deg=10.0, density=2000.0, yield_stress=200.0, consistency=200.0, flow_index=0.5, flowing=0.30,
+          arrested=0.05, end_time=20.0)
+
+
+def case_herschel_bulkley_uniform(level: int):
+    """Uniform Herschel–Bulkley layers (ρ = 2000, τy = 200 Pa, K = 200 Pa s^0.5, n = 0.5) on a 10° plane, periodic
+    both ways, from rest for 20 s (about 12 relaxation times of the flowing layer): 0.30 m reaches the closed-form
+    steady uniform speed ``rheology.herschel_bulkley_velocity`` (docs/model.md §4.1.1), 1.0857 m/s; 0.05 m, below
+    the plug thickness ``τy / (ρ g sin θ)`` = 0.0587 m, never moves. Against the nominal height the error is the
+    one of the summed SPH height of a uniform lattice (the same at every spacing, the smoothing length being a
+    fixed multiple of it), amplified by the law's steepness ``d ln U / d ln h``; against each node's own summed
+    height it is what is left of the approach to the steady state."""
+    from .rheology import herschel_bulkley_velocity
+
+    spacing = (0.5, 0.25, 0.125)[level]
+    c = HB
+    theta = math.radians(c["slope_deg"])
+    L, n = 6.0, 24
+    terrain = Terrain(np.zeros((n, n)), x0=0.0, y0=0.0, dx=L / n, dy=L / n, periodic=(True, True),
+                      background_slope=(-math.tan(theta), 0.0))
+    material = Material(density=c["density"], rheology=Rheology(
+        law="herschel_bulkley", yield_stress=c["yield_stress"], consistency=c["consistency"],
+        flow_index=c["flow_index"]))
+    plug = c["yield_stress"] / (c["density"] * G * math.sin(theta))
+    measures, steps, nodes_total, res = [], 0, 0, None
+    for h in (c["flowing"], c["arrested"]):
+        nodes = NodeSet.from_thickness(terrain, lambda x, y, h=h: np.full_like(x, h), spacing=spacing)
+        res = simulate(terrain, nodes, material, end_time=c["end_time"], output=Output(maps=False),
+                       stopping=Stopping(at_rest=False))
+        steps += res.steps
+        nodes_total += res.node_count
+        speed = res.final[:, SPEED]
+        if h > plug:
+            def steady(height):
+                return herschel_bulkley_velocity(c["density"] * G * math.sin(theta) * height, height,
+                                                 c["yield_stress"], c["consistency"], c["flow_index"])
+            exact = steady(h)
+            own = np.array([steady(height) for height in res.final[:, H]])
+            measures.append(Measure(f"h={h:.2f} m: max |speed - U(h)| / U after {c['end_time']:g} s (U = "
+                                    f"{exact:.4f} m/s)", float(np.abs(speed - exact).max() / exact), "<=", 0.005,
+                                    0.005))
+            measures.append(Measure("same, U at each node's summed height", float(np.abs(speed - own).max() / exact),
+                                    "<=", 1e-4, 1e-4))
+        else:
+            measures.append(Measure(f"h={h:.2f} m (< plug {plug:.4f} m): max speed after {c['end_time']:g} s, m/s",
+                                    float(speed.max()), "==", 0.0, 0.0))
+    res.steps = steps
+    return res, f"spacing={spacing} m", measures, nodes_total
+
+
 def lock_deposit_height(x, *, lock_height, volume_per_side, yield_stress, density, g=G):
     """Static deposit of a symmetric Bingham lock whose middle never yields (m): a plateau at the lock height,
     and the yield profile ``h² = 2 k (x_f - |x|)``, ``k = τy/(ρ g)``, where that is lower. With
@@ -1034,6 +1084,7 @@ CASES = {
     "lake_at_rest": ("1P", case_lake_at_rest, 3),
     "bingham_arrest": ("1P", case_bingham_arrest, 3),
     "bingham_slump": ("1P", case_bingham_slump, 3),
+    "herschel_bulkley_uniform": ("1P", case_herschel_bulkley_uniform, 3),
     "frictional_stop": ("1P", case_frictional_stop, 3),
     "savage_hutter": ("1P", case_savage_hutter, 3),
     "granular_dam_break": ("1P", case_granular_dam_break, 3),
