@@ -92,13 +92,14 @@ class Params(NamedTuple):
 class Basal(NamedTuple):
     """What resists the flow at its base (docs/model.md §4, §4.5).
 
-    rh : the rheology table, one row ``(law, tan φ, 1/ξ, μ, τy)`` per basal law (a node's ``RH`` column picks
-    its row; ``rheology.Rheology.kernel_args``). density : the mixture density (kg/m³). loading_density : the
-    density that loads the base (kg/m³). The resistance areas (``resistance.resistance_areas``,
-    ``onephase.resistance_drag``): resistance_on : whether the run has any. resistance_height : the height the
-    obstacles reach, ``h_eff`` (m; inf: the whole column). resistance_coefficient : the drag coefficient per area
-    ``c_res`` on the terrain grid (1/m; a (1, 1) grid of 0 when off). They are fields of this record, not a record
-    of their own: numba's parallel loops cannot take a record with an array nested in another."""
+    rh : the rheology table, one row per basal law: the law's code, then its parameters (``rheology.LAWS``;
+    ``rheology.ROW_WIDTH`` wide; a node's ``RH`` column picks its row; ``rheology.Rheology.kernel_args``).
+    density : the mixture density (kg/m³). loading_density : the density that loads the base (kg/m³). The
+    resistance areas (``resistance.resistance_areas``, ``onephase.resistance_drag``): resistance_on : whether the
+    run has any. resistance_height : the height the obstacles reach, ``h_eff`` (m; inf: the whole column).
+    resistance_coefficient : the drag coefficient per area ``c_res`` on the terrain grid (1/m; a (1, 1) grid of 0
+    when off). They are fields of this record, not a record of their own: numba's parallel loops cannot take a
+    record with an array nested in another."""
 
     rh: np.ndarray
     density: float

@@ -218,3 +218,12 @@ def test_the_history_pattern_catches_what_it_is_meant_to():
         assert HISTORY.search(text), text
     for text in ("the flow stops on the screens", "a tissue of 9 m", "stop_at_rest", "sha256 9f4e03e3619c98a6"):
         assert not HISTORY.search(text), text
+
+
+def test_model_document_has_the_current_law_table():
+    """docs/model.md §4.1 carries the table ``debrisflow.rheology.law_table`` prints from the laws' declarations."""
+    from debrisflow.rheology import DOCS_END, DOCS_START, law_table
+
+    text = MODEL.read_text(encoding="utf-8")
+    block = text.split(DOCS_START)[1].split(DOCS_END)[0]
+    assert block.strip() == law_table(), "the law table is stale: python -m debrisflow.cli laws --docs"

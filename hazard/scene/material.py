@@ -8,17 +8,19 @@ from dataclasses import fields
 
 import debrisflow
 
-from .sections import MaterialSection
+from .sections import LAW_PARAMETER_DEFAULTS, MaterialSection
 
 
 def rheology_of(m: MaterialSection) -> debrisflow.Rheology:
-    """The core's :class:`debrisflow.Rheology` for a ``[material]`` section. The default friction angle is left
-    out for laws without friction; any other key the law does not take is an error (the core says which)."""
-    kwargs = {name: getattr(m, name) for name in ("friction_angle", "turbulence", "viscosity", "yield_stress")
-              if getattr(m, name) is not None}
-    if m.law not in ("voellmy", "frictional", "coulomb") and kwargs.get("friction_angle") == \
-            MaterialSection.friction_angle:
-        del kwargs["friction_angle"]
+    """The core's :class:`debrisflow.Rheology` for a ``[material]`` section. A parameter at its scene default
+    (:data:`LAW_PARAMETER_DEFAULTS`: the friction angle) is left out for a law that does not take it; any other key
+    the law does not take is an error (the core says which)."""
+    kwargs = {p.name: getattr(m, p.name) for p in debrisflow.rheology.PARAMETERS if getattr(m, p.name) is not None}
+    law = debrisflow.rheology.LAW_CODES.get(m.law)
+    taken = {p.name for p in debrisflow.rheology.LAWS[law].parameters} if law is not None else set()
+    for name, default in LAW_PARAMETER_DEFAULTS.items():
+        if name not in taken and kwargs.get(name) == default:
+            del kwargs[name]
     return debrisflow.Rheology(law=m.law, **kwargs)
 
 
