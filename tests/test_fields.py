@@ -48,7 +48,15 @@ def test_indices_are_unique_and_dense_and_every_entry_is_documented(table):
         assert f.unit.strip(), f"{table.title} {f.name}: no unit"
         assert len(f.meaning.strip()) > 10, f"{table.title} {f.name}: no meaning"
         assert f.levels in fields.LEVEL_GROUPS, f"{f.name}: levels {f.levels!r}"
-        assert np.dtype(f.dtype) is not None and np.dtype(f.stored) is not None
+        logical, stored = np.dtype(f.dtype), np.dtype(f.stored)  # both real numpy type names
+        assert logical.kind in "biuf" and stored.kind in "biuf", f"{table.title} {f.name}: {f.dtype} / {f.stored}"
+        assert logical.name == f.dtype and stored.name == f.stored, f"{f.name}: not a canonical name"
+        # the stored type holds every value of the logical one; integers in a float column are exact to 2^53 (IDs
+        # and counts stay far below), flags and codes (bool, int8) exactly
+        if stored.kind == "f" and logical.kind in "biu":
+            assert np.finfo(stored).nmant >= 52 or logical.itemsize == 1, f"{f.name}: {f.dtype} in {f.stored}"
+        else:
+            assert np.can_cast(logical, stored, casting="safe"), f"{f.name}: {f.dtype} is not safe in {f.stored}"
 
 
 def test_node_columns_say_their_kind_and_store_integers_as_float():

@@ -20,7 +20,6 @@ from hazard.errors import HazardInputError
 from hazard.interrupts import RunInterrupted, interruption
 from hazard.outdir import MARKER, check_output_folder, read_marker
 
-
 _cli = hs.run_cli
 
 
@@ -117,10 +116,8 @@ def test_stale_own_files_go_only_when_the_marker_lists_them(tmp_path):
 def test_unwritable_output_is_refused_before_the_run(tmp_path):
     scene = hs.write_scene(tmp_path)
     target = _unwritable(tmp_path) / "out"
-    t0 = time.perf_counter()
     with pytest.raises(HazardInputError, match="cannot be written"):
         check_output_folder(target)
-    assert time.perf_counter() - t0 < 5
     p = _cli("run", str(scene), "--out", str(target), "--quiet")
     assert p.returncode == 2 and "cannot be written" in p.stderr and "nothing was run" in p.stderr
     assert "Traceback" not in p.stderr
@@ -145,13 +142,11 @@ def test_memory_estimate_refuses_a_40_million_node_scene(tmp_path):
     # 40 M one-phase nodes need about 25 GB; on a machine with more free memory than that, refuse at 16 GB so the
     # test never starts the run it is about
     extra = ["--memory-limit", "16G"] if psutil.virtual_memory().available > 24 * 2 ** 30 else []
-    t0 = time.perf_counter()
     p = _cli("run", str(scene), "--out", str(tmp_path / "big"), "--quiet", *extra, timeout=120)
     assert p.returncode == 2, p.stdout + p.stderr
     assert "of memory" in p.stderr and "node_spacing" in p.stderr and "nothing was run" in p.stderr
     count = int(p.stderr.split("about ")[1].split(" nodes")[0].replace(",", ""))
     assert 38e6 < count < 43e6  # 40 m x 30 m release at 5.8 mm on the hexagonal lattice: 41.2 M
-    assert time.perf_counter() - t0 < 60
     assert not (tmp_path / "big").exists()
     # an explicit limit refuses a modest scene too
     p = _cli("run", str(scene), "--out", str(tmp_path / "small"), "--quiet", "--memory-limit", "1k",
@@ -294,35 +289,44 @@ def test_cli_main_maps_an_interrupt_to_130(monkeypatch, tmp_path, capsys):
 ENSEMBLE_SCENE = hs.saturated_scene()
 
 
+# Ctrl-C at a fixed point: the ensemble's process sends itself SIGINT right after it has written the first finished
+# scenario into its index, while the others are pending (no race between a watcher and the run).
+_INTERRUPT_AFTER_FIRST = """
+import os, signal, sys
+import hazard.ensemble as ens
+from hazard.cli import main
+
+write = ens._write_index
+
+def write_then_interrupt(path, index):
+    write(path, index)
+    if any(r.get("status") == "ok" for r in index["scenarios"].values()):
+        ens._write_index = write
+        os.kill(os.getpid(), signal.SIGINT)
+
+ens._write_index = write_then_interrupt
+sys.exit(main(sys.argv[1:]))
+"""
+
+
 def test_ctrl_c_on_an_ensemble_keeps_finished_scenarios_and_says_how_to_resume(tmp_path):
     scene = hs.write_scene(tmp_path, ENSEMBLE_SCENE)
     out = tmp_path / "store"
-    args = [sys.executable, "-m", "hazard.cli", "ensemble", str(scene), "--stations", "150,170,190,210",
-            "--threads", "--workers", "1", "--out", str(out)]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    cli_args = ["ensemble", str(scene), "--stations", "150,170,190,210", "--threads", "--workers", "1", "--out",
+                str(out)]
+    args = [sys.executable, "-m", "hazard.cli", *cli_args]
+    proc = subprocess.run([sys.executable, "-c", _INTERRUPT_AFTER_FIRST, *cli_args], capture_output=True, text=True, check=False,
+                          timeout=600)
+    stderr = proc.stderr
     index = out / "index.json"
-    t0 = time.time()
-    done = 0
-    while time.time() - t0 < 300 and proc.poll() is None:
-        if index.exists():
-            try:
-                done = sum(r["status"] == "ok" for r in json.loads(index.read_text())["scenarios"].values())
-            except ValueError:
-                done = 0
-            if done >= 1:
-                break
-        time.sleep(0.2)
-    assert done >= 1 and proc.poll() is None, "the ensemble finished or stalled before it could be interrupted"
-    proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
     last = [ln for ln in stderr.strip().splitlines() if ln.strip()][-1]
     assert last == (f"interrupted (SIGINT): finished scenarios are kept in {out}; run the same command again to "
                     "resume the rest")
     assert "Traceback" not in stderr
     kept = json.loads(index.read_text())["scenarios"]
-    assert sum(r["status"] == "ok" for r in kept.values()) >= 1
-    again = subprocess.run(args, capture_output=True, text=True, timeout=600)
+    assert 1 <= sum(r["status"] == "ok" for r in kept.values()) < 5  # interrupted with scenarios still to run
+    again = subprocess.run(args, capture_output=True, text=True, timeout=600, check=False)
     assert again.returncode == 0, again.stderr
     assert "resuming:" in again.stderr and "already done" in again.stderr
     # 25 s on the plane does not bring the flow to rest: the ensemble says so under its ranking

@@ -91,14 +91,53 @@ def test_ritter_threshold_front_matches_height(fraction):
 SH = dict(zeta_deg=35.0, delta_deg=25.0, Lx=80.0, Ly=80.0, H=4.0, g=9.81)
 
 
+# Regression pins: g(t), f(t) as references.savage_hutter_shape computed them when it was written (fixed-step RK4 at
+# 1e-4 in nondimensional time after the series); no published table of this case's values is at hand. What makes
+# them trustworthy is test_savage_hutter_shape_agrees_with_an_independent_integration below.
 @pytest.mark.parametrize("t, g_ref, f_ref", [
     (5.0, 1.119985, 1.039540),
     (10.0, 1.430870, 1.136939),
 ])
-def test_savage_hutter_shape_reference_values(t, g_ref, f_ref):
+def test_savage_hutter_shape_regression_pins(t, g_ref, f_ref):
     gs, fs = ref.savage_hutter_shape(t, **SH)
     assert gs == pytest.approx(g_ref, rel=5e-5)
     assert fs == pytest.approx(f_ref, rel=5e-5)
+
+
+def _shape_by_midpoint(t, *, zeta_deg, delta_deg, Lx, Ly, H, g, step=2e-5):
+    """g(t), f(t) of Hutter et al. (1993), integrated here from rest (g = f = 1, no velocity) by the explicit
+    midpoint rule, written from the paper's system: ``g'' = 2 B / (g^2 f)``, ``f'' = 2 D / (g f^2) - K f' / tau``
+    with ``K = C / (A - C)`` (the cross-slope friction term, singular at tau = 0 where f' ~ 2 D E tau)."""
+    zeta, delta = math.radians(zeta_deg), math.radians(delta_deg)
+    A, C = math.sin(zeta), math.cos(zeta) * math.tan(delta)
+    B = H / Lx * math.cos(zeta)
+    D = (H / Ly) ** 2 * (Lx / H) * math.cos(zeta)
+    K = C / (A - C)
+    end = t * math.sqrt(g / Lx)
+
+    def rhs(tau, s):
+        gs, dg, fs, df = s
+        return (dg, 2 * B / (gs * gs * fs), df, 2 * D / (gs * fs * fs) - K * df / tau)
+
+    tau, E = step, (A - C) / A
+    s = (1 + B * tau * tau, 2 * B * tau, 1 + D * E * tau * tau, 2 * D * E * tau)  # one step of the series
+    n = int(round((end - tau) / step))
+    h = (end - tau) / n
+    for _ in range(n):
+        k1 = rhs(tau, s)
+        mid = tuple(x + 0.5 * h * k for x, k in zip(s, k1))
+        k2 = rhs(tau + 0.5 * h, mid)
+        s = tuple(x + h * k for x, k in zip(s, k2))
+        tau += h
+    return s[0], s[2]
+
+
+@pytest.mark.parametrize("t", [5.0, 10.0])
+def test_savage_hutter_shape_agrees_with_an_independent_integration(t):
+    gs, fs = ref.savage_hutter_shape(t, **SH)
+    g_mid, f_mid = _shape_by_midpoint(t, **SH)
+    assert gs == pytest.approx(g_mid, rel=2e-5)
+    assert fs == pytest.approx(f_mid, rel=2e-5)
 
 
 def test_savage_hutter_shape_initial_and_series():
@@ -228,11 +267,35 @@ def test_bingham_critical_thickness():
 # Terzaghi
 # ---------------------------------------------------------------------------
 
+# Regression pins: the series (200 terms) to 4 decimals for a linear initial excess (this column's, not the uniform
+# one that textbooks tabulate); test_terzaghi_basal_ratio_agrees_with_a_finite_difference_column checks the series
+# against an independent solution of the diffusion equation.
 @pytest.mark.parametrize("Tv, expected", [
     (0.05, 0.7477), (0.1, 0.6432), (0.2, 0.4959), (0.5, 0.2360), (1.0, 0.0687),
 ])
-def test_terzaghi_basal_ratio_values(Tv, expected):
+def test_terzaghi_basal_ratio_regression_pins(Tv, expected):
     assert round(ref.terzaghi_basal_ratio(Tv), 4) == expected
+
+
+def test_terzaghi_basal_ratio_agrees_with_a_finite_difference_column():
+    """Crank-Nicolson on ``du/dTv = d2u/dzeta2`` (200 intervals, dTv = 1e-4), zeta = 0 the impermeable base
+    (mirror node), zeta = 1 the drained top (u = 0), from ``u = 1 - zeta``: the base against the series."""
+    n, dt = 200, 1e-4
+    dz = 1.0 / n
+    z = np.linspace(0.0, 1.0, n + 1)[:-1]  # the unknowns: every node but the drained top
+    lap = (np.diag(np.full(n, -2.0)) + np.diag(np.ones(n - 1), 1) + np.diag(np.ones(n - 1), -1)) / dz**2
+    lap[0, 1] = 2.0 / dz**2  # zero gradient at the base
+    eye = np.eye(n)
+    step = np.linalg.solve(eye - 0.5 * dt * lap, eye + 0.5 * dt * lap)
+    u = 1.0 - z
+    t, got = 0.0, {}
+    for target in (0.05, 0.1, 0.2, 0.5, 1.0):
+        while t < target - 1e-12:
+            u = step @ u
+            t += dt
+        got[target] = u[0]
+    for tv, base in got.items():
+        assert base == pytest.approx(ref.terzaghi_basal_ratio(tv), abs=2e-4), tv
 
 
 def test_terzaghi_basal_ratio_array_and_zero():
