@@ -488,6 +488,40 @@ def bingham_critical_thickness(*, yield_stress, density, slope_deg, g=9.81):
     return _scalar_or_array(hc)
 
 
+def bingham_steady_speed(thickness, *, yield_stress, viscosity, density, slope_deg, g=9.81):
+    """Depth-averaged speed of a uniform, steady Bingham layer on a slope (m/s).
+
+    The basal stress of a steady uniform layer balances its weight, ``tau_b = rho g h sin theta``; the
+    depth-averaged Bingham relation (docs/model.md §4, the cubic ``2 tau_b^3 - (3 tau_y + 6 mu v / h) tau_b^2 +
+    tau_y^3 = 0``, solved for ``v``) then gives, with ``zeta = tau_y / tau_b``::
+
+        v = tau_b h / (6 mu) (1 - zeta)^2 (2 + zeta)
+
+    the mean of a Bingham film's sheared layer under its plug. Zero where ``zeta >= 1`` (the
+    layer is thinner than :func:`bingham_critical_thickness`).
+
+    Parameters
+    ----------
+    thickness : float or array_like
+        Layer thickness ``h`` [m], measured normal to the bed.
+    yield_stress, viscosity, density : float
+        ``tau_y`` [Pa], ``mu`` [Pa s], ``rho`` [kg/m^3].
+    slope_deg : float
+        Slope angle ``theta`` [deg].
+
+    Returns
+    -------
+    float or ndarray
+        Mean speed ``v`` [m/s].
+    """
+    h = np.asarray(thickness, dtype=float)
+    tau_b = density * g * h * math.sin(math.radians(slope_deg))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zeta = np.where(tau_b > 0.0, yield_stress / tau_b, np.inf)
+        v = np.where(zeta < 1.0, tau_b * h / (6.0 * viscosity) * (1.0 - zeta) ** 2 * (2.0 + zeta), 0.0)
+    return _scalar_or_array(v)
+
+
 # ---------------------------------------------------------------------------
 # 4. Terzaghi one-dimensional consolidation
 # ---------------------------------------------------------------------------

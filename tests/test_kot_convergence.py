@@ -1,8 +1,8 @@
 """Issue 9's convergence study on real terrain (slow): the shipped Kot scene as a dry 1P Coulomb flow (μ = 0.4,
 AvaFrame's Kot case), run to rest at 4.5, 3.18 and 2.25 m (hazard.kot_convergence, docs/model.md §9.1).
 
-Asserted: every level at rest with its volume books closed, the area above 1 m converging, issue 9's step target
-at the finest level (at most 1,500 steps; 1,435 measured) and its two targets between the two finest levels: the
+Part of the default test run (marked `slow`). Asserted: every level at rest with its volume books closed, the area
+above 1 m converging, issue 9's step target at the finest level (at most 1,500 steps; 1,435 measured) and its two targets between the two finest levels: the
 area above 0.1 m within 5 % (-1.2 % measured) and the runout angle within 0.3° (-0.18° measured). The angle's
 holds at the defaults but is fragile: the runout takes one of two values, about 1,700-1,720 m or 1,755-1,770 m
 (a thin lobe over the channel's north bank reaches the valley floor or not), and a 5 % change of the Courant
