@@ -1054,15 +1054,15 @@ def case_dam_overtopping(level: int):
     """Overtopping onset of a wall across the chute (docs/model.md §9, dams). The closed form is that a wall is
     overtopped once the flow's height at it exceeds the crest; the height that counts is the one the flow reaches
     at the wall, not its free height. Without a wall the flow crosses the line (x = 160 m, 40 m above the flat) at
-    most ``h_w`` = 0.66–0.69 m deep (its largest node height within a node spacing upstream of the line) and at up
-    to 8 m/s, so its energy height there ``E_w = h + v²/(2g)`` (the largest over those nodes) is 3.0–3.3 m. Asserted:
+    most ``h_w`` = 0.67–0.70 m deep (its largest node height within a node spacing upstream of the line) and at up
+    to 8 m/s, so its energy height there ``E_w = h + v²/(2g)`` (the largest over those nodes) is 3.2–3.4 m. Asserted:
     a wall ``h_w`` high is overtopped (the volume it holds back, as a fraction); the bisection's upper bracket, an
     8 m wall, holds everything (if it does not, the onset is infinite and its rows fail plainly); the onset — the
     lowest wall that holds everything, by bisection between ``h_w`` and 8 m to 0.25 m — against its converged value
     (``ONSET_CONVERGED``), and not below the closed-form bounds: ``E_w``, the height the front runs up to on a
     smooth wall, and the level pond at the crest that stores the volume released, ``H_s = sqrt(2 V / (W (cot θ -
-    cot β)))`` = 4.8 m for 2,500 m³, W = 140 m, θ = 25°, β = 60° (measured 5.7–6.2 m: the flow runs up past the
-    pond it fills). README's table of the volume passed by wall height is the same sweep on the hazard layer.
+    cot β)))`` = 4.7–4.9 m for the 2,460–2,600 m³ released, W = 140 m, θ = 25°, β = 60° (measured 6.63 / 6.40 /
+    6.40 m at 3 / 2 / 1.5 m: the flow runs up past the pond it fills). README's table of the volume passed by wall height is the same sweep on the hazard layer.
     The levels refine the node spacing on the same 5 m grid."""
     spacing = LADDERS["dam_overtopping"][1][level]
     chute = _dam_chute()
