@@ -156,6 +156,7 @@ LADDERS = {
     "dam_retention": ("spacing", (3.0, 2.0, 1.5)),
     "dam_overtopping": ("spacing", (3.0, 2.0, 1.5)),
     "dam_deflection": ("spacing", (3.0, 2.0, 1.5)),
+    "herschel_bulkley_uniform": ("spacing", (0.5, 0.25, 0.125)),
 }
 """Each case's resolutions, coarsest first: the name of the resolution and its values. The error models scale with
 ``r`` = the value (a spacing, a step), or ``1 / (points - 1)`` for a column's points."""
@@ -364,7 +365,7 @@ def case_herschel_bulkley_uniform(level: int):
     height it is what is left of the approach to the steady state."""
     from .rheology import herschel_bulkley_velocity
 
-    spacing = (0.5, 0.25, 0.125)[level]
+    spacing = LADDERS["herschel_bulkley_uniform"][1][level]
     c = HB
     theta = math.radians(c["slope_deg"])
     L, n = 6.0, 24
@@ -389,13 +390,12 @@ def case_herschel_bulkley_uniform(level: int):
             exact = steady(h)
             own = np.array([steady(height) for height in res.final[:, H]])
             measures.append(Measure(f"h={h:.2f} m: max |speed - U(h)| / U after {c['end_time']:g} s (U = "
-                                    f"{exact:.4f} m/s)", float(np.abs(speed - exact).max() / exact), "<=", 0.005,
-                                    0.005))
+                                    f"{exact:.4f} m/s)", float(np.abs(speed - exact).max() / exact), "steady"))
             measures.append(Measure("same, U at each node's summed height", float(np.abs(speed - own).max() / exact),
-                                    "<=", 1e-4, 1e-4))
+                                    "steady_own"))
         else:
             measures.append(Measure(f"h={h:.2f} m (< plug {plug:.4f} m): max speed after {c['end_time']:g} s, m/s",
-                                    float(speed.max()), "==", 0.0, 0.0))
+                                    float(speed.max()), "rest"))
     res.steps = steps
     return res, f"spacing={spacing} m", measures, nodes_total
 
@@ -1301,6 +1301,8 @@ TOLERANCES: dict[str, dict[str, ErrorModel]] = {
     "lake_at_rest": {"froude": ErrorModel(0.015, kind="bound"), "growth": ErrorModel(1.5, kind="bound")},
     # below hc exactly at rest; above it the closed-form steady speed (references.bingham_steady_speed)
     "bingham_arrest": {"rest": EXACT(), "steady": ErrorModel(0.01)},
+    # Herschel-Bulkley: the steady uniform speed against the nominal height and against each node's own height
+    "herschel_bulkley_uniform": {"rest": EXACT(), "steady": ErrorModel(0.005), "steady_own": ErrorModel(3e-5)},
     # the deposit against the static yield profile (0.0060 / 0.0049 / 0.0046); the creep left at rest (6.4-7.0e-5)
     "bingham_slump": {"deposit": ErrorModel(0.009, 0.25), "rest": ErrorModel(2e-4, kind="bound")},
     # Coulomb friction stops exactly: displacement and speed exactly zero

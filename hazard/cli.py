@@ -278,7 +278,7 @@ def main(argv=None) -> int:
                 return _run(Path(args.scene), args.out, progress=not args.quiet, overrides=scene_overrides(args),
                             overwrite=args.overwrite, memory_limit=args.memory_limit)
             if args.command == "demo" and args.copy_scene is not None:
-                from .demo import copy_scene
+                from .scene.demo import copy_scene
 
                 target = copy_scene(args.copy_scene)
                 print(f"copied the Kot scene into {target}: run it with `debrisflow run {target / 'scene.toml'}`")
@@ -362,7 +362,7 @@ def _convergence(args) -> int:
 def _named_as_given(exc, scene_file, out, overrides: dict):
     """``exc`` naming what the user gave: the scene file's ``[output] dir`` when there was no ``--out``, the
     ``--node-spacing`` option when it replaced the scene's ``[run] node_spacing``."""
-    from .errors import HazardInputError
+    from .common.errors import HazardInputError
 
     if exc.field == "--out" and out is None and type(exc) is HazardInputError:
         return HazardInputError(scene_file, "[output] dir", exc.problem, exc.fix.replace(

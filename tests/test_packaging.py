@@ -45,7 +45,7 @@ def built(tmp_path_factory):
 
 
 def test_the_demo_scene_resolves_from_the_installed_package_data(built, tmp_path):
-    code = ("import hazard.scene.demo, debrisflow.demo; from hazard.scene import Scene; "
+    code = ("import hazard.scene.demo, debrisflow.demo; from hazard import Scene; "
             "s = Scene.from_toml(hazard.scene.demo.scene_path()); "
             "print(hazard.scene.demo.data_dir()); print(s.dtm.path); print(debrisflow.demo.data_dir())")
     p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=False,

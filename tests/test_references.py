@@ -125,9 +125,9 @@ def _shape_by_midpoint(t, *, zeta_deg, delta_deg, Lx, Ly, H, g, step=2e-5):
     h = (end - tau) / n
     for _ in range(n):
         k1 = rhs(tau, s)
-        mid = tuple(x + 0.5 * h * k for x, k in zip(s, k1))
+        mid = tuple(x + 0.5 * h * k for x, k in zip(s, k1, strict=True))
         k2 = rhs(tau + 0.5 * h, mid)
-        s = tuple(x + h * k for x, k in zip(s, k2))
+        s = tuple(x + h * k for x, k in zip(s, k2, strict=True))
         tau += h
     return s[0], s[2]
 

@@ -16,7 +16,7 @@ def test_edge_cells_lie_next_to_the_nodata_as_the_maps_hold_it(tmp_path):
 
     from hazard.pipeline.prepare import prepare
     from hazard.pipeline.run import edge_cells
-    from hazard.scene import Scene
+    from hazard import Scene
 
     dtm = hs.plane_dtm()
     z = dtm.values.copy()
@@ -56,7 +56,7 @@ NO_PORE_PRESSURE = hs.SCENE_TOML  # dry: a screen would have no pore pressure to
 @pytest.fixture
 def nothing_runs(monkeypatch):
     """No cluster may start: the refusal comes before any scenario."""
-    from hazard import ensemble
+    from hazard.studies import ensemble
 
     def refuse(*args, **kwargs):
         raise AssertionError("a cluster was started: a scenario would have run")
@@ -86,9 +86,9 @@ def test_optimise_and_ensemble_refuse_a_scene_they_cannot_run(tmp_path, capsys, 
 
 
 def test_ensemble_in_python_refuses_an_objective_the_scene_cannot_answer(tmp_path, nothing_runs):
-    from hazard import ensemble
+    from hazard.studies import ensemble
     from hazard.common.errors import HazardInputError
-    from hazard.scene import Scene
+    from hazard import Scene
 
     scene = Scene.from_toml(_scene(tmp_path, NO_CHECKPOINTS))
     with pytest.raises(HazardInputError, match=r"\[checkpoints\]"):
@@ -102,7 +102,7 @@ def test_a_scene_takes_a_geodataframe_in_place_of_its_layer_file(tmp_path):
     """``scene.replace(screens=res.best_screens)`` on a scene whose [screens] named a file and a layer: the
     GeoDataFrame replaces both (the layer name belonged to the file)."""
     from hazard.pipeline.prepare import prepare
-    from hazard.scene import Scene
+    from hazard import Scene
 
     scene = Scene.from_toml(_scene(tmp_path, hs.saturated_scene(screens=True)))
     assert scene.screens.layer == "screens"
@@ -142,7 +142,8 @@ def test_help_gives_examples_defaults_and_every_exit_code(command, capsys):
 
 
 def test_ensemble_has_quiet(monkeypatch, tmp_path, capsys):
-    from hazard import cli, ensemble
+    from hazard import cli
+    from hazard.studies import ensemble
 
     seen = {}
 
@@ -159,7 +160,7 @@ def test_ensemble_has_quiet(monkeypatch, tmp_path, capsys):
 def test_fit_prints_values_to_the_precision_of_their_box():
     from types import SimpleNamespace
 
-    from hazard import backanalysis as ba
+    from hazard.studies import backanalysis as ba
 
     rec = {"run": 0, "round": 0, "status": "ok", "parameters": {"friction_angle": 27.21334, "pore_pressure_ratio":
            0.81234}, "score": 0.0735, "area_term": 0.061, "runout_m": 1398.1}
@@ -220,7 +221,7 @@ def test_a_bad_colour_is_one_problem_not_a_cascade(tmp_path):
 def test_progress_into_a_log_is_lines_not_carriage_returns(capsys, monkeypatch):
     """stderr captured (not a terminal, as a log file): a line per tenth of the end time, no ``\\r``; the last
     says stepping is done, and a line says what follows."""
-    from hazard import run
+    from hazard.pipeline import run
 
     clock = iter(float(k) for k in range(10_000))
     monkeypatch.setattr(run.time, "perf_counter", lambda: next(clock))
@@ -239,7 +240,7 @@ def test_progress_into_a_log_is_lines_not_carriage_returns(capsys, monkeypatch):
 def test_progress_on_a_terminal_redraws_one_line():
     import io
 
-    from hazard import run
+    from hazard.pipeline import run
 
     class Tty(io.StringIO):
         def isatty(self):
@@ -303,7 +304,7 @@ def test_zones_redraw_the_quicklook_and_leave_class_0_transparent(tmp_path, caps
 def test_copy_scene_gives_a_scene_that_runs_where_it_lands(tmp_path, capsys):
     from hazard import cli
     from hazard.scene.demo import data_dir
-    from hazard.scene import Scene
+    from hazard import Scene
 
     target = tmp_path / "my-kot"
     assert cli.main(["demo", "--copy-scene", str(target)]) == 0
@@ -324,7 +325,7 @@ def test_released_volume_is_the_polygons_whatever_the_node_spacing(tmp_path, spa
     import math
 
     from hazard.pipeline.prepare import prepare
-    from hazard.scene import Scene
+    from hazard import Scene
 
     scene = Scene.from_toml(_scene(tmp_path, hs.SCENE_TOML))
     exact = 40.0 * 30.0 * hs.THICKNESS / math.cos(math.radians(hs.SLOPE_DEG))
@@ -337,7 +338,7 @@ def test_released_volume_is_the_polygons_whatever_the_node_spacing(tmp_path, spa
 def test_kot_releases_the_same_volume_at_4_and_10_m():
     from hazard.scene.demo import scene_path
     from hazard.pipeline.prepare import prepare
-    from hazard.scene import Scene
+    from hazard import Scene
 
     scene = Scene.from_toml(scene_path())
     v4, v10 = (float(prepare(scene.replace(node_spacing=s)).release.nodes.volume.sum()) for s in (4.0, 10.0))

@@ -30,7 +30,7 @@ def test_case_at_every_resolution(case):
     """Every row of the case passes at its own resolution, and no tolerance is more than 5x the error measured
     there (or, at round-off, than 5x its stated floor)."""
     for rows, measures in every_level(case):
-        for row, m in zip(rows, measures):
+        for row, m in zip(rows, measures, strict=True):
             assert row.passed, f"{case} {row.resolution}: {row.metric} = {m.error:.4g}, {row.tolerance}"
             if m.model.exact or m.tol <= m.model.floor:
                 continue  # exact, or at its floor (round-off): the floor is the tolerance
@@ -100,7 +100,7 @@ def test_a_ritter_profile_three_per_cent_off_fails_at_the_coarsest_resolution(mo
 def test_an_overtopped_upper_bracket_fails_the_onset_plainly(monkeypatch):
     monkeypatch.setattr(v, "ONSET_BRACKET", 2.0)  # a 2 m wall is overtopped: the bisection has no upper bracket
     rows, measures = v.run_case("dam_overtopping", 0)
-    by_key = {m.key: r for r, m in zip(rows, measures)}
+    by_key = {m.key: r for r, m in zip(rows, measures, strict=True)}
     assert not by_key["bracket"].passed and not by_key["onset"].passed and not by_key["pond"].passed
     assert math.isinf(by_key["onset"].error)
 

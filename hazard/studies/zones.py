@@ -87,10 +87,10 @@ def _quicklook_with_zones(summary: dict, maps, z: Zones, target: Path) -> bool:
     changed since the run (its hash differs from the summary's)."""
     import math
 
-    from .outputs import HazardResult
-    from .prepare import prepare
-    from .quicklook import quicklook
-    from .scene import Scene
+    from ..pipeline.outputs import HazardResult
+    from ..pipeline.prepare import prepare
+    from ..pipeline.quicklook import quicklook
+    from ..scene.scene import Scene
 
     path = summary.get("scene")
     if not path or not Path(path).is_file():
