@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import importlib.util
+import logging
 import sys
 import textwrap
 import time
@@ -358,6 +359,19 @@ def _convergence(args) -> int:
                  progress=not args.quiet)
 
 
+class _CurrentStdout(logging.StreamHandler):
+    """A log handler writing to whatever ``sys.stdout`` is when a record comes, not the stream it was made with:
+    ``main`` may run several times in one process (a notebook, a test) with stdout redirected in between."""
+
+    @property
+    def stream(self):
+        return sys.stdout
+
+    @stream.setter
+    def stream(self, value):
+        pass
+
+
 def _named_as_given(exc, scene_file, out, overrides: dict):
     """``exc`` naming what the user gave: the scene file's ``[output] dir`` when there was no ``--out``, the
     ``--node-spacing`` option when it replaced the scene's ``[run] node_spacing``."""
@@ -383,7 +397,7 @@ def _run(scene_file: Path, out, *, progress: bool, label: str = "run", overrides
     from .scene import Scene
 
     # the "reprojecting ... to the DTM's CRS" lines and other notes of the GIS layer
-    handler = logging.StreamHandler(sys.stdout)
+    handler = _CurrentStdout()
     handler.setFormatter(logging.Formatter("  %(message)s"))
     log = logging.getLogger("hazard")
     if not log.handlers:

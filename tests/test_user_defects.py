@@ -342,3 +342,23 @@ def test_kot_releases_the_same_volume_at_4_and_10_m():
     scene = Scene.from_toml(scene_path())
     v4, v10 = (float(prepare(scene.replace(node_spacing=s)).release.nodes.volume.sum()) for s in (4.0, 10.0))
     assert v4 == pytest.approx(v10, rel=1e-12) and 21_500 < v4 < 21_700
+
+
+def test_log_lines_go_to_the_stdout_of_the_moment(monkeypatch):
+    """``cli.main`` run twice in one process with stdout redirected in between (a notebook, a test): the GIS
+    layer's log lines follow, no '--- Logging error ---' on a closed stream."""
+    import io
+    import logging
+    import sys
+
+    from hazard import cli
+
+    handler = cli._CurrentStdout()
+    first, second = io.StringIO(), io.StringIO()
+    record = logging.LogRecord("hazard", logging.INFO, __file__, 1, "reprojecting", None, None)
+    monkeypatch.setattr(sys, "stdout", first)
+    handler.emit(record)
+    first.close()
+    monkeypatch.setattr(sys, "stdout", second)
+    handler.emit(record)
+    assert "reprojecting" in second.getvalue()

@@ -120,8 +120,8 @@ def test_class_raster_colour_table_and_names_read_back(tmp_path):
     maps = hand_maps([[0.0, 0.5, 2.0], [NAN, 1.5, 0.2]], [[0.0, 2.0, 2.0], [NAN, 3.0, 0.1]])
     z = zi.zones_of(maps, t, return_period=100)
     files = zi.zone_files(z, maps, tmp_path)
-    assert files == ["intensity_class.tif", "intensity_class.tif.aux.xml", "hazard_level.tif",
-                     "hazard_level.tif.aux.xml", "zones.gpkg"]
+    assert files == ["intensity_class.tif", "intensity_class.tif.aux.xml", "intensity_class.qml", "hazard_level.tif",
+                     "hazard_level.tif.aux.xml", "hazard_level.qml", "zones.gpkg"]
     with rasterio.open(tmp_path / "intensity_class.tif") as r:
         assert r.dtypes[0] == "uint8" and r.nodata == zi.NODATA
         assert r.read(1).tolist() == [[0, 1, 2], [255, 2, 1]]
