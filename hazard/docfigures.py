@@ -318,7 +318,7 @@ def slow_block(name: str, entry: dict) -> str:
     p = entry["provenance"]
     return (render_slow(name, entry["data"]) + f"\n<sub>Measured by `python -m hazard.docfigures --slow`: version "
             f"{p['version']}, code of commit `{p['commit']}`, {p['machine']}, Python {p['python']}"
-            + (f", load average {p['load']:g} at the start" if p.get("load") is not None else "") + ".</sub>\n")
+            + (f", load average {p['load']:g} as it ended" if p.get("load") is not None else "") + ".</sub>\n")
 
 
 def load_slow() -> dict:
