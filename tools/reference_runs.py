@@ -50,7 +50,7 @@ def _plane_runs():
 def _kot_runs():
     import hazard
     from hazard.scene.demo import scene_path
-    from hazard.scene import Scene
+    from hazard import Scene
 
     base = Scene.from_toml(scene_path())
     folder = scene_path().parent
