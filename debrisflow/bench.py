@@ -91,7 +91,7 @@ def run_bench(sizes=(10_000, 100_000, 1_000_000), steps=(200, 60, 20), csv_path:
 
 def _bench_model(model, material, pp, two, numerics, out, stop, sizes, steps, compile_s, progress):
     rows = []
-    for n, k in zip(sizes, steps):
+    for n, k in zip(sizes, steps, strict=True):
         terrain, nodes = spreading_scene(n)
         rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         res = simulate(terrain, nodes, material, end_time=1e6,

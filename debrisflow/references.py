@@ -208,15 +208,15 @@ def _sh_rhs(tau, state, B, D, K):
 
 def _sh_rk4_step(tau, state, h, B, D, K):
     k1 = _sh_rhs(tau, state, B, D, K)
-    s2 = tuple(s + 0.5 * h * k for s, k in zip(state, k1))
+    s2 = tuple(s + 0.5 * h * k for s, k in zip(state, k1, strict=True))
     k2 = _sh_rhs(tau + 0.5 * h, s2, B, D, K)
-    s3 = tuple(s + 0.5 * h * k for s, k in zip(state, k2))
+    s3 = tuple(s + 0.5 * h * k for s, k in zip(state, k2, strict=True))
     k3 = _sh_rhs(tau + 0.5 * h, s3, B, D, K)
-    s4 = tuple(s + h * k for s, k in zip(state, k3))
+    s4 = tuple(s + h * k for s, k in zip(state, k3, strict=True))
     k4 = _sh_rhs(tau + h, s4, B, D, K)
     return tuple(
         s + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
-        for s, a, b, c, d in zip(state, k1, k2, k3, k4))
+        for s, a, b, c, d in zip(state, k1, k2, k3, k4, strict=True))
 
 
 def _sh_shape_nondim(taus, B, C, D, E, A):

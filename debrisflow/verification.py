@@ -674,7 +674,7 @@ def case_seed_chapter3(level: int):
             speeds.append(float(res.final[:, SPEED].max()))
             last = res
         conv = np.array(SEED3_CONVERGED[law], dtype=float)
-        desc = ", ".join(f"{v:g} {unit}: {r:.1f} m" for v, r in zip(values, runouts))
+        desc = ", ".join(f"{v:g} {unit}: {r:.1f} m" for v, r in zip(values, runouts, strict=True))
         measures.append(Measure(f"{law}: max |runout - converged| / converged over {param} [{desc}]",
                                 float(np.max(np.abs(np.array(runouts) - conv) / conv)), f"{law}_runout"))
         if law == "newtonian":
@@ -1407,7 +1407,7 @@ def run_case(name: str, level: int, coarser: list[Measure] | None = None):
     nodes = out[3] if len(out) > 3 else res.node_count
     passed = judge(name, level, measures, coarser)
     return [Row(name, model, resolution, int(nodes), int(res.steps), round(wall, 3), m.metric, m.error,
-                m.tolerance_text, ok) for m, ok in zip(measures, passed)], measures
+                m.tolerance_text, ok) for m, ok in zip(measures, passed, strict=True)], measures
 
 
 def run_levels(name: str, levels=None, progress=None):
@@ -1555,7 +1555,7 @@ def read_markdown(path: str) -> list[dict]:
         if not line.startswith("| ") or line.startswith("| case |"):
             continue
         cells = [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", line.strip())[1:-1]]
-        out.append(dict(zip(keys, cells)))
+        out.append(dict(zip(keys, cells, strict=False)))  # a short row is compared field by field
     return out
 
 
@@ -1574,7 +1574,7 @@ def compare_markdown(doc_rows: list[dict], rows: list[Row]) -> list[str]:
     out = []
     if len(doc_rows) != len(rows):
         out.append(f"{len(doc_rows)} rows in the document, {len(rows)} in the run")
-    for d, r in zip(doc_rows, rows):
+    for d, r in zip(doc_rows, rows, strict=False):  # a count mismatch is reported above
         where = f"{r.case} {r.resolution} {r.metric[:50]!r}"
         fresh = {"case": r.case, "model": r.model, "resolution": r.resolution, "nodes": str(r.nodes),
                  "steps": str(r.steps), "metric": r.metric, "tolerance": r.tolerance,

@@ -1,6 +1,6 @@
 """The linter: ``ruff check`` with the rules of ``[tool.ruff]`` in pyproject.toml (pyflakes and bugbear: unused and
-undefined names, zip() without strict=, loop variables bound late, ...) finds nothing in ``hazard/``, ``tests/`` and
-the notebooks."""
+undefined names, zip() without strict=, loop variables bound late, ...) finds nothing in ``debrisflow/``, ``hazard/``,
+``tests/``, ``tools/`` and the notebooks."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-#: What is linted; debrisflow/ joins once its findings are fixed.
-PATHS = ["hazard", "tests", "notebooks"]
+#: What is linted.
+PATHS = ["debrisflow", "hazard", "tests", "notebooks", "tools"]
 
 
 def _ruff() -> list[str] | None:
