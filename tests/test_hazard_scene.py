@@ -200,7 +200,8 @@ def test_laws_and_their_keys_are_the_cores():
     left out for a law that does not take it."""
     import debrisflow
     from debrisflow import rheology
-    from hazard.scene import LAWS, rheology_of
+    from hazard.scene.material import rheology_of
+    from hazard.scene.sections import LAWS
 
     assert set(LAWS) == set(rheology.LAW_CODES)
     keys = {f.name: f for f in MaterialSection.__dataclass_fields__.values()}
@@ -214,7 +215,7 @@ def test_laws_and_their_keys_are_the_cores():
 def test_the_demo_scene_keeps_its_hash():
     """The hash README.md shows for the demo scene: a basal law (and its keys) added to the core since stays out of
     the hash of a scene that does not use it."""
-    from hazard.demo import scene_path
+    from hazard.scene.demo import scene_path
 
     assert Scene.from_toml(scene_path()).hash() == "9f4e03e3619c98a67c145e4459cf44e068f5f92a5b01b7c399914ee35950dbdc"
     assert "9f4e03e3619c98a67c145e4459cf44e068f5f92a5b01b7c399914ee35950dbdc" in README.read_text()

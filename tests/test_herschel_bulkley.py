@@ -147,7 +147,8 @@ def test_declared_once_in_the_table():
 def test_a_scene_takes_the_law_and_its_keys():
     """The scene's ``[material]`` keys derive from the core's table: the law and its three parameters, with their
     units, and the range checks of the core."""
-    from hazard.scene import LAWS, MaterialSection, rheology_of
+    from hazard.scene.material import rheology_of
+    from hazard.scene.sections import LAWS, MaterialSection
 
     assert "herschel_bulkley" in LAWS
     keys = MaterialSection.__dataclass_fields__
