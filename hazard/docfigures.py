@@ -11,7 +11,7 @@ is made here from what the code computes, never typed by hand. Two kinds:
   back-analysis example, the convergence study, the benchmark). ``python -m hazard.docfigures --slow`` runs them
   and stores what they measured, with the commit and the machine, in ``docs/figures.json``; each block is
   rendered from that file and carries the provenance line. The default test suite checks that every block is
-  the rendering of the file; ``python -m pytest -m slow tests/test_docfigures.py`` runs them again and compares.
+  the rendering of the file; ``python -m pytest -m study tests/test_docfigures.py`` runs them again and compares.
 
 The comparison (:func:`compare`): the text with its numbers taken out must be the same, and every number must
 agree within :data:`TOLERANCE` relative, or half a unit of its last digit shown, whichever is larger.

@@ -2,7 +2,7 @@
 
 The fast figures are checked against the demo run the suite makes anyway (the ``kot_demo`` fixture, shared with
 the demo's own test), the zones figure against the ``zones`` command on a copy of that run's folder; the slow
-figures against their stored measurements (``docs/figures.json``), and, with ``-m slow``, against new runs.
+figures against their stored measurements (``docs/figures.json``), and, with ``-m study``, against new runs.
 A figure edited by hand, or a change of the code that moves one beyond the tolerance, fails here until the
 pages are regenerated (``python -m hazard.docfigures``, ``--slow`` for the slow ones).
 """
@@ -89,7 +89,7 @@ def test_the_comparison(shown_text, fresh, ok):
     assert (dfig.compare(shown_text, fresh) == []) is ok
 
 
-@pytest.mark.slow
+@pytest.mark.study  # each slow figure's runs again (the back-analysis, the convergence study, the bench ...)
 @pytest.mark.parametrize("name", list(dfig.SLOW))
 def test_slow_figures_hold_on_the_code_now(name, shown):
     fresh = dfig.render_slow(name, dfig.SLOW[name]())
