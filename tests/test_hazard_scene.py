@@ -213,9 +213,10 @@ def test_laws_and_their_keys_are_the_cores():
 
 
 def test_the_demo_scene_keeps_its_hash():
-    """The hash README.md shows for the demo scene: a basal law (and its keys) added to the core since stays out of
+    """The hash the user guide shows for the demo scene (docs/scenes.md's summary.json): a basal law (and its keys) added to the core since stays out of
     the hash of a scene that does not use it."""
     from hazard.scene.demo import scene_path
 
     assert Scene.from_toml(scene_path()).hash() == "9f4e03e3619c98a67c145e4459cf44e068f5f92a5b01b7c399914ee35950dbdc"
-    assert "9f4e03e3619c98a67c145e4459cf44e068f5f92a5b01b7c399914ee35950dbdc" in README.read_text()
+    assert "9f4e03e3619c98a67c145e4459cf44e068f5f92a5b01b7c399914ee35950dbdc" in \
+        (README.parent / "docs" / "scenes.md").read_text()
