@@ -117,3 +117,24 @@ def test_lake_at_rest_on_the_kot_dtm():
         pytest.skip("needs the Kot DTM under /work/shared (not shipped)")
     rows = cases.lake_at_rest_dtm(dtm, 5.0)
     assert _error(rows, "max speed (m/s), gentle") < 1e-12
+
+
+@pytest.mark.slow
+def test_reference_on_kot_at_5_m_comes_to_rest_and_keeps_its_volume():
+    from hazard import reference_study as rs
+
+    try:
+        data = rs.load_site("kot")
+    except rs.StudyDataMissing as exc:
+        pytest.skip(str(exc))
+    ds, h0 = rs.run_reference("kot", 5.0, data=data, say=lambda *a: None)
+    assert ds.attrs["status"] == "at_rest"
+    released = ds.attrs["volume_released_m3"]
+    assert released == pytest.approx(15_188.0 / 0.83, rel=0.15)  # 1 m bed-normal over 15,188 m² of ~34° slope
+    assert abs(ds.attrs["volume_balance_error_m3"]) < 1e-9 * released
+    jj, ii = np.nonzero(h0)
+    m = rs.measures(ds["max_flow_height"], ds["max_flow_speed"], (ds["x"].values[ii], ds["y"].values[jj]),
+                    data[2], data[0])
+    # the SPH's Kot runout angle at its defaults is 29.5 ± 0.5° (hazard.kot_convergence); the reference's
+    # must be of that kind on this path: a defect of its friction or gravity moves it by degrees
+    assert 27.0 < m["runout_angle_deg"] < 32.0
