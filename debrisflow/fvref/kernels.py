@@ -135,12 +135,21 @@ def _cell_g(geo, j, i, p):
     return p.g * geo[GC2, j, i] if p.slope > 0.0 else p.g
 
 
+#: Vertical thickness (m) below which a cell's velocity is desingularised, ``u = 2 hv q / (hv² + H_VEL²)``
+#: (Kurganov & Petrova 2007): a film's ``q / hv`` is not a speed the flow has, and the curvature term grows with
+#: its square (measured: on Kot at 5 m, without it, the state went non-finite at 18.6 s).
+H_VEL = 1e-3
+
+
 @kernel
 def _prim(U, j, i, h_dry):
-    """``(hv, u, v)`` of a cell; a cell below ``h_dry`` has no velocity."""
+    """``(hv, u, v)`` of a cell; a cell below ``h_dry`` has no velocity, one below :data:`H_VEL` a damped one."""
     h = U[0, j, i]
     if h <= h_dry:
         return h, 0.0, 0.0
+    if h < H_VEL:
+        f = 2.0 * h / (h * h + H_VEL * H_VEL)
+        return h, U[1, j, i] * f, U[2, j, i] * f
     return h, U[1, j, i] / h, U[2, j, i] / h
 
 
@@ -319,7 +328,10 @@ def explicit_stage(U, geo, box, p, fx, fy, src, dt, out, still):
                 dqx += fy[FT, j - 1, i] / p.dy
             kap = 0.0
             if p.slope > 0.0 and h > hd:
-                bx, by, kap = _slope_terms(geo, src, j, i, p, h, u, v)
+                # the curvature term only where the layer is thick enough to carry a speed (``speed_height``)
+                cu = u if h * math.sqrt(geo[GC2, j, i]) >= p.speed_height else 0.0
+                cv = v if h * math.sqrt(geo[GC2, j, i]) >= p.speed_height else 0.0
+                bx, by, kap = _slope_terms(geo, src, j, i, p, h, cu, cv)
                 dqx += bx
                 dqy += by
             hn = h + dt * dh
@@ -417,6 +429,10 @@ def finish_step(U, U2, geo, box, p, t, rec, lost):
             if h <= p.h_dry:
                 qx = 0.0
                 qy = 0.0
+            elif h < H_VEL:
+                f = 2.0 * h * h / (h * h + H_VEL * H_VEL)
+                qx *= f
+                qy *= f
             U[0, j, i] = h
             U[1, j, i] = qx
             U[2, j, i] = qy
