@@ -16,6 +16,10 @@ its cell centres), the runout angle difference, the peak height and speed ratios
 ``python -m hazard.reference_study --out DIR [--site kot] [--spacings 5 2.5 1.25] [--no-sph]`` writes
 ``reference_convergence.csv/.md`` and ``sph_vs_reference.csv/.md`` (and ``lateral_extent.csv``) into DIR. The
 data are not shipped: without ``/work/shared`` the study says so and exits 2. Verification code, not a user path.
+
+Status: on Kot at 5 m the reference's slope-aligned form goes non-finite at about 25 s of flow (the kernels'
+``H_VEL`` note), so this study does not yet produce its tables; the gentle-slope form runs, but is not the
+core's model on 30-40° slopes.
 """
 
 from __future__ import annotations

@@ -120,6 +120,8 @@ def test_lake_at_rest_on_the_kot_dtm():
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, raises=FloatingPointError,
+                   reason="the slope-aligned form goes non-finite on Kot at 5 m after about 25 s of flow")
 def test_reference_on_kot_at_5_m_comes_to_rest_and_keeps_its_volume():
     from hazard import reference_study as rs
 

@@ -137,7 +137,9 @@ def _cell_g(geo, j, i, p):
 
 #: Vertical thickness (m) below which a cell's velocity is desingularised, ``u = 2 hv q / (hv² + H_VEL²)``
 #: (Kurganov & Petrova 2007): a film's ``q / hv`` is not a speed the flow has, and the curvature term grows with
-#: its square (measured: on Kot at 5 m, without it, the state went non-finite at 18.6 s).
+#: its square. Measured on Kot at 5 m (slope-aligned form, Coulomb μ = 0.4): without it the state went
+#: non-finite at 18.6 s, with it at 24.9 s; the gentle-slope form runs the 300 s without trouble. The
+#: slope-aligned form on real terrain is therefore not yet stable (the verification cases are).
 H_VEL = 1e-3
 
 
