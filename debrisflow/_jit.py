@@ -32,13 +32,13 @@ SOURCES_STAMP = "debrisflow-sources.sha256"
 
 
 def sources_digest(package: Path) -> str:
-    """sha256 over the sources of the package's kernel modules (this one and those that import it; names and
-    bytes, in name order): the code numba compiles, and the constants it compiles in."""
+    """sha256 over the sources of the package's kernel modules, its subpackages' included (this one and those that
+    import it; paths and bytes, in path order): the code numba compiles, and the constants it compiles in."""
     h = hashlib.sha256()
-    for path in sorted(package.glob("*.py")):
+    for path in sorted(package.rglob("*.py")):
         text = path.read_bytes()
-        if path.name in ("_jit.py", "fields.py", "records.py") or b"from ._jit import" in text:
-            h.update(path.name.encode())
+        if path.name in ("_jit.py", "fields.py", "records.py") or b"._jit import" in text:
+            h.update(path.relative_to(package).as_posix().encode())
             h.update(text)
     return h.hexdigest()
 
@@ -61,8 +61,9 @@ def refresh_stale_cache(package: Path | None = None) -> int:
         if stamp.is_file() and stamp.read_text().strip() == digest:
             return 0
         removed = 0
-        if cache.is_dir():
-            for path in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
+        # the subpackages' caches too (debrisflow.fvref's kernels call the core's)
+        for folder in [cache] + [p for p in package.rglob("__pycache__") if p != cache]:
+            for path in list(folder.glob("*.nbi")) + list(folder.glob("*.nbc")):
                 try:
                     path.unlink()
                     removed += 1

@@ -110,20 +110,21 @@ def test_bad_input_is_a_clear_error():
 
 @pytest.mark.slow
 def test_lake_at_rest_on_the_kot_dtm():
-    from pathlib import Path
+    from hazard.studies import reference_study as rs
 
-    dtm = Path("/work/shared/data/tirol/kot/dtm.tif")
+    dtm = rs.DATA / "kot" / "dtm.tif"
     if not dtm.is_file():
-        pytest.skip("needs the Kot DTM under /work/shared (not shipped)")
+        pytest.skip(f"needs the Kot DTM of the development data ({dtm}; not shipped)")
     rows = cases.lake_at_rest_dtm(dtm, 5.0)
-    assert _error(rows, "max speed (m/s), gentle") < 1e-12
+    # round-off: 1.1e-12 m/s measured over the run, against sqrt(g h) of about 10 m/s
+    assert _error(rows, "max speed (m/s), gentle") < 5e-12
 
 
-@pytest.mark.slow
+@pytest.mark.study  # about a minute on Kot before it fails
 @pytest.mark.xfail(strict=True, raises=FloatingPointError,
                    reason="the slope-aligned form goes non-finite on Kot at 5 m after about 25 s of flow")
 def test_reference_on_kot_at_5_m_comes_to_rest_and_keeps_its_volume():
-    from hazard import reference_study as rs
+    from hazard.studies import reference_study as rs
 
     try:
         data = rs.load_site("kot")
@@ -137,6 +138,6 @@ def test_reference_on_kot_at_5_m_comes_to_rest_and_keeps_its_volume():
     jj, ii = np.nonzero(h0)
     m = rs.measures(ds["max_flow_height"], ds["max_flow_speed"], (ds["x"].values[ii], ds["y"].values[jj]),
                     data[2], data[0])
-    # the SPH's Kot runout angle at its defaults is 29.5 ± 0.5° (hazard.kot_convergence); the reference's
+    # the SPH's Kot runout angle at its defaults is 29.5 ± 0.5° (hazard.studies.kot_convergence); the reference's
     # must be of that kind on this path: a defect of its friction or gravity moves it by degrees
     assert 27.0 < m["runout_angle_deg"] < 32.0

@@ -54,9 +54,9 @@ class FVParams(NamedTuple):
     """The run's constants for the kernels.
 
     g : gravity (m/s²). dx, dy : cell sizes (m). slope : 1 for the slope-aligned form, 0 for the gentle-slope
-    form (cos θ = 1, G = I, no curvature). law, tan_phi, inv_xi, viscosity, yield_stress : the rheology row
-    (``Rheology.kernel_args``). density, loading_density : ρ and ρb (kg/m³). h_dry : vertical thickness below
-    which a cell carries no momentum (m). cfl : Courant number of a stage. arrival : bed-normal height that sets
+    form (cos θ = 1, G = I, no curvature). law : the basal law's code; rh : its row of the rheology table, shape
+    ``(1, rheology.ROW_WIDTH)`` (``Rheology.kernel_args``). density, loading_density : ρ and ρb (kg/m³).
+    h_dry : vertical thickness below which a cell carries no momentum (m). cfl : Courant number of a stage. arrival : bed-normal height that sets
     the arrival time (m). speed_height : bed-normal height above which a cell's speed counts in the max-speed
     record (m). second_order : 1 for MUSCL, 0 for first order."""
 
@@ -65,10 +65,7 @@ class FVParams(NamedTuple):
     dy: float
     slope: float
     law: int
-    tan_phi: float
-    inv_xi: float
-    viscosity: float
-    yield_stress: float
+    rh: np.ndarray
     density: float
     loading_density: float
     h_dry: float
@@ -363,8 +360,7 @@ def explicit_stage(U, geo, box, p, fx, fy, src, dt, out, still):
             gn = (p.g + kap) * c
             gn = max(gn, 0.0)
             sigma = p.loading_density * gn * hb
-            s = implicit_speed(p.law, trial, dt, hb, p.density, sigma, p.tan_phi, p.inv_xi, p.viscosity,
-                               p.yield_stress, p.g, 0.0)
+            s = implicit_speed(p.law, p.rh, 0, trial, dt, hb, p.density, sigma, p.g, 0.0)
             f = s / trial if trial > 0.0 else 0.0
             out[0, j, i] = hn
             out[1, j, i] = qx * f

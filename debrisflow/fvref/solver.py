@@ -120,10 +120,9 @@ def solve(terrain: Terrain, thickness, rheology: Rheology, *, end_time: float, d
     rec = np.zeros((3, ny, nx))
     rec[K.RARR] = np.nan
     lost = np.zeros(1)
-    law, tan_phi, inv_xi, viscosity, yield_stress = rheology.kernel_args()
-    p = K.FVParams(g=float(gravity), dx=terrain.dx, dy=terrain.dy, slope=1.0 if s.slope else 0.0, law=int(law),
-                   tan_phi=float(tan_phi), inv_xi=float(inv_xi), viscosity=float(viscosity),
-                   yield_stress=float(yield_stress), density=float(density),
+    row = rheology.kernel_args()
+    p = K.FVParams(g=float(gravity), dx=terrain.dx, dy=terrain.dy, slope=1.0 if s.slope else 0.0, law=int(row[0]),
+                   rh=np.array([row], dtype=np.float64), density=float(density),
                    loading_density=float(density if loading_density is None else loading_density),
                    h_dry=float(s.h_dry), cfl=float(s.cfl), arrival=float(s.arrival),
                    speed_height=float(s.speed_height), second_order=1 if s.second_order else 0)

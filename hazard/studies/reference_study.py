@@ -3,17 +3,17 @@
 The reference (:mod:`debrisflow.fvref`: Eulerian cells, HLL fluxes, a well-balanced bed source, the same
 one-phase slope-aligned equations as the SPH core) runs a site of ``/work/shared/data/tirol/<site>``: its
 ``dtm.tif`` resampled bilinearly to each spacing, its ``features.gpkg`` layer ``release`` filled with 1.0 m
-(bed-normal), dry Coulomb friction μ = 0.4 (:data:`hazard.kot_convergence.MU`), to rest. Per spacing it reports
+(bed-normal), dry Coulomb friction μ = 0.4 (:data:`hazard.studies.kot_convergence.MU`), to rest. Per spacing it reports
 the area with max height above 0.1 m and above 1 m, the runout (the farthest point along the ``path`` layer of a
 cell with max height ≥ 0.1 m), the runout angle (``atan(Δz / L)`` from the release's top along the path to the
-runout point, the drop on the 5 m DTM, as ``hazard.convergence.level_metrics`` measures it), the peak height and
-speed, the steps and the wall time. Then the SPH at its defaults (``hazard.kot_convergence.coulomb_scene`` at
-2.25 m, run by ``hazard.run``) against the finest reference, measured the same way on its own maps: the area
+runout point, the drop on the 5 m DTM, as ``hazard.studies.convergence.level_metrics`` measures it), the peak height and
+speed, the steps and the wall time. Then the SPH at its defaults (``hazard.studies.kot_convergence.coulomb_scene`` at
+2.25 m, run by ``hazard.pipeline.run``) against the finest reference, measured the same way on its own maps: the area
 ratio, the Jaccard index of the > 0.1 m footprints (on the SPH map's grid, the reference sampled bilinearly at
 its cell centres), the runout angle difference, the peak height and speed ratios and the lateral extent per
 100 m of path.
 
-``python -m hazard.reference_study --out DIR [--site kot] [--spacings 5 2.5 1.25] [--no-sph]`` writes
+``python -m hazard.studies.reference_study --out DIR [--site kot] [--spacings 5 2.5 1.25] [--no-sph]`` writes
 ``reference_convergence.csv/.md`` and ``sph_vs_reference.csv/.md`` (and ``lateral_extent.csv``) into DIR. The
 data are not shipped: without ``/work/shared`` the study says so and exits 2. Verification code, not a user path.
 
@@ -33,8 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-#: Where the study's terrains live (read-only, not shipped).
-DATA = Path("/work/shared/data/tirol")
+#: Where the study's terrains live (read-only, not shipped): the development data (not shipped): ``shared/`` beside the repository's checkout, else the workplace's copy.
+DATA = next((p for p in (Path(__file__).resolve().parents[3].parent / "shared" / "data" / "tirol",
+                         Path("/work/shared/data/tirol")) if p.is_dir()), Path("/work/shared/data/tirol"))
 #: Release thickness (m, bed-normal) and the Coulomb coefficient (AvaFrame's Kot case).
 RELEASE_THICKNESS = 1.0
 AREA_THRESHOLDS = (0.1, 1.0)
@@ -256,13 +257,13 @@ def _cell(v) -> str:
 
 
 def run_sph(site: str, say=print):
-    """The SPH at its defaults on Kot: ``hazard.kot_convergence.coulomb_scene`` at 2.25 m, run by ``hazard.run``;
+    """The SPH at its defaults on Kot: ``hazard.studies.kot_convergence.coulomb_scene`` at 2.25 m, run by ``hazard.pipeline.run``;
     returns ``(maps, summary, wall s)``."""
     if site != "kot":
         raise ValueError("the SPH comparison runs the shipped Kot scene only")
     from .kot_convergence import FINEST, coulomb_scene
-    from .prepare import prepare
-    from .run import run_prepared
+    from ..pipeline.prepare import prepare
+    from ..pipeline.run import run_prepared
 
     t0 = time.perf_counter()
     result = run_prepared(prepare(coulomb_scene(FINEST)))
@@ -354,7 +355,7 @@ def study(site: str, spacings, out_dir, *, sph: bool = True, reuse: bool = False
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m hazard.reference_study", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m hazard.studies.reference_study", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", required=True, help="output folder for the tables and maps")
     p.add_argument("--site", default="kot", choices=("kot", "alr", "wog"))
     p.add_argument("--spacings", type=float, nargs="+", default=[5.0, 2.5, 1.25])
