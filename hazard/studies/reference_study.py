@@ -33,7 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-#: Where the study's terrains live (read-only, not shipped): the development data (not shipped): ``shared/`` beside the repository's checkout, else the workplace's copy.
+#: Where the study's terrains live (read-only development data, not shipped): ``shared/`` beside the
+#: repository's checkout, else the workplace's copy.
 DATA = next((p for p in (Path(__file__).resolve().parents[3].parent / "shared" / "data" / "tirol",
                          Path("/work/shared/data/tirol")) if p.is_dir()), Path("/work/shared/data/tirol"))
 #: Release thickness (m, bed-normal) and the Coulomb coefficient (AvaFrame's Kot case).
