@@ -1302,7 +1302,7 @@ TOLERANCES: dict[str, dict[str, ErrorModel]] = {
     # below hc exactly at rest; above it the closed-form steady speed (references.bingham_steady_speed)
     "bingham_arrest": {"rest": EXACT(), "steady": ErrorModel(0.01)},
     # Herschel-Bulkley: the steady uniform speed against the nominal height and against each node's own height
-    "herschel_bulkley_uniform": {"rest": EXACT(), "steady": ErrorModel(0.005), "steady_own": ErrorModel(3e-5)},
+    "herschel_bulkley_uniform": {"rest": EXACT(), "steady": ErrorModel(0.005), "steady_own": ErrorModel(2.5e-5)},
     # the deposit against the static yield profile (0.0060 / 0.0049 / 0.0046); the creep left at rest (6.4-7.0e-5)
     "bingham_slump": {"deposit": ErrorModel(0.009, 0.25), "rest": ErrorModel(2e-4, kind="bound")},
     # Coulomb friction stops exactly: displacement and speed exactly zero
