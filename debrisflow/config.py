@@ -153,7 +153,15 @@ class Numerics:
     dimension : 2 for flows on the plan (default); 1 for a flume along x (nodes on one line, 1-D kernel;
         volumes are then per unit width, m²), used by the 1-D reference cases.
     resort_interval : steps between permutations of the node rows into cell order (memory locality).
-    artificial_viscosity : α of the SPH artificial viscosity (``sph.pressure_acceleration``), >= 0.
+    artificial_viscosity : α of the SPH artificial viscosity (``sph.pressure_acceleration``), >= 0; default 0.1.
+        It is the scheme's only shock capturing. A shock must dissipate energy (the Rankine–Hugoniot conditions),
+        and at 0.1 too little is: the surplus stays as grid-scale noise in the nodes' velocities behind the shock,
+        which pushes like an extra pressure, so a surge over a standing layer (case ``stoker``, h1/h0 = 0.1) runs
+        13.7-14.1 % ahead of the exact shock at every spacing. At 0.3 it is within 0.37-0.69 % in 16-18 % fewer
+        steps, at 0.5 or 1 about the same; the other verification rows move by tenths of a per cent, but the
+        volume case ``dam_deflection`` sees past its wall, a count of single nodes (0.084 % each) bounded by
+        0.5 %, is then 0.50-0.74 % at one of its spacings (0.42 % at 0.1), so the default stays 0.1
+        (docs/model.md §8.3).
     max_dt : upper bound of the time step (s).
     gravity : g (m/s²).
     split_ratio, split_height, split_generations, split_offset, split_ahead, split_reserve : node splitting at

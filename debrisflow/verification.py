@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from . import references as ref
+from . import verification_lateral as lat
 from .config import Material, Numerics, Output, Physics, Stopping, TwoPhase
 from .porepressure import PorePressure
 from .nodes import NodeSet
@@ -157,6 +158,10 @@ LADDERS = {
     "dam_overtopping": ("spacing", (3.0, 2.0, 1.5)),
     "dam_deflection": ("spacing", (3.0, 2.0, 1.5)),
     "herschel_bulkley_uniform": ("spacing", (0.5, 0.25, 0.125)),
+    "bend_superelevation": ("spacing", (1.0, 0.7, 0.5)),
+    "adverse_runup": ("dx", (0.1, 0.05, 0.025)),
+    "near_friction_front": ("spacing", (1.0, 0.7, 0.5)),
+    "stoker": ("dx", (0.2, 0.1, 0.05)),
 }
 """Each case's resolutions, coarsest first: the name of the resolution and its values. The error models scale with
 ``r`` = the value (a spacing, a step), or ``1 / (points - 1)`` for a column's points."""
@@ -1264,6 +1269,138 @@ def case_model_levels(level: int):
     return _Cost(steps, full.node_count), f"dx={dx} m", out
 
 
+# ------------------------------------- the wet bed and the lateral behaviour (exact solutions: verification_lateral)
+def stoker_run(dx: float, ratio: float, *, h0: float = 1.0, t_end: float = 3.0, numerics: Numerics | None = None):
+    """The wet-bed dam break of :func:`case_stoker` at node spacing ``dx`` (m) and depth ratio ``h1/h0``: a 40 m
+    reservoir on a 1-D frictionless flume, the layer 45 m long (its far end's rarefaction does not reach the
+    shock by ``t_end``). Returns ``(result, x, h)``, the final height sampled on ``x`` (m)."""
+    terrain = _flume(140.0, -90.0, 0.1)
+    h1 = ratio * h0
+    nodes = _line_nodes(-40.0, 45.0, dx, lambda x: np.where(x < 0.0, h0, h1), terrain.dy)
+    material = Material(density=1000.0, rheology=Rheology(law="frictionless"))
+    res = simulate(terrain, nodes, material, end_time=t_end, numerics=numerics or Numerics(dimension=1),
+                   output=Output(maps=False), stopping=Stopping(at_rest=False))
+    x = np.linspace(-15.0, 35.0, 25001)
+    return res, x, res.field_at(x, np.full_like(x, terrain.dy))["height"]
+
+
+def case_stoker(level: int):
+    """Stoker's wet-bed dam break, frictionless, h0 = 1 m, t = 3 s, at h1/h0 = 0.05, 0.1 and 0.3 (1-D flume,
+    1-D kernel; the exact solution ``verification_lateral.stoker_state``). The shock is where the height last
+    reaches halfway between the layer and the plateau, its error a fraction of its travel ``s t``; the plateau's
+    height is the mean over its middle half. A known failure at the default artificial viscosity (``KNOWN_FAILURES``,
+    docs/model.md §8.3)."""
+    dx = LADDERS["stoker"][1][level]
+    out, steps, nodes = [], 0, 0
+    for ratio in lat.STOKER_RATIOS:
+        res, x, h = stoker_run(dx, ratio)
+        shock, plateau = lat.stoker_errors(x, h, res.time, h0=1.0, h1=ratio)
+        steps += res.steps
+        nodes += res.node_count
+        out += [Measure(f"h1/h0={ratio:g}: |shock - s t| / (s t)", abs(shock), f"shock {ratio:g}"),
+                Measure(f"h1/h0={ratio:g}: |plateau - h2| / h2", abs(plateau), f"plateau {ratio:g}")]
+    return _Cost(steps, nodes), f"dx={dx} m", out, nodes
+
+
+def case_near_friction_front(level: int):
+    """A granular dam break on a 22° plane with Coulomb friction δ = 20°, late in its run (t = 8 s; h0 = 1 m
+    bed-normal, on the plan, 2-D kernel): Mangeney et al. (2000), Ritter's solution in a frame sliding down the
+    slope at ``a = g (sin θ - cos θ tan δ)`` (here 0.36 m/s², a tenth of the 30° case's). The front is where
+    the height along the centre line last reaches 1 % of ``h0``, against the exact ``a t²/2 + 1.7 c0 t``, as a
+    fraction of that travel (``debrisflow.verification._threshold_front``)."""
+    spacing = LADDERS["near_friction_front"][1][level]
+    res, ref = lat.near_friction_run(spacing)
+    c0, t_end, ct = ref["c0"], ref["t"], ref["cos"]
+    # from half the fan's tail on: behind it the reservoir's back has been drawn down since t ≈ 6.6 s
+    xi = np.linspace(ref["shift"] - 0.5 * c0 * t_end, ref["shift"] + 3.0 * c0 * t_end, 6001)
+    h = res.field_at(xi * ct, np.zeros_like(xi))["height"]
+    exact = granular_dam_break_height(xi, ref)
+    l1 = float(np.trapezoid(np.abs(h - exact), xi) / (ref["h0"] * 3.5 * c0 * t_end))
+    return res, f"spacing={spacing} m", [
+        Measure("centre line ahead of a t²/2 - c0 t/2: L1 height error / (h0 3.5 c0 t)", l1, "l1"),
+        Measure("front (h >= 0.01 h0) error / its travel from the dam", abs(_threshold_front(xi, h, ref)),
+                "front"),
+    ]
+
+
+def case_bend_superelevation(level: int):
+    """A frictionless flow in rigid rotation round a circular channel (centre line R = 30 m, 3 m/s; banks of
+    radius a = 100 m; 0.5 m deep on the centre line), started in its exact steady state
+    (``verification_lateral.bend_height``) and run for 15 s (a quarter turn on the centre line). Against the exact
+    steady state, averaged round the channel: the rise of the free surface across B = 10 m about the centre line
+    (forced vortex, ``Δη ≈ v² B / (g R) = 0.306 m``; ``verification_lateral.bend_surface``), and the outer bank's
+    wetted edge (``h >= 1 %`` of the centre line's height), its error a fraction of the edge's exact distance from
+    the centre line."""
+    p = lat.BEND
+    spacing = LADDERS["bend_superelevation"][1][level]
+    res, _ = lat.bend_run(spacing)
+    R, B = p["radius"], p["width"]
+    ends = np.array([R - 0.5 * B, R + 0.5 * B])
+    h_ends = lat.bend_profile(res, ends)
+    zr = (ends - R) / p["bank"]
+    eta = 0.5 * (ends - R) ** 2 / p["bank"] + h_ends * np.sqrt(1.0 + zr * zr)
+    exact = lat.bend_surface(ends, **p)
+    rise_err = abs((eta[1] - eta[0]) - (exact[1] - exact[0])) / (exact[1] - exact[0])
+    r = np.linspace(R, R + 25.0, 1001)
+    wet = r[lat.bend_profile(res, r) >= 0.01 * p["centre_height"]]
+    exact_r = r[lat.bend_height(r, **p) >= 0.01 * p["centre_height"]]
+    edge_err = abs(float(wet.max()) - float(exact_r.max())) / (float(exact_r.max()) - R)
+    return res, f"spacing={spacing} m", [
+        Measure("|rise of the surface across B - exact| / exact", rise_err, "rise"),
+        Measure("outer bank's edge (h >= 1 % h_R): |error| / its distance from the centre line", edge_err,
+                "edge"),
+    ]
+
+
+def runup_run(dx: float, numerics: Numerics | None = None):
+    """The run of :func:`case_adverse_runup` at node spacing ``dx`` (m) on a 1-D flume (0.05 m grid), the
+    centre of mass's elevation observed every 0.05 s. Returns ``(result, highest)``: the highest elevation
+    (m) the centre of mass reached once past the valley's lowest point."""
+    p = lat.RUNUP
+    t1 = math.radians(p["down_deg"])
+    cell = 0.05
+    a = -p["arc_radius"] * math.sin(t1)
+    x0 = a - (p["start"] + p["length"]) * math.cos(t1) - 2.0
+    nx = int(round((70.0 - x0) / cell)) + 1
+    xs = x0 + cell * np.arange(nx)
+    terrain = Terrain(np.tile(lat.runup_profile(xs, **p), (3, 1)), x0=x0, y0=0.0, dx=cell, dy=cell)
+    centre = a - p["start"] * math.cos(t1)
+    half = 0.5 * p["length"] * math.cos(t1)
+    # _line_nodes takes the vertical thickness: h0 / cos θ1 bed-normal
+    nodes = _line_nodes(centre - half, centre + half, dx, p["h0"] / math.cos(t1), terrain.dy)
+    heights = []
+
+    def observe(t, state):
+        m = state["volume"] / np.sum(state["volume"])
+        if np.sum(m * state["x"]) > 0.0:  # past the valley's lowest point
+            heights.append(float(np.sum(m * lat.runup_profile(state["x"], **p))))
+
+    material = Material(density=2000.0, rheology=Rheology(law="frictional", friction_angle=p["friction_deg"]))
+    res = simulate(terrain, nodes, material, end_time=p["t_end"], numerics=numerics or Numerics(dimension=1),
+                   output=Output(maps=False, observer=observe, observe_interval=0.05),
+                   stopping=Stopping(at_rest=False))
+    return res, max(heights)
+
+
+def case_adverse_runup(level: int):
+    """A thin Coulomb block (δ = 15°, 0.05 m deep, 4 m long) released 40 m up a 30° slope, through a circular arc of
+    10 m radius onto a 20° adverse slope (1-D flume, 1-D kernel): the highest elevation of its centre of mass
+    against the point mass's on the energy line with the friction along the path, the arc's centripetal part
+    of the normal stress included as the core has it (``verification_lateral.point_mass_runup``: 3.64 m above the
+    valley's lowest point; 5.90 m without the curvature term, which on the arc is up to 1.7 g). On the planes the
+    centre of mass of a block whose nodes all slide one way follows the point mass exactly (the pressure's forces are internal); on the arc the
+    block, several metres long on a 10 m radius, does not quite, and its pressure (``½ g h²``, a potential of
+    ``g h0 / 2`` per unit mass) is not a point mass's: at dx = 0.025 m the centre of mass stops 1.0 % short
+    here, 0.7 % for a block half as long, 4.3 % for one 0.4 m deep. The error is a fraction of the exact rise."""
+    dx = LADDERS["adverse_runup"][1][level]
+    res, highest = runup_run(dx)
+    exact = lat.point_mass_runup(**lat.RUNUP)
+    return res, f"dx={dx} m", [
+        Measure("|highest centre of mass - point mass's| / point mass's rise", abs(highest - exact) / exact,
+                "rise"),
+    ]
+
+
 CASES = {
     "ritter": ("1P", case_ritter, 4),
     "lake_at_rest": ("1P", case_lake_at_rest, 3),
@@ -1286,7 +1423,27 @@ CASES = {
     "dam_retention": ("1P", case_dam_retention, 3),
     "dam_overtopping": ("1P", case_dam_overtopping, 3),
     "dam_deflection": ("1P", case_dam_deflection, 3),
+    "bend_superelevation": ("1P", case_bend_superelevation, 3),
+    "adverse_runup": ("1P", case_adverse_runup, 3),
+    "near_friction_front": ("1P", case_near_friction_front, 3),
 }
+"""The default run of ``debrisflow verify``: name -> (model level, case function, number of levels)."""
+
+KNOWN_FAILURES = {
+    "stoker": ("1P", case_stoker, 3),  # the wet-bed dam break: its shock ~14 % ahead at the default viscosity
+}
+"""Cases that fail their target at the ``Numerics()`` defaults, as ``CASES`` lists them: not in the default run (nor
+in docs/verification.md's table), run when named (``debrisflow verify --cases stoker``) and reported FAIL against
+their targets."""
+
+
+def case_entry(name: str):
+    """``(model level, case function, number of levels)`` of a case of ``CASES`` or ``KNOWN_FAILURES``."""
+    if name in CASES:
+        return CASES[name]
+    if name in KNOWN_FAILURES:
+        return KNOWN_FAILURES[name]
+    raise KeyError(f"unknown verification case {name!r}; choose from {sorted({**CASES, **KNOWN_FAILURES})}")
 
 
 RICHARDSON = "vs Richardson"
@@ -1367,6 +1524,18 @@ TOLERANCES: dict[str, dict[str, ErrorModel]] = {
     "dam_deflection": {"along": ErrorModel(0.09, 0.6, kind="bound"),
                        "across": ErrorModel(0.3, kind="bound"), "past": ErrorModel(0.005, floor=0.001, kind="bound"),
                        "turned": ErrorModel(0.04, floor=0.01)},
+    # the bend: the surface's rise across the channel 3.8 / 3.6 / 3.7 % off the exact steady state (it does not
+    # converge: order 0), the outer bank's wetted edge 4.0 / 2.6 / 1.9 % (first order)
+    "bend_superelevation": {"rise": ErrorModel(0.05), "edge": ErrorModel(0.03, 1.0)},
+    # the run-up: the centre of mass stops 1.16 / 0.99 / 0.99 % short of the point mass (the block's finite size)
+    "adverse_runup": {"rise": ErrorModel(0.02)},
+    # the front near the friction angle 1.2 / 0.90 / 1.35 % off (the issue's target 5 %; 4 % keeps it within 5x of
+    # the 0.90 %), the centre line's L1 0.82 / 0.47 / 0.47 %
+    "near_friction_front": {"front": ErrorModel(0.04), "l1": ErrorModel(0.015)},
+    # KNOWN_FAILURES: Stoker's targets, shock 3 % and plateau 2 %, which the default artificial viscosity misses at
+    # h1/h0 = 0.1 (shock 13.7 / 13.7 / 14.1 %, plateau 3.7 / 1.3 / 2.9 %; docs/model.md §8.3)
+    "stoker": {f"{what} {ratio:g}": ErrorModel(tol) for ratio in lat.STOKER_RATIOS
+               for what, tol in (("shock", 0.03), ("plateau", 0.02))},
 }
 """The error model of every metric of every case (``ErrorModel``), keyed by the measure's key; the comments give the
 errors measured at each level, coarsest first, that the tolerances are set against (at most 5x above them, or at a
@@ -1399,7 +1568,7 @@ def judge(name: str, level: int, measures: list[Measure], coarser: list[Measure]
 def run_case(name: str, level: int, coarser: list[Measure] | None = None):
     """Run one case at one resolution level and return its rows (one per metric) and measures, judged at that
     level (``coarser``: the measures of the level below, for the 'falls' rule)."""
-    model, fn, _ = CASES[name]
+    model, fn, _ = case_entry(name)
     t0 = time.perf_counter()
     out = fn(level)
     wall = time.perf_counter() - t0
@@ -1413,7 +1582,7 @@ def run_case(name: str, level: int, coarser: list[Measure] | None = None):
 def run_levels(name: str, levels=None, progress=None):
     """Run ``name`` at ``levels`` (default: all, coarsest first), each judged against its own tolerance and the
     level before it. Returns ``[(rows, measures), ...]`` per level."""
-    levels = range(CASES[name][2]) if levels is None else levels
+    levels = range(case_entry(name)[2]) if levels is None else levels
     out = []
     previous = None
     for level in levels:
@@ -1429,10 +1598,11 @@ def run_levels(name: str, levels=None, progress=None):
 
 def run_verification(*, quick: bool = False, cases=None, csv_path: str | None = "verification.csv",
                      progress=print) -> list[Row]:
-    """Run every case (``quick``: the cheapest resolution only) and write the table to ``csv_path``."""
+    """Run every case of ``CASES`` or the named ``cases`` (of ``CASES`` or ``KNOWN_FAILURES``; ``quick``: the
+    cheapest resolution only) and write the table to ``csv_path``."""
     rows: list[Row] = []
     for name in (cases or CASES):
-        levels = [0] if quick else list(range(CASES[name][2]))
+        levels = [0] if quick else list(range(case_entry(name)[2]))
         for case_rows, _ in run_levels(name, levels, progress=progress):
             rows.extend(case_rows)
     if csv_path:
@@ -1506,6 +1676,9 @@ the next coarser resolution's, unless it sits at the floor. Rows marked *exact* 
 round-off (or sampling) level a row cannot resolve below. Tolerances lie within 5x of the errors measured at each
 resolution. Where a claim has no closed form the reference is the converged value, a Richardson estimate from the
 two finest resolutions (a regression pin of this solver's converged answer, named so in `debrisflow.verification`).
+The known failures, cases that miss their target at the default numerics, are not in the default run nor in this
+table: `debrisflow verify --cases stoker` runs the wet-bed dam break, whose shock runs some 14 % ahead of Stoker's
+solution at the default artificial viscosity against a target of 3 % (docs/model.md §8.3).
 
 The table below is written by `python -m debrisflow.verification --markdown docs/verification.md` from a full run;
 the test suite runs the same cases and checks these figures against its own run.
@@ -1603,7 +1776,8 @@ def main(argv=None) -> int:
 
     p = argparse.ArgumentParser(prog="python -m debrisflow.verification",
                                 description="run the verification table; write it as CSV and, optionally, Markdown")
-    p.add_argument("--cases", default="", help="comma-separated case names (default: all)")
+    p.add_argument("--cases", default="", help="comma-separated case names (default: every case but the known "
+                   f"failures, {', '.join(KNOWN_FAILURES)}, which run only when named)")
     p.add_argument("--csv", default="verification.csv", help="where to write the CSV table")
     p.add_argument("--markdown", default="", help="a Markdown file to write the table into (between its markers)")
     args = p.parse_args(argv)

@@ -4,8 +4,8 @@
   of its name, a single section, a list or a range) names a numbered heading of ``docs/model.md``.
 - ``docs/model.md`` and ``docs/node_spacing.md`` name only files, modules, functions and verification cases that
   exist: backticked repository paths, backticked dotted ``debrisflow.``/``hazard.`` names (imported and looked up),
-  and "case `name`" (a key of ``debrisflow.verification.CASES``); and ``docs/model.md`` places every verification
-  case somewhere.
+  and "case `name`" (a key of ``debrisflow.verification.CASES`` or ``KNOWN_FAILURES``); and ``docs/model.md`` places
+  every verification case somewhere.
 """
 
 from __future__ import annotations
@@ -167,11 +167,12 @@ def test_documents_name_only_modules_and_functions_that_exist(doc):
 
 
 def test_model_document_names_only_real_verification_cases_and_places_every_case():
-    from debrisflow.verification import CASES
+    from debrisflow.verification import CASES, KNOWN_FAILURES
 
+    cases = set(CASES) | set(KNOWN_FAILURES)  # a known failure is a case too, run when named
     named = set(CASE.findall(MODEL.read_text(encoding="utf-8")))
-    assert named - set(CASES) == set(), f"unknown cases: {sorted(named - set(CASES))}"
-    assert set(CASES) - named == set(), f"cases docs/model.md does not place: {sorted(set(CASES) - named)}"
+    assert named - cases == set(), f"unknown cases: {sorted(named - cases)}"
+    assert cases - named == set(), f"cases docs/model.md does not place: {sorted(cases - named)}"
 
 
 # ------------------------------------------------------------------------------------------------ the user guide

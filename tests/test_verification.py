@@ -138,8 +138,10 @@ def test_the_tolerance_scales_with_the_resolution_as_its_error_model_says():
 
 
 def test_every_case_has_an_error_model_for_every_metric_and_a_ladder():
-    assert set(v.CASES) == set(v.TOLERANCES) == set(v.LADDERS)
-    for case, (_, _, nlevels) in v.CASES.items():
+    """The known failures (run only when named) too; they are not in the default run."""
+    assert not set(v.CASES) & set(v.KNOWN_FAILURES)
+    assert set(v.CASES) | set(v.KNOWN_FAILURES) == set(v.TOLERANCES) == set(v.LADDERS)
+    for case, (_, _, nlevels) in {**v.CASES, **v.KNOWN_FAILURES}.items():
         assert len(v.LADDERS[case][1]) == nlevels, case
         for key, model in v.TOLERANCES[case].items():
             assert model.kind in ("relative", "bound", "exact"), (case, key)
