@@ -3,6 +3,8 @@
 The compiled loop (``stepper.advance``) runs many steps per call; Python regains control only between chunks — at
 most ``CHUNK_STEPS`` steps, each ending at the next snapshot or observation time — to keep snapshots, call the
 observer, print progress, refresh the eroded bed's slopes and check the state. There is no Python work per step.
+The loop's state goes from chunk to chunk and the eroded bed is refilled on a schedule of its own
+(``BED_REFRESH_STEPS``), so the chunk length changes no result.
 """
 
 from __future__ import annotations
@@ -21,7 +23,13 @@ from .fields import NODE_KEYS
 from .records import Clock, Lists
 from .sph import ALIVE, X, Y
 
+#: The most steps a compiled chunk takes before Python sees the state (progress, Ctrl-C); results do not depend on
+#: it (``stepper.advance`` carries its loop state from chunk to chunk).
 CHUNK_STEPS = 200
+#: An eroding run's bed slopes are refilled from the lowered bed at every observation or snapshot time and every
+#: this many steps after one: a schedule of steps and times, not of chunks, so that it is the same whatever the
+#: chunk length (docs/model.md §7).
+BED_REFRESH_STEPS = 200
 
 
 @dataclass
@@ -36,9 +44,10 @@ class Loop:
 
 
 def drive(run: Run, max_steps: int, observer, observe_interval: float | None, t_wall: float) -> Loop:
-    """The chunk driver: compiled chunks of at most ``CHUNK_STEPS`` steps, each up to the next snapshot or
+    """The chunk driver: compiled chunks of at most :data:`CHUNK_STEPS` steps, each up to the next snapshot or
     observation time; between them the snapshots, the observer, the progress line and the eroded bed (Python,
-    never inside the time-step loop)."""
+    never inside the time-step loop). The loop's state goes from chunk to chunk, and the eroded bed is refilled
+    on its own schedule (:data:`BED_REFRESH_STEPS`), so the chunk length changes no result."""
     rows, counters, output, end_time = run.rows, run.counters, run.output, run.end_time
     dp = run.cols.dp
     pwp = run.pwp
@@ -58,19 +67,32 @@ def drive(run: Run, max_steps: int, observer, observe_interval: float | None, t_
     entrained_seen = 0.0
     last_print = 0.0
     stepping = 0.0
+    # stepper.advance's loop state from chunk to chunk: (dt, live count, fresh, pending, listed); dt < 0 asks the
+    # first chunk to evaluate the forces
+    carry = (-1.0, 0, True, False, n)
+    since_refresh = 0  # steps since the eroded bed was last refilled (or since an observation or snapshot time)
     while True:
         t_stop = min(targets[0] if targets else end_time, next_obs, end_time)
         t_chunk = time.perf_counter()
-        clock = Clock(float(t), float(t_stop), int(step), int(min(CHUNK_STEPS, max_steps - step)))
+        dt, count, fresh, pending, listed = carry
+        steps = min(CHUNK_STEPS, BED_REFRESH_STEPS - since_refresh, max_steps - step)
+        clock = Clock(float(t), float(t_stop), int(step), int(steps), float(dt), bool(fresh), bool(pending),
+                      int(listed))
+        step_before = step
         with threads_for(n):
-            t, step, n, code, cells, reach, wide, nbr = stepper.advance(
+            t, step, n, code, cells, reach, wide, nbr, *carry = stepper.advance(
                 rows, n, clock, run.dom, run.bed, run.par, run.basal, run.maps, run.cols, run.tp, run.ero, run.feed,
-                counters, run.cell_list(), run.lists)
+                counters, run.cell_list()._replace(count=int(count)), run.lists)
         run.buffers[0], run.buffers[1], run.buffers[2] = cells, reach, wide
         run.lists = Lists(nbr, run.lists.nown, run.lists.noth)
         stepping += time.perf_counter() - t_chunk
-        if run.ero.on and code != stepper.NOT_FINITE and counters.totals[stepper.C_ENTRAINED] > entrained_seen:
-            # the bed the flow sees, lowered by what it eroded (slopes refreshed once per chunk)
+        since_refresh += step - step_before
+        refresh = code != stepper.STEP_LIMIT or since_refresh >= BED_REFRESH_STEPS or step >= max_steps
+        if refresh:
+            since_refresh = 0
+        if (refresh and run.ero.on and code != stepper.NOT_FINITE
+                and counters.totals[stepper.C_ENTRAINED] > entrained_seen):
+            # the bed the flow sees, lowered by what it eroded (slopes refilled on BED_REFRESH_STEPS' schedule)
             bed, valid = run.erosion_bed
             run.terrain.fill_grids(bed - run.ero.eroded, valid, run.bed.grids)
             entrained_seen = counters.totals[stepper.C_ENTRAINED]
@@ -101,6 +123,10 @@ def drive(run: Run, max_steps: int, observer, observe_interval: float | None, t_
             continue
         status = code
         break
+    if carry[3]:
+        # a two-phase resort the last chunk left for the next half kick: the run ends without one
+        with threads_for(n):
+            n = stepper.settle(rows, run.cell_list()._replace(count=int(carry[1])), run.cols)
     if output.progress:
         print(file=sys.stderr)
     # Times asked for past an early stop see the final (resting) state.
@@ -120,4 +146,4 @@ def node_state_dict(rows: np.ndarray) -> dict[str, np.ndarray]:
     return {key: live[:, f.index].astype(f.dtype) for key, f in NODE_KEYS.items()}
 
 
-__all__ = ["CHUNK_STEPS", "Loop", "drive", "node_state_dict"]
+__all__ = ["BED_REFRESH_STEPS", "CHUNK_STEPS", "Loop", "drive", "node_state_dict"]

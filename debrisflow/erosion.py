@@ -9,9 +9,10 @@ term of docs/model.md §3). In the two-phase model every node (solid and fluid) 
 entrained material has the flow's porosity (the bed's porosity is taken equal to the flow's).
 
 The node loop runs serially: two nodes over one cell must not both take its last centimetre. The bed the flow
-sees is lowered by the eroded depth (``eroded`` raster, m, vertical); ``simulation`` refreshes the terrain's
-slope and curvature grids from it between compiled chunks (every few hundred steps), so the slopes lag the
-erosion by at most one chunk — a documented approximation that keeps the step loop free of grid-wide work.
+sees is lowered by the eroded depth (``eroded`` raster, m, vertical); the chunk driver (``driver``) refreshes the
+terrain's slope and curvature grids from it at every observation or snapshot time and every
+``driver.BED_REFRESH_STEPS`` steps after one, so the slopes lag the erosion by at most that many steps — a
+documented approximation that keeps the step loop free of grid-wide work.
 """
 
 from __future__ import annotations

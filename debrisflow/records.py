@@ -196,15 +196,23 @@ class Counters(NamedTuple):
 
 
 class Clock(NamedTuple):
-    """Where a chunk of the loop starts and when it ends.
+    """Where a chunk of the loop starts and when it ends, and the loop's state carried from the chunk before, so
+    that a chunk boundary does not change the sequence of steps (``stepper.advance``).
 
     t : the time it starts at (s). t_stop : the time it ends at, at the latest (s). step : the steps the run
-    took so far. max_steps : the most this chunk may take."""
+    took so far. max_steps : the most this chunk may take. dt : the next step (s), as the last evaluation gave
+    it; negative at the start of a run (the chunk evaluates the forces first). fresh : the neighbour list names
+    the current rows (no resort since the last evaluation). pending : a two-phase resort waits for the next half
+    kick. listed : the rows the neighbour list names."""
 
     t: float
     t_stop: float
     step: int
     max_steps: int
+    dt: float
+    fresh: bool
+    pending: bool
+    listed: int
 
 
 class CellList(NamedTuple):

@@ -382,8 +382,15 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
     wait, sorted by their entry times ``feed.entry`` (s, indexed by row); each enters the live block when ``t``
     reaches its time (``inflow.enter_rows``: after the drift, before the forces), so ``n`` grows. While rows wait,
     the run does not end at rest, on decayed energy or with no live node.
-    Returns ``(t, step, n, status, cells, reach, wide, nbr)``: the cell list's and the neighbour list's buffers
-    (``cl``'s and ``lists``', or larger ones) for the next chunk. Only plain tuples go back to Python: boxing a
+    A chunk goes on from where the last one ended (``clock.dt``, ``fresh``, ``pending``, ``listed`` and
+    ``cl.count`` as the last chunk returned them; the work arrays hold nothing a step reads before writing it), so
+    the chunk length changes no result; only a run's first chunk (``clock.dt < 0``) evaluates the forces before
+    its first step.
+    Returns ``(t, step, n, status, cells, reach, wide, nbr, dt, count, fresh, pending, listed)``: the cell list's
+    and the neighbour list's buffers (``cl``'s and ``lists``', or larger ones) and the loop's state for the next
+    chunk (``count`` the live nodes of the last cell list; a ``pending`` resort left for the next chunk's first
+    half kick, or for :func:`settle` when the run ends on its time or step limit). Only plain tuples go back to
+    Python: boxing a
     record runs its Python constructor, and a signal handler raising there (Ctrl-C during a chunk) crashed the
     process."""
     t = clock.t
@@ -415,25 +422,33 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
     merge_flags = np.zeros(cap, dtype=np.bool_)
     status = STEP_LIMIT
     taken = 0
-    pending = False  # a two-phase resort waiting for the next half kick
-    fresh = True  # the neighbour list names the current rows (no resort since the last evaluation)
-    n = enter_rows(nodes, n, t, feed, counters, bed, cols, entering)
-    # Forces at the current state (a chunk starts where the last one ended, so this repeats that evaluation).
-    dt, cl, lists = evaluate(nodes, n, dom, bed, par, cl, lists, work, tp)
-    listed = n  # the rows the neighbour list names (inflow rows entering later have none yet)
-    if cl.count == 0:
-        nxt = first + counters.counts[C_INFLOW_NODES]
-        if nxt >= cap:
-            return t, step, n, ALL_LEFT, cl.cells, cl.reach, cl.wide, lists.nbr
-        if entry[nxt] >= t_stop:
-            return t_stop, step, n, REACHED_TIME, cl.cells, cl.reach, cl.wide, lists.nbr
-        # nothing on the terrain yet: on to the next entry time
-        t = entry[nxt]
+    # The loop's state carries over from the last chunk (``clock``, ``cl.count``): a chunk's start neither
+    # repeats the last evaluation (that would grow ℓ once more and sum over rows a resort reordered) nor does a
+    # chunk's end force a pending resort, so the steps are those of one long chunk, bit for bit.
+    dt = clock.dt
+    pending = clock.pending  # a two-phase resort waiting for the next half kick
+    fresh = clock.fresh  # the neighbour list names the current rows (no resort since the last evaluation)
+    listed = clock.listed  # the rows the neighbour list names (inflow rows entering later have none yet)
+    if dt < 0.0:
+        # the run's start: the forces at the initial state
         n = enter_rows(nodes, n, t, feed, counters, bed, cols, entering)
         dt, cl, lists = evaluate(nodes, n, dom, bed, par, cl, lists, work, tp)
+        fresh = True
         listed = n
-    if step == 0:
-        update_maps(nodes, n, t, cl, dom, bed, basal, maps)
+        if cl.count == 0:
+            nxt = first + counters.counts[C_INFLOW_NODES]
+            if nxt >= cap:
+                return t, step, n, ALL_LEFT, cl.cells, cl.reach, cl.wide, lists.nbr, -1.0, 0, True, False, n
+            if entry[nxt] >= t_stop:
+                return (t_stop, step, n, REACHED_TIME, cl.cells, cl.reach, cl.wide, lists.nbr, -1.0, 0, True,
+                        False, n)
+            # nothing on the terrain yet: on to the next entry time
+            t = entry[nxt]
+            n = enter_rows(nodes, n, t, feed, counters, bed, cols, entering)
+            dt, cl, lists = evaluate(nodes, n, dom, bed, par, cl, lists, work, tp)
+            listed = n
+        if step == 0:
+            update_maps(nodes, n, t, cl, dom, bed, basal, maps)
     while taken < max_steps:
         if t >= t_stop:
             status = REACHED_TIME
@@ -513,9 +528,11 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
                 and ke < par.ke_fraction * peak):
             status = ENERGY_DECAYED
             break
-    if pending:
+    if pending and status != REACHED_TIME and status != STEP_LIMIT:
+        # the run ends here (else the next chunk resorts after its first half kick, or the driver's settle)
         n = resort(nodes, cl, cols, scratch, dp_scratch, col_scratch_rows)
-    return t, step, n, status, cl.cells, cl.reach, cl.wide, lists.nbr
+        pending = False
+    return t, step, n, status, cl.cells, cl.reach, cl.wide, lists.nbr, dt, cl.count, fresh, pending, listed
 
 
 @kernel
@@ -529,6 +546,18 @@ def resort(nodes, cl, cols, scratch, dp_scratch, col_scratch_rows):
         permute_rows(cols.col.T, cl.order, count, col_scratch_rows)
     permute_rows(nodes, cl.order, count, scratch)
     return count
+
+
+@kernel
+def settle(nodes, cl, cols):
+    """The resort a two-phase run left pending when it ended on its time or step limit (:func:`resort`; ``cl``
+    the last cell list's count and order); returns the new row count."""
+    cap = nodes.shape[0]
+    nz = cols.dp.shape[1]
+    scratch = np.empty((NCOL, cap)).T
+    dp_scratch = np.empty((cap, nz)) if cols.on else np.empty((1, nz))
+    col_scratch_rows = np.empty((cap, 3)) if cols.on else np.empty((1, 3))
+    return resort(nodes, cl, cols, scratch, dp_scratch, col_scratch_rows)
 
 
 @kernel

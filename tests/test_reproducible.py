@@ -66,13 +66,6 @@ def assert_bit_identical(a: dict, b: dict, what: str):
             pytest.fail(f"{what}: {key} differs, by up to {diff:.3g}")
 
 
-# Known defect: each chunk of the compiled loop starts with a full evaluation of its own (the smoothing length
-# grown once more, the heights summed again over rows a resort may have reordered, splits allowed again, a
-# pending two-phase resort forced at the chunk's end), so where a chunk ends moves the result: measured, final
-# rows differ by up to 150 (1P) and 179 (2P) between 7- and 200-step chunks. The fix carries the loop's state
-# across chunks; until it lands this test is an expected failure.
-@pytest.mark.xfail(strict=True, reason="a chunk's start re-evaluates the state: 7- against 200-step chunks move "
-                   "final rows by up to 150 (1P) / 179 (2P)")
 @pytest.mark.parametrize("run", [run_one_phase, run_two_phase], ids=["1P", "2P"])
 def test_the_chunk_length_changes_no_result(run, monkeypatch):
     results = {}
