@@ -9,7 +9,7 @@ is made here from what the code computes, never typed by hand. Two kinds:
   demo run (``tests/test_docfigures.py``).
 - **Slow** figures need runs of their own (the demo without screens, its variants, the event of the
   back-analysis example, the convergence study, the benchmark). ``python -m hazard.docfigures --slow`` runs them
-  and stores what they measured, with the commit and the machine, in ``docs/figures.json``; each block is
+  and stores what they measured, with the version, commit and machine, in ``docs/figures.json``; each block is
   rendered from that file and carries the provenance line. The default test suite checks that every block is
   the rendering of the file; ``python -m pytest -m study tests/test_docfigures.py`` runs them again and compares.
 
@@ -317,7 +317,7 @@ def provenance() -> dict:
 def slow_block(name: str, entry: dict) -> str:
     p = entry["provenance"]
     return (render_slow(name, entry["data"]) + f"\n<sub>Measured by `python -m hazard.docfigures --slow`: version "
-            f"{p['version']}, code of commit `{p['commit']}`, {p['machine']}, Python {p['python']}"
+            f"{p['version']}" + (f" ({p['date']})" if p.get("date") else "") + f", {p['machine']}, Python {p['python']}"
             + (f", load average {p['load']:g} as it ended" if p.get("load") is not None else "") + ".</sub>\n")
 
 

@@ -61,7 +61,9 @@ def test_slow_figures_are_the_rendering_of_their_measurements(shown):
     for name, entry in stored.items():
         assert shown[name] == dfig.slow_block(name, entry), f"{name}: edited by hand? python -m hazard.docfigures"
         p = entry["provenance"]
-        assert p["commit"] and p["machine"] and p["version"] and f"`{p['commit']}`" in shown[name]
+        # the provenance names the machine and the version a user can install; the commit stays in the data file
+        assert p["commit"] and p["machine"] in shown[name] and f"version {p['version']}" in shown[name]
+        assert p["commit"].split("+")[0] not in shown[name]
 
 
 def test_a_figure_edited_by_hand_fails_the_check(shown):

@@ -177,12 +177,12 @@ def test_model_document_names_only_real_verification_cases_and_places_every_case
 
 # ------------------------------------------------------------------------------------------------ the user guide
 #: The user documents: the front page and every page of the user guide (the changelog is history, by design).
-USER_DOCS = (ROOT / "README.md", *sorted(p for p in (ROOT / "docs").glob("*.md")))
+USER_DOCS = (ROOT / "README.md", ROOT / "CHANGELOG.md", *sorted(p for p in (ROOT / "docs").glob("*.md")))
 #: Pages the user guide links to that another change writes (docs/verification.md, generated from
 #: ``debrisflow verify``); a link to one is allowed while it is absent.
 PENDING_PAGES = {"verification.md"}
-HISTORY = re.compile(r"this stop|last stop|the stop before|\bissue [0-9]+\b|\b(?:at|on|against) (?:commit )?[0-9a-f]{7}\b",
-                     re.IGNORECASE)
+HISTORY = re.compile(r"this stop|last stop|the stop before|\bissue [0-9]+\b|\b(?:at|on|against) (?:commit )?[0-9a-f]{7}\b"
+                     r"|\b(?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,12}\b", re.IGNORECASE)
 
 
 def test_readme_is_a_front_page():
@@ -193,11 +193,11 @@ def test_readme_is_a_front_page():
 @pytest.mark.parametrize("doc", USER_DOCS, ids=lambda p: p.name)
 def test_user_documents_hold_no_development_history(doc):
     text = doc.read_text(encoding="utf-8")
-    # generated figure blocks carry the commit they were measured on: data, not prose (hazard.docfigures)
+    # generated figure blocks are checked by tests/test_docfigures.py (their provenance names no commit)
     text = re.sub(r"<!-- figure:([\w-]+):start.*?<!-- figure:\1:end -->", "", text, flags=re.DOTALL)
     hits = [f"{doc.name}:{k}: {line.strip()[:80]}" for k, line in enumerate(text.splitlines(), 1)
             if HISTORY.search(line)]
-    assert not hits, "development history belongs in CHANGELOG.md:\n" + "\n".join(hits)
+    assert not hits, "development history belongs in devnotes/measurements.md:\n" + "\n".join(hits)
 
 
 @pytest.mark.parametrize("doc", USER_DOCS, ids=lambda p: p.name)
