@@ -1487,10 +1487,10 @@ TOLERANCES: dict[str, dict[str, ErrorModel]] = {
                       "pwp_runout": ErrorModel(0.006), "pwp_l1": ErrorModel(0.0055, 0.3)},
     "saturated_rest": {"speed": ROUND_OFF(1e-12), "porosity": ROUND_OFF(1e-12)},
     # the stiff run's steps equal the loose run's within a few steps (1.00 / 0.998 / 0.996); its energy never rises
-    # above round-off (4e-11 - 8e-10); runout 5.8e-4 / 6.4e-4 / 2.1e-4 and profile 0.013 / 0.0036 / 0.00039 off
-    # the locked case
+    # above round-off (1e-10 - 8e-10); runout 3.3e-4 / 3.9e-4 / 6.4e-5 and profile 0.0089 / 0.0020 / 0.00018 off
+    # the locked case (the runout's difference does not fall with dx at the coarser two: order 0.5 bounds all three)
     "stiff_drag": {"steps": ErrorModel(0.01, floor=0.01, kind="bound", note="a few steps in hundreds"),
-                   "energy": ROUND_OFF(4e-9), "runout": ErrorModel(6e-4, 1.0, monotone=False),
+                   "energy": ROUND_OFF(4e-9), "runout": ErrorModel(3e-4, 0.5, monotone=False),
                    "l1": ErrorModel(8e-4, 2.5)},
     # the seed's findings against SEED4_CONVERGED (order 1 assumed: two levels), errors 1.2x the Richardson
     # estimate's at each level
