@@ -4,7 +4,7 @@ One table per kind of state, each entry with its name as the kernels use it, its
 The kernels' integer constants are unpacked from these tables (``sph.py``: ``X, Y, ... = NODE_COLUMNS.indices()``),
 so numba still sees plain ``int`` globals; the snapshot variables and the observer's node dict take their names and
 units from :data:`NODE_COLUMNS`; ``docs/fields.md`` is generated from all tables by :func:`markdown` (``python -m
-debrisflow.cli fields > docs/fields.md``) and ``tests/test_fields.py`` checks the committed copy against it.
+debrisflow.cli fields > docs/fields.md``) and ``tests/debrisflow/test_fields.py`` checks the committed copy against it.
 
 Numba compiles these values into the kernels as constants, and its on-disk cache does not see a change to this file
 (it checks only the kernel's own source file); ``debrisflow._jit.refresh_stale_cache`` drops the package's cached
@@ -89,7 +89,7 @@ class Table:
 
     def indices(self) -> tuple[int, ...]:
         """The entries' indices in the table's order, for a module to unpack its constants from:
-        ``A, B, C = TABLE.indices()`` (``tests/test_fields.py`` checks every such name against the table)."""
+        ``A, B, C = TABLE.indices()`` (``tests/debrisflow/test_fields.py`` checks every such name against the table)."""
         return tuple(f.index for f in self.fields)
 
     def in_index_order(self) -> tuple[Field, ...]:
@@ -287,7 +287,7 @@ def markdown() -> str:
         "# The solver's state: fields, counters, codes and layers",
         "",
         "Generated from `debrisflow/fields.py` by `python -m debrisflow.cli fields > docs/fields.md`; do not edit "
-        "by hand (`tests/test_fields.py` compares this file with the tables). The kernels have these values "
+        "by hand (`tests/debrisflow/test_fields.py` compares this file with the tables). The kernels have these values "
         "compiled in; numba's cache does not see `fields.py` change, so `debrisflow._jit` drops the cached kernels "
         "at import when it (or a kernel module) changed.",
         "",

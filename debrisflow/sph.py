@@ -40,7 +40,7 @@ SIGMA2D = 10.0 / (7.0 * math.pi)
 SIGMA1D = 2.0 / 3.0
 
 # Node row layout: one row per node, the columns of ``fields.NODE_COLUMNS`` (docs/fields.md) in the table's order
-# (tests/test_fields.py checks each name against the table).
+# (tests/debrisflow/test_fields.py checks each name against the table).
 (X, Y, VX, VY, VOL, HV, H, ELL, PRES, DPB, X0, Y0, Z, SPEED, ZX, ZY, ZXX, ZXY, ZYY, AX, AY, ALIVE, ID,
  PHASE, HS, HW, POR, SAT, DPM, OVX, OVY, QB, RH) = NODE_COLUMNS.indices()
 NCOL = len(NODE_COLUMNS)

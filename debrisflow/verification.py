@@ -1018,7 +1018,7 @@ def case_hydrograph_volume(level: int):
 
 # ------------------------------------------------------------------------------------ dams and walls
 DAM_CHUTE = dict(cell=5.0, length=400.0, width=150.0, slope_deg=25.0, break_x=200.0, wall_x=160.0)
-"""The chute of the dam cases (the synthetic plane of ``tests/hazard_scenes.py`` and ``tests/test_dams.py``, in
+"""The chute of the dam cases (the synthetic plane of ``tests/hazard_scenes.py`` and ``tests/hazard/test_dams.py``, in
 coordinates from its south-west corner, m): a 25° plane falling in +x onto a flat at x = 200 m, on a 5 m grid; a
 2 m block at x 20–60 m, y 60–90 m; Voellmy φ = 18°, ξ = 500 m/s². The walls are raised as ``[dams]`` lines are
 (``Terrain.with_wall``, the formula of ``debrisflow.dam_raise``, flanks 60°, crest the cell diagonal wide)."""

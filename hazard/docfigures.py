@@ -6,12 +6,12 @@ is made here from what the code computes, never typed by hand. Two kinds:
 - **Fast** figures come from one run of the Kot demo (``debrisflow demo``): its result table, its estimate line,
   a ``summary.json`` excerpt and the intensity zones of its maps. ``python -m hazard.docfigures`` runs the demo
   (or reads a demo's output folder, ``--from DIR``) and rewrites them; the test suite checks them against its own
-  demo run (``tests/test_docfigures.py``).
+  demo run (``tests/hazard/test_docfigures.py``).
 - **Slow** figures need runs of their own (the demo without screens, its variants, the event of the
   back-analysis example, the convergence study, the benchmark). ``python -m hazard.docfigures --slow`` runs them
   and stores what they measured, with the version, commit and machine, in ``docs/figures.json``; each block is
   rendered from that file and carries the provenance line. The default test suite checks that every block is
-  the rendering of the file; ``python -m pytest -m study tests/test_docfigures.py`` runs them again and compares.
+  the rendering of the file; ``python -m pytest -m study tests/hazard/test_docfigures.py`` runs them again and compares.
 
 The comparison (:func:`compare`): the text with its numbers taken out must be the same, and every number must
 agree within :data:`TOLERANCE` relative, or half a unit of its last digit shown, whichever is larger.

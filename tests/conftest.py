@@ -16,7 +16,7 @@ import pytest  # noqa: E402
 @pytest.fixture(scope="session")
 def kot_demo(tmp_path_factory):
     """``debrisflow demo`` run once per test session, as a user runs it: (the finished process, its output
-    folder). The demo's own tests and the check of the documents' figures (tests/test_docfigures.py) share it."""
+    folder). The demo's own tests and the check of the documents' figures (tests/hazard/test_docfigures.py) share it."""
     import hazard_scenes as hs
 
     out = tmp_path_factory.mktemp("kot-demo") / "demo"

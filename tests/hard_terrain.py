@@ -1,5 +1,5 @@
-"""Synthetic terrains for the stability cases of tests/test_hard_cases.py (docs/model.md §8.10), and the observer
-that checks a run's state at every observation.
+"""Synthetic terrains for the stability cases of tests/debrisflow/test_hard_cases.py (docs/model.md §8.10), and the
+observer that checks a run's state at every observation.
 
 Each terrain is a plain elevation grid (m) on square cells, x falling downstream, built as a real DTM would hold
 it: kinks are not rounded, so the central-difference slopes and curvatures (docs/model.md §1) see them as they
@@ -93,8 +93,8 @@ class Watch:
     ``u² - 2 g Δz = 4 c² (1 - r)² + 2 a c t (r - r³)``, ``r = (t0/t)^(1/3)``, ``c = sqrt(g h0 cos θ)``, ``a`` the
     bulk's acceleration along the bed, up to 2.62 m of head at 4 s for 1 m on a frictionless 30° plane against
     the tip's 1.73 m. Friction cuts ``a`` to ``g (sin θ - tan φ cos θ)`` and takes its work from every particle;
-    the Coulomb cases of tests/test_hard_cases.py stay well inside ``2 h0 cos θ``, and a frictionless flow is
-    checked by its total energy instead (:func:`energy`).
+    the Coulomb cases of tests/debrisflow/test_hard_cases.py stay well inside ``2 h0 cos θ``, and a frictionless flow
+    is checked by its total energy instead (:func:`energy`).
 
     ``frames`` keeps ``(t, state)`` of every observation, the state with the bed elevation ``z`` (m) added
     (copies of the live nodes; the cases are small).

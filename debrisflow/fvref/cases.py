@@ -1,5 +1,5 @@
 """Verification of the finite-volume reference against exact solutions, each at three or more resolutions with
-its cost (``python -m debrisflow.fvref`` prints the table; ``tests/test_fvref.py`` asserts the errors).
+its cost (``python -m debrisflow.fvref`` prints the table; ``tests/debrisflow/test_fvref.py`` asserts the errors).
 
 - Ritter (1892): a frictionless dam break on a dry, flat bed (``references.ritter_height``).
 - Stoker (1957): the same on a wet bed of depth ``hr``; the middle height ``hm`` is the root of

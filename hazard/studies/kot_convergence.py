@@ -7,7 +7,7 @@ Targets (issue 9, item 5), between the two finest levels: the area above 0.1 m c
 they hold; they are reported, not tuned for.
 
 ``python -m hazard.studies.kot_convergence [--out DIR] [--finest M]`` runs it (a few minutes on two cores) and prints
-the table and the verdict; ``tests/test_kot_convergence.py`` (marked ``slow``) runs it as a test.
+the table and the verdict; ``tests/hazard/test_kot_convergence.py`` (marked ``slow``) runs it as a test.
 """
 
 from __future__ import annotations

@@ -353,5 +353,5 @@ def test_zones_help_matches_the_listed_one():
 
 
 def test_zones_page_shows_the_built_in_table():
-    readme = (Path(__file__).resolve().parent.parent / "docs" / "zones.md").read_text()
+    readme = (Path(__file__).resolve().parents[2] / "docs" / "zones.md").read_text()
     assert zi.DEFAULT_TABLE_TOML.strip() in readme

@@ -1,5 +1,5 @@
 """Bad input: each gives a HazardInputError naming the file, the field and the fix, before anything is written
-(issue 4, §8). The command line turns it into exit code 2 (tests/test_hazard_cli.py)."""
+(issue 4, §8). The command line turns it into exit code 2 (tests/hazard/test_hazard_cli.py)."""
 
 from __future__ import annotations
 

@@ -15,7 +15,7 @@ from debrisflow import (Material, NodeSet, Output, Physics, PorePressure, Rheolo
                         simulate)
 from debrisflow.erosion import Erosion
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 N0 = 0.42
 
 

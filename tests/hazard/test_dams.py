@@ -24,7 +24,7 @@ from hazard import HazardInputError, Scene, run_scene
 from hazard.pipeline.prepare import prepare
 
 WALL_X = 160.0  # m from the DTM's west edge: on the lower slope, 40 m above the break
-KOT = Path(__file__).resolve().parent.parent / "hazard" / "data" / "kot"
+KOT = Path(__file__).resolve().parents[2] / "hazard" / "data" / "kot"
 
 
 def _wall(x0, y0, x1, y1, **attributes) -> gpd.GeoDataFrame:

@@ -288,7 +288,7 @@ def test_the_kot_dam_ranks_against_the_kot_screens(tmp_path, capsys):
     run)."""
     from pathlib import Path
 
-    kot = Path(__file__).resolve().parent.parent / "hazard" / "data" / "kot"
+    kot = Path(__file__).resolve().parents[2] / "hazard" / "data" / "kot"
     scene = hazard.Scene.from_toml(kot / "scene.toml").replace(end_time=20.0, node_spacing=8.0, snapshot_times=[])
     res = ensemble.run_ensemble(scene, ensemble.own_screens(scene),
                                 dams=placements.dam_candidates(kot / "features.gpkg:dam"), max_screens=1,

@@ -9,7 +9,7 @@ from verification_runs import all_rows
 
 from debrisflow import verification as v
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "verification.md"
+DOC = Path(__file__).resolve().parents[2] / "docs" / "verification.md"
 
 
 @pytest.mark.slow

@@ -11,7 +11,7 @@ import pytest
 from hazard import HazardInputError, Scene
 from hazard.scene.sections import MaterialSection, ReleaseSection, SECTIONS, reference_table
 
-README = Path(__file__).resolve().parent.parent / "README.md"
+README = Path(__file__).resolve().parents[2] / "README.md"
 SCENES_DOC = README.parent / "docs" / "scenes.md"
 
 

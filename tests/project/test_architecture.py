@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("hazard", "debrisflow")
 #: The longest a module of hazard/ may be (lines).
 MAX_LINES = 700

@@ -31,7 +31,8 @@ def _end_ell(numerics):
 
 
 def test_compressing_flow_keeps_ell_at_or_above_the_floor():
-    # merging off: it would take the compressed nodes in pairs before the floor holds them (tests/test_refine.py)
+    # merging off: it would take the compressed nodes in pairs before the floor holds them
+    # (tests/debrisflow/test_refine.py)
     ell, ell0 = _end_ell(df.Numerics(min_smoothing_ratio=0.5, merge_ratio=0.0))
     assert ell.min() >= 0.5 * ell0 * (1.0 - 1e-12)
     assert np.sum(ell <= 0.5 * ell0 * (1.0 + 1e-12)) > ell.size // 2  # the floor is what holds them

@@ -24,7 +24,7 @@ from debrisflow.cli import main as cli_main
 from debrisflow.columns import screen_labels
 from debrisflow.simulation import node_state_dict
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # module -> the tables whose constants it defines
 OWNERS = {"debrisflow.sph": (fields.NODE_COLUMNS,), "debrisflow.stepper": (fields.STATUS, fields.TOTALS, fields.COUNTS),
           "debrisflow.maps": (fields.MAP_LAYERS,)}

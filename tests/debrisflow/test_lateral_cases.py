@@ -1,7 +1,7 @@
 """The wet-bed and lateral verification cases (their exact solutions in debrisflow/verification_lateral.py, the
 cases in debrisflow/verification.py): the exact solutions against independent evaluations, and Stoker's wet-bed dam break, a known failure at the defaults (not in ``verify``'s default
 run; ``debrisflow verify --cases stoker`` runs it). The three cases of ``verification.CASES`` are run at every
-resolution with the others (tests/test_verification.py)."""
+resolution with the others (tests/debrisflow/test_verification.py)."""
 
 import math
 

@@ -65,7 +65,7 @@ def test_entry_point_is_the_hazard_cli():
     import tomllib
     from pathlib import Path
 
-    project = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())
+    project = tomllib.loads((Path(__file__).resolve().parents[2] / "pyproject.toml").read_text())
     assert project["project"]["scripts"]["debrisflow"] == "hazard.cli:main"
     assert any(d.startswith("matplotlib") for d in project["project"]["dependencies"])
 

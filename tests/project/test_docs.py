@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "docs" / "model.md"
 DOCS = (MODEL, ROOT / "docs" / "node_spacing.md")
 SUFFIXES = {".py", ".md", ".ipynb"}
@@ -193,7 +193,7 @@ def test_readme_is_a_front_page():
 @pytest.mark.parametrize("doc", USER_DOCS, ids=lambda p: p.name)
 def test_user_documents_hold_no_development_history(doc):
     text = doc.read_text(encoding="utf-8")
-    # generated figure blocks are checked by tests/test_docfigures.py (their provenance names no commit)
+    # generated figure blocks are checked by tests/hazard/test_docfigures.py (their provenance names no commit)
     text = re.sub(r"<!-- figure:([\w-]+):start.*?<!-- figure:\1:end -->", "", text, flags=re.DOTALL)
     hits = [f"{doc.name}:{k}: {line.strip()[:80]}" for k, line in enumerate(text.splitlines(), 1)
             if HISTORY.search(line)]

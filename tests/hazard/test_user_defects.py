@@ -262,7 +262,7 @@ def test_the_zones_notebook_draws_maps_not_pictures():
     import re
     from pathlib import Path
 
-    nb = json.loads((Path(__file__).resolve().parent.parent / "notebooks" / "hazard_zones.ipynb").read_text())
+    nb = json.loads((Path(__file__).resolve().parents[2] / "notebooks" / "hazard_zones.ipynb").read_text())
     maps = [("".join(c["source"])) for c in nb["cells"] if c["cell_type"] == "code"
             and "draw_hillshade" in "".join(c["source"])]
     assert len(maps) == 2

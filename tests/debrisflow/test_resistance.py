@@ -23,7 +23,7 @@ from debrisflow.sph import VOL, X
 from hazard import HazardInputError, Scene, run_scene
 from hazard.pipeline.prepare import prepare
 
-KOT = Path(__file__).resolve().parent.parent / "hazard" / "data" / "kot"
+KOT = Path(__file__).resolve().parents[2] / "hazard" / "data" / "kot"
 G = 9.81
 V0 = 10.0  # m/s
 TIMES = (1.0, 2.0, 5.0, 10.0)  # s
