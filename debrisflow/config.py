@@ -83,19 +83,17 @@ class TwoPhase:
         leaves the upper layer unsaturated (thesis eqs. 4.1–4.6). Default 0 (no bound).
     residual_saturation : ``Sr`` (-), 0 ≤ Sr < 1, of the unsaturated upper layer. Default 0 (dry).
     porosity_gradient : include the porosity-gradient terms ``(Fα/hα) ∇n`` of the full momentum equations
-        (thesis eq. 2.41). Default False, and why: docs/model.md's equations assume small porosity gradients, but where
-        the fluid runs ahead of the solid ``n`` jumps from ``n0`` to 1 within one smoothing length, and there the
-        term ``(½ g h²/hw) ∇n`` drives the fluid nodes without bound — on the seed's chapter-4 dam break
-        (VT = 1 m/s) it sent the flow 380 m in 10 s at 47 m/s, past the 2 sqrt(g h) ≈ 20 m/s that bounds a dam
-        break, against 72 m without it. Available for smooth-porosity studies.
+        (thesis eq. 2.41; ``sph.pressure_acceleration``, docs/model.md §3.2). Default False, and why: the equations
+        assume small porosity gradients, but where the fluid runs ahead of the solid ``n`` jumps from ``n0`` to 1
+        within one smoothing length, and there the term ``(½ g h²/hw) ∇n`` drives the fluid nodes without bound
+        (on the seed's chapter-4 dam break faster than the ``2 sqrt(g h)`` that bounds a dam break). Available for
+        smooth-porosity studies.
     porosity_rate : include the porosity term ``-(Kv/α)(1/(1-n)) dn/dt`` of docs/model.md §5 in the columns.
         Default False, and why: in the two-phase model ``n`` changes because fluid moves relative to the solid,
         and that flux is already the consolidation term; read as "extra dilatancy" it makes pore pressure fall
         where fluid gathers, which lowers ``Πw`` there and draws in more fluid — a positive feedback, stiff through
-        ``Kv`` (≈ 1 MPa per unit porosity). On the chapter-4 dam break with VT = 1e-5 m/s over a 10 m screen the
-        depth-mean excess ran away from +12 kPa to -362 kPa within 2 s and every node left the flume; without the
-        term the run is stable and reproduces the seed's findings (``debrisflow verify``, case
-        ``seed_chapter4``).
+        ``Kv`` (≈ 1 MPa per unit porosity), that runs away on the chapter-4 dam break over a screen; without the
+        term the run is stable and reproduces the seed's findings (``debrisflow verify``, case ``seed_chapter4``).
     """
 
     min_porosity: float = 0.0
@@ -121,47 +119,42 @@ class Numerics:
     """Numerical parameters (docs/model.md §8).
 
     cfl : Courant number C of the signal speed, ``dt = C min_I ℓI / (sqrt(g hI) + aI)`` with ``aI`` the fastest
-        approach speed of a neighbour of node I (Monaghan's signal velocity; ``stepper.stable_step``),
-        0 < C <= 0.5; default 0.4. The bulk speed is not in it: a Lagrangian node carries its state with it.
-        Every verification case passes at 0.3 and at 0.4 with errors of the same size (the steps 20-28 % fewer
-        at 0.4; docs/model.md §8.5); on Kot (Coulomb, 2.25 m, 8 split generations) 0.3 -> 0.4 took 1,734 -> 1,455 steps.
+        approach speed of a neighbour of node I (Monaghan's signal velocity; ``stepper.stable_step``,
+        docs/model.md §8.5), 0 < C <= 0.5; default 0.4. The bulk speed is not in it: a Lagrangian node carries its
+        state with it. 0.4 is the longest step at which the verification cases keep the errors they have at
+        smaller C.
     cell_crossing : the farthest a node moves across the plan in one step, as a fraction f of a DTM cell (the
         smaller of its sides) or of the node's smoothing length where that is longer; 0 < f <= 1. Keeps the
-        bed slopes and curvatures a fast node samples resolved (``stepper.stable_step``). Default 0.5: two
-        samples per cell.
-    smoothing : κ in ``ℓ = κ sqrt(m / hv)``. 1.2 (about 18 neighbours on a hexagonal lattice) is the default:
-        on the lattice a layer at rest starts from, the cubic spline is stable for κ ≈ 1.0–1.2 and 2.0 but not
-        for 1.3–1.8 (nodes at rest start to rearrange; measured on the lake-at-rest case).
-    max_smoothing_growth : cap on ℓ as a multiple of the release's median ℓ, >= 1; by default (``None``)
-        ``100^(1/d)`` — 10 on the plan, 100 in a 1-D flume — the ℓ at which a node alone, at the release's median
-        volume, would sum to 1 % of the release's median height by its own kernel. So ℓ follows the node spacing
-        of a thinning front down to a hundredth of the release height (below it the node is a film that no map
-        threshold sees), and a node thrown off the flow spreads its volume instead of painting a trail at a
-        fixed height. A tighter cap makes a spread front's nodes lose contact and lag: at 2 a granular dam
-        break's front fell 24 % short in 1-D, and on Kot the area above 0.1 m grew 34 % from 4.5 to 3.2 m
-        spacing (docs/model.md §8.4).
-    min_smoothing_ratio : floor on ℓ as a multiple f of the release's median ℓ, 0 < f <= 1; default 0.25. Where
-        a deep pile compresses, ℓ follows the shrinking node spacing down to this floor, and the time step
-        ``C ℓ / (sqrt(g h) + a)`` falls with it: a higher floor buys fewer steps at the price of smoothing the
-        pile over more than its own node spacing (more neighbours per node, a lower peak height). On Kot at
-        2.25 m, f = 0.7 took 28 % fewer steps and f = 1 43 % fewer, with footprint and runout unchanged and the
-        peak flow height 18 % / 32 % lower; at f = 1 two at-rest verification cases fail (docs/model.md §8.4).
+        bed slopes and curvatures a fast node samples resolved (``stepper.stable_step``, docs/model.md §8.5).
+        Default 0.5: two samples per cell.
+    smoothing : κ in ``ℓ = κ sqrt(m / hv)`` (``κ m / hv`` in 1-D; docs/model.md §8.4), in [0.8, 3]. Default 1.2,
+        about 18 neighbours on a hexagonal lattice: the cubic spline keeps the lattice a layer at rest starts
+        from at rest there, and not at some larger κ.
+    max_smoothing_growth : cap G on ℓ as a multiple of the release's median ℓ, >= 1 (docs/model.md §8.4); by
+        default (``None``) ``100^(1/d)`` — 10 on the plan, 100 in a 1-D flume — the ℓ at which a node alone, at
+        the release's median volume, sums by its own kernel to 1 % of the release's median height (``m σ/ℓ² =
+        hv0 σ/(κ² G²)``). So ℓ follows the node spacing of a thinning front down to a hundredth of the release
+        height (below it the node is a film that no map threshold sees), and a node thrown off the flow spreads
+        its volume instead of painting a trail at a fixed height; a tighter cap makes a spread front's nodes lose
+        contact and lag.
+    min_smoothing_ratio : floor on ℓ as a multiple f of the release's median ℓ, 0 < f <= 1; default 0.25
+        (docs/model.md §8.4). Where a deep pile compresses, ℓ follows the shrinking node spacing down to this
+        floor, and the time step ``C ℓ / (sqrt(g h) + a)`` falls with it: a higher floor buys fewer steps at the
+        price of smoothing the pile over more than its own node spacing (more neighbours per node, a lower peak
+        height, which the intensity maps use); 0.25 keeps the peak height of deep piles converged with the
+        spacing.
     normalise_heights : heights by the summation normalised near edges (thesis 2.67, ``sph.sum_heights``
-        mode 2; docs/model.md §8), the default; ``False`` uses the plain sum and saves one neighbour pass (about a
-        fifth of a step). The verification cases give the same errors either way within a few tenths of a
-        per cent, the Ritter front is closer with normalisation.
+        mode 2; docs/model.md §8.2), the default; ``False`` uses the plain sum and saves one neighbour pass. The
+        default because the verification cases are as close either way and a dam-break front closer with it.
     dimension : 2 for flows on the plan (default); 1 for a flume along x (nodes on one line, 1-D kernel;
         volumes are then per unit width, m²), used by the 1-D reference cases.
     resort_interval : steps between permutations of the node rows into cell order (memory locality).
-    artificial_viscosity : α of the SPH artificial viscosity (``sph.pressure_acceleration``), >= 0; default 0.1.
-        It is the scheme's only shock capturing. A shock must dissipate energy (the Rankine–Hugoniot conditions),
-        and at 0.1 too little is: the surplus stays as grid-scale noise in the nodes' velocities behind the shock,
-        which pushes like an extra pressure, so a surge over a standing layer (case ``stoker``, h1/h0 = 0.1) runs
-        13.7-14.1 % ahead of the exact shock at every spacing. At 0.3 it is within 0.37-0.69 % in 16-18 % fewer
-        steps, at 0.5 or 1 about the same; the other verification rows move by tenths of a per cent, but the
-        volume case ``dam_deflection`` sees past its wall, a count of single nodes (0.084 % each) bounded by
-        0.5 %, is then 0.50-0.74 % at one of its spacings (0.42 % at 0.1), so the default stays 0.1
-        (docs/model.md §8.3).
+    artificial_viscosity : α of the SPH artificial viscosity (``sph.pressure_acceleration``,
+        ``Π_IJ = -α c̄ μ_IJ / h̄``; docs/model.md §8.3), >= 0; default 0.1. It is the scheme's only shock
+        capturing: a shock must dissipate energy (the Rankine–Hugoniot conditions), and too little dissipation
+        leaves the surplus as grid-scale noise behind the shock, which pushes like an extra pressure (case
+        ``stoker``, a known failure of the default). The default stays 0.1 because a larger α lets one more node
+        past the wall of case ``dam_deflection`` than its bound allows.
     max_dt : upper bound of the time step (s).
     gravity : g (m/s²).
     split_ratio, split_height, split_generations, split_offset, split_ahead, split_reserve : node splitting at
@@ -171,14 +164,14 @@ class Numerics:
         ``split_height`` times the release's median height (1) splits in two, its daughters ``± split_offset``
         ℓ apart along its velocity (0.25), down to the release's median volume halved ``split_generations``
         times (2: a quarter of it). A run keeps ``split_reserve`` (0.5) times its rows free for the daughters.
-        Without splitting a granular dam break's front at 1 % of h0 was 7-10 % short at every spacing; with it
-        1.8 / 0.67 / 0.38 % at 1 / 0.7 / 0.5 m (at 8 generations 6.4 / 1.7 / 0.8 %, and on Kot a third of the
-        final nodes were daughters of 1/16-1/256 of the median in thin trails holding 1.4 % of the volume).
-    merge_ratio, merge_volume : node merging in compressed piles (``refine.merge_rows``, 1P): a flowing node
-        narrower than ``merge_ratio`` (in [0, 1), 0 for never; default 0.7) times the release's median ℓ takes in
-        its nearest flowing neighbour, the pair at most ``merge_volume`` (8) times the median volume, volume and
-        momentum kept. On Kot (Coulomb, 2.25 m), with splitting, 3,377 -> 1,734 steps at C = 0.3; at the defaults
-        1,435, the area above 0.1 m changing -1.2 % between 3.18 and 2.25 m (docs/model.md §8.11).
+        Splitting brings the height at a dam break's thin front to the exact one as the spacing falls, which
+        the front nodes' kernel tails alone do not; two generations, because more do not bring the front closer
+        and leave thin trails of tiny nodes.
+    merge_ratio, merge_volume : node merging in compressed piles (``refine.merge_rows``, 1P; docs/model.md
+        §8.11): a flowing node narrower than ``merge_ratio`` (in [0, 1), 0 for never; default 0.7) times the
+        release's median ℓ takes in its nearest flowing neighbour, the pair at most ``merge_volume`` (8) times the
+        median volume, volume and momentum kept. Merging keeps the short ℓ of a compressed pile, and so its short
+        time steps, from setting the cost of a whole run.
     """
 
     cfl: float = 0.4

@@ -44,11 +44,11 @@ MAX_HEIGHT, MAX_SPEED, MAX_PRESSURE, ARRIVAL, FINAL_HEIGHT, EROSION_DEPTH, MAX_D
 NLAYER = len(MAP_LAYERS)
 
 COVERED = 0.5
-"""Fill fraction ``φ_c = Σ_J (mJ/hvJ) W_cJ`` (-) at and above which a grid point is inside the flow's footprint:
-the level where ``φ``, the SPH estimate of the indicator of the flow's plan area, crosses a straight free edge.
-(0.39 would map an isolated node's whole volume, a disc of radius 0.84 ℓ instead of 0.72 ℓ, and a layer's edge
-at 1.0-1.07 spacings past its nodes instead of 0.8-0.97; measured on Kot it holds the volume to +1..+3 % against
--2..-5 %, and its area above 0.1 m changes more between spacings.)"""
+"""Fill fraction ``φ_c = Σ_J (mJ/hvJ) W_cJ`` (-) at and above which a grid point is inside the flow's footprint
+(docs/model.md §9): the level where ``φ``, the SPH estimate of the indicator of the flow's plan area, crosses a
+straight free edge, so a layer's mapped edge lies where the continuum its nodes stand for ends. A lower level
+would map an isolated node's whole volume, but at the price of a footprint that reaches farther past the nodes
+and changes more between node spacings."""
 
 #: name -> (layer, units, long_name, scale from the solver's SI value to the stored unit), in the maps' order.
 OUTPUTS = {f.key: (f.index, f.unit, f.meaning, f.scale) for f in MAP_LAYERS}

@@ -645,9 +645,8 @@ SEED3_CONVERGED = {
     "frictional": (222.23, 116.29, 77.24, 56.83),
 }
 """Regression pins (m): the converged runout past the dam of each chapter-3 run (``SEED``'s parameter values in
-order), the Richardson estimate from dx = 0.25 and 0.125 m at the order the three levels show (Newtonian
-0.78-1.18, Bingham 0.62-1.00, frictional 0.30-0.41: a Coulomb front thinning on the flat converges slowly, and its
-estimate lies 20-40 % beyond the finest level). The seed prints its
+order), the Richardson estimate from dx = 0.25 and 0.125 m at the order the three levels show (a Coulomb front
+thinning on the flat converges slowly, so its estimate lies well beyond the finest level). The seed prints its
 runouts only as figures, so the converged value of this solver is the reference; filled from
 ``python -m debrisflow.verification --cases seed_chapter3`` (the runouts are in the rows' metric text)."""
 
@@ -1106,23 +1105,24 @@ ONSET_RESOLUTION = 0.25
 ONSET_BRACKET = 8.0
 """m: the bisection's upper bracket, a wall that must hold the whole flow (``case_dam_retention``)."""
 ONSET_CONVERGED = 6.40
-"""Regression pin (m): the onset wall height at the finest spacing (6.397 m at 1.5 m; 6.403 m at 2 m, 6.629 m at
-3 m: within one step of the bisection, which resolves no finer, so no Richardson estimate)."""
+"""Regression pin (m): the onset wall height of case ``dam_overtopping`` at its finest spacing, 1.5 m. The coarser
+spacings lie within one step of the bisection, which resolves no finer, so there is no Richardson estimate."""
 
 
 def case_dam_overtopping(level: int):
     """Overtopping onset of a wall across the chute (docs/model.md §9, dams). The closed form is that a wall is
     overtopped once the flow's height at it exceeds the crest; the height that counts is the one the flow reaches
     at the wall, not its free height. Without a wall the flow crosses the line (x = 160 m, 40 m above the flat) at
-    most ``h_w`` = 0.67–0.70 m deep (its largest node height within a node spacing upstream of the line) and at up
-    to 8 m/s, so its energy height there ``E_w = h + v²/(2g)`` (the largest over those nodes) is 3.2–3.4 m. Asserted:
+    most ``h_w`` deep (its largest node height within a node spacing upstream of the line), and its energy height
+    there is ``E_w = h + v²/(2g)`` (m, the largest over those nodes). Asserted:
     a wall ``h_w`` high is overtopped (the volume it holds back, as a fraction); the bisection's upper bracket, an
     8 m wall, holds everything (if it does not, the onset is infinite and its rows fail plainly); the onset — the
     lowest wall that holds everything, by bisection between ``h_w`` and 8 m to 0.25 m — against its converged value
     (``ONSET_CONVERGED``), and not below the closed-form bounds: ``E_w``, the height the front runs up to on a
     smooth wall, and the level pond at the crest that stores the volume released, ``H_s = sqrt(2 V / (W (cot θ -
-    cot β)))`` = 4.7–4.9 m for the 2,460–2,600 m³ released, W = 140 m, θ = 25°, β = 60° (measured 6.63 / 6.40 /
-    6.40 m at 3 / 2 / 1.5 m: the flow runs up past the pond it fills). README's table of the volume passed by wall height is the same sweep on the hazard layer.
+    cot β)))`` (m; V the volume released, m³, W = 140 m the chute's width, θ = 25° the chute's slope, β = 60° the
+    wall's flank): the flow runs up past the pond it fills, so the onset lies above both. README's table of the
+    volume passed by wall height is the same sweep on the hazard layer.
     The levels refine the node spacing on the same 5 m grid."""
     spacing = LADDERS["dam_overtopping"][1][level]
     chute = _dam_chute()
@@ -1168,7 +1168,7 @@ def case_dam_overtopping(level: int):
 
 DEFLECTION_Y = 18.67
 """Regression pin (m): the sideways shift of the centre of mass at 20 s in ``case_dam_deflection``, the mean over its
-three spacings (18.57, 18.93, 18.52 m: it does not converge monotonically, so no Richardson estimate)."""
+three spacings (it does not converge monotonically, so there is no Richardson estimate)."""
 
 DEFLECTOR = ((60.0, 20.0), (150.0, 110.0))
 """The 45° wall of ``case_dam_deflection`` (m): across the chute's path from its south side downslope."""
@@ -1202,13 +1202,12 @@ def case_dam_deflection(level: int):
     """A 6 m wall at 45° to the chute (from (60, 20) to (150, 110) m) deflects the flow (docs/model.md §9, dams).
     A smooth straight wall pushes only across itself, so the flow's momentum along the wall is what it would be
     without the wall but for the basal friction of a turned, thickened flow against a free, spreading one; its
-    momentum across the wall is destroyed and nothing passes the crest. Measured against the same flow without the
-    wall, every second from first contact (the first second the two runs differ, 4–5 s) to 20 s, and asserted: the
-    momentum along the wall kept (it is never below the free flow's; the pile against the wall pushes it along by
-    up to 11 / 8.6 / 7.4 % at 3 / 2 / 1.5 m, less as the spacing falls), the momentum across it under 30 % of the
-    free flow's at 20 s (measured 21 %), at most 0.5 % of the volume past the crest on the wall's far side
-    (measured 0, 0.29, 0.42 %), the centre of mass turned sideways along the wall against ``DEFLECTION_Y``. The
-    levels refine the node spacing on the same 5 m grid."""
+    momentum across the wall is destroyed and nothing passes the crest. Compared with the same flow without the
+    wall, every second from first contact (the first second the two runs differ) to 20 s, and asserted: the
+    momentum along the wall kept (it is never below the free flow's; the pile against the wall pushes it along,
+    less as the spacing falls), the momentum across it under 30 % of the free flow's at 20 s, at most 0.5 % of the
+    volume past the crest on the wall's far side, the centre of mass turned sideways along the wall against
+    ``DEFLECTION_Y``. The levels refine the node spacing on the same 5 m grid."""
     spacing = LADDERS["dam_deflection"][1][level]
     end = 20.0
     chute = _dam_chute()
@@ -1390,8 +1389,8 @@ def case_adverse_runup(level: int):
     valley's lowest point; 5.90 m without the curvature term, which on the arc is up to 1.7 g). On the planes the
     centre of mass of a block whose nodes all slide one way follows the point mass exactly (the pressure's forces are internal); on the arc the
     block, several metres long on a 10 m radius, does not quite, and its pressure (``½ g h²``, a potential of
-    ``g h0 / 2`` per unit mass) is not a point mass's: at dx = 0.025 m the centre of mass stops 1.0 % short
-    here, 0.7 % for a block half as long, 4.3 % for one 0.4 m deep. The error is a fraction of the exact rise."""
+    ``g h0 / 2`` per unit mass) is not a point mass's: its centre of mass stops a little short, the more so the
+    longer and the deeper the block. The error is a fraction of the exact rise."""
     dx = LADDERS["adverse_runup"][1][level]
     res, highest = runup_run(dx)
     exact = lat.point_mass_runup(**lat.RUNUP)

@@ -134,9 +134,8 @@ def _cell_g(geo, j, i, p):
 
 #: Vertical thickness (m) below which a cell's velocity is desingularised, ``u = 2 hv q / (hv² + H_VEL²)``
 #: (Kurganov & Petrova 2007): a film's ``q / hv`` is not a speed the flow has, and the curvature term grows with
-#: its square. Measured on Kot at 5 m (slope-aligned form, Coulomb μ = 0.4): without it the state went
-#: non-finite at 18.6 s, with it at 24.9 s; the gentle-slope form runs the 300 s without trouble. The
-#: slope-aligned form on real terrain is therefore not yet stable (the verification cases are).
+#: its square. It delays, but does not cure, the loss of finiteness of the slope-aligned form on real terrain;
+#: the gentle-slope form is stable there, and both forms on the verification cases.
 H_VEL = 1e-3
 
 
