@@ -120,9 +120,33 @@ def test_lake_at_rest_on_the_kot_dtm():
     assert _error(rows, "max speed (m/s), gentle") < 5e-12
 
 
-@pytest.mark.study  # about a minute on Kot before it fails
-@pytest.mark.xfail(strict=True, raises=FloatingPointError,
-                   reason="the slope-aligned form goes non-finite on Kot at 5 m after about 25 s of flow")
+def test_turning_onto_a_new_slope_keeps_the_along_bed_speed_and_is_the_curvature_force():
+    from debrisflow.fvref.kernels import turn
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        u, v = rng.normal(0.0, 20.0, 2)
+        zk = rng.normal(0.0, 1.5, 2)
+        zi = rng.normal(0.0, 1.5, 2)
+        tx, ty = turn(u, v, zk[0], zk[1], zi[0], zi[1])
+        before = u * u + v * v + (zk[0] * u + zk[1] * v) ** 2
+        after = (u + tx) ** 2 + (v + ty) ** 2 + (zi[0] * (u + tx) + zi[1] * (v + ty)) ** 2
+        assert after == pytest.approx(before, rel=1e-12)
+    assert turn(3.0, -4.0, 0.5, 0.2, 0.5, 0.2) == (0.0, 0.0)
+    # over a small step the turn is the curvature force of docs/model.md §3.3, -cos²θ κ ∇Z dt
+    u, v = 12.0, -5.0
+    z = np.array([0.6, -0.3])
+    H = np.array([[0.08, -0.02], [-0.02, 0.05]])
+    for dt in (1e-3, 1e-4):
+        zi = z + H @ np.array([u, v]) * dt
+        kap = np.array([u, v]) @ H @ np.array([u, v])
+        exact = -kap * zi / (1.0 + zi @ zi) * dt
+        got = np.array(turn(u, v, z[0], z[1], zi[0], zi[1]))
+        # first order: the relative error falls with dt (measured 0.60 dt)
+        assert np.abs(got - exact).max() < 1.0 * dt * np.abs(exact).max()
+
+
+@pytest.mark.study  # about four minutes on Kot at 5 m
 def test_reference_on_kot_at_5_m_comes_to_rest_and_keeps_its_volume():
     from hazard.studies import reference_study as rs
 

@@ -14,15 +14,26 @@ with ``P = ½ g cos²θ hv²`` (= ``½ g h²``, earth-pressure coefficient 1, ``
 
     -g cos²θ hv ∇(hv + Z)                                          (A: fluxes + hydrostatic reconstruction)
 
-and the slope terms ``-½ g hv² ∇cos²θ + cos²θ ∇Z (∇Z·∇P) - cos²θ hv κ ∇Z`` (B: cell sources, central
-differences). Part A is discretised by HLL fluxes with the hydrostatic reconstruction of Audusse et al. (2004):
+and the slope terms ``-½ g hv² ∇cos²θ + cos²θ ∇Z (∇Z·∇P)`` (B: cell sources, central differences) and the
+curvature force ``-cos²θ hv κ ∇Z`` (C). Part A is discretised by HLL fluxes with the hydrostatic reconstruction of Audusse et al. (2004):
 second order by minmod-limited MUSCL on ``hv``, ``hv + Z``, ``u``, ``v`` (first order in a cell beside a dry one),
 the face states lowered to the higher of the two face beds, and the centred bed source, with ``g cos²θ`` frozen
 per cell in the well-balancing terms. It keeps ``hv ≥ 0`` at a Courant number ≤ 0.5 per stage and a lake at rest
 (B = 0: the gentle-slope form, ``slope = 0``) to round-off, its shore too. Its known weakness: a layer thinner
 than the bed's step between two cells (``hv < Δx tan θ``) is driven by ``½ g hv²`` instead of ``g hv ΔZ`` at that
 face, so thin fronts on steep beds lag at coarse spacings and converge with them. ``slope = 1`` is the core's
-slope-aligned form (A + B).
+slope-aligned form (A + B + C).
+
+Part C is not a cell source. As a source ``∝ hv |u|²`` it acts on a cell's contents for as long as they stay,
+and a finite-volume cell keeps a remnant of what passes through it far longer than the flow takes to cross it
+(the upwind flux drains it geometrically): on Kot at 5 m, cells on 50-66° gully walls with ``|∇∇Z| ≈ 0.05-0.15
+1/m`` took ``∂t u ∝ |u|²`` from it and blew up in finite time (a concave cell's remnant accelerated downhill, a
+convex cell's thin layer with an uphill speed, trapped by the hydrostatic reconstruction, accelerated uphill),
+the state going non-finite at 21-25 s of flow. The force is what keeps a parcel on the bed as the slope under it
+changes, so it is applied where the slope changes for the parcel, at the faces: the momentum a face brings into
+a cell is turned onto that cell's slope with its along-bed speed kept (:func:`turn`), which sums to ``-cos²θ κ
+∇Z`` per unit time along a path (to first order in the cell-to-cell slope change) and can create no along-bed
+kinetic energy. The curvature still loads the base through ``κ`` in ``σ'b`` below.
 
 The basal law acts implicitly at the end of each stage on the along-bed speed (``rheology.implicit_speed``,
 docs/model.md §4.2) with ``σ'b = ρb g cos θ (1 + κ/g) h``. A cell that starts the stage at rest and is not
@@ -133,10 +144,8 @@ def _cell_g(geo, j, i, p):
 
 
 #: Vertical thickness (m) below which a cell's velocity is desingularised, ``u = 2 hv q / (hv² + H_VEL²)``
-#: (Kurganov & Petrova 2007): a film's ``q / hv`` is not a speed the flow has, and the curvature term grows with
-#: its square. Measured on Kot at 5 m (slope-aligned form, Coulomb μ = 0.4): without it the state went
-#: non-finite at 18.6 s, with it at 24.9 s; the gentle-slope form runs the 300 s without trouble. The
-#: slope-aligned form on real terrain is therefore not yet stable (the verification cases are).
+#: (Kurganov & Petrova 2007): a film's ``q / hv`` is not a speed the flow has, and the basal load grows with its
+#: square through the curvature.
 H_VEL = 1e-3
 
 
@@ -267,8 +276,8 @@ def fluxes(U, geo, box, p, fx, fy, src):
 
 @kernel
 def _slope_terms(geo, src, j, i, p, h, u, v):
-    """Part B per unit plan area (m²/s²) and the curvature ``κ`` (m/s²) of a cell: ``-½ g hv² ∇cos²θ +
-    cos²θ ∇Z (∇Z·∇P) - cos²θ hv κ ∇Z`` with ``∇P = g cos²θ hv (∇w - ∇Z) + ½ g hv² ∇cos²θ``, ``∇w`` the limited
+    """Part B per unit plan area (m²/s²) and the curvature ``κ`` (m/s², for the basal load) of a cell:
+    ``-½ g hv² ∇cos²θ + cos²θ ∇Z (∇Z·∇P)`` with ``∇P = g cos²θ hv (∇w - ∇Z) + ½ g hv² ∇cos²θ``, ``∇w`` the limited
     surface slope of the reconstruction (``src[2:4]``), ``∇cos²θ`` by central differences. Written with ``∇w``
     rather than differences of ``P`` so that it stays proportional to the cell's own ``hv``: a thin cell beside a
     deep one is not flung by its neighbour's pressure."""
@@ -287,9 +296,30 @@ def _slope_terms(geo, src, j, i, p, h, u, v):
     dpx = p.g * c2 * h * (src[2, j, i] - zx) + g2 * dcx
     dpy = p.g * c2 * h * (src[3, j, i] - zy) + g2 * dcy
     proj = c2 * (zx * dpx + zy * dpy)
-    bx = -g2 * dcx + zx * proj - c2 * h * kap * zx
-    by = -g2 * dcy + zy * proj - c2 * h * kap * zy
-    return bx, by, kap
+    return -g2 * dcx + zx * proj, -g2 * dcy + zy * proj, kap
+
+
+@kernel
+def turn(u, v, zxk, zyk, zxi, zyi):
+    """The change ``λ e`` (m/s) of a plan velocity ``(u, v)`` carried from a cell of bed gradient ``∇Zk`` into
+    one of ``∇Zi`` (``e = ∇Zi / |∇Zi|``) that keeps its along-bed speed, ``|u'|² + (∇Zi·u')² = |u|² + (∇Zk·u)²``:
+    ``∇Zi·u' = |∇Zi| b`` with ``b = sign(a) sqrt((a² + (∇Zk·u)²) / (1 + |∇Zi|²))``, ``a = e·u``, ``λ = b - a``
+    (the smaller change). Summed over the faces a flow crosses it is the curvature force ``-cos²θ κ ∇Z`` of
+    docs/model.md §3.3 (to first order in the slope change ``∇∇Z u dt``), but tied to the mass that crosses a face
+    rather than to the time a cell's contents spend in it, so it can neither create along-bed kinetic energy nor
+    accelerate a cell's contents for longer than they take to cross it."""
+    if zxk == zxi and zyk == zyi:
+        return 0.0, 0.0
+    gi = math.sqrt(zxi * zxi + zyi * zyi)
+    if gi == 0.0:
+        return 0.0, 0.0
+    ex = zxi / gi
+    ey = zyi / gi
+    a = ex * u + ey * v
+    wk = zxk * u + zyk * v
+    b = math.sqrt((a * a + wk * wk) / (1.0 + gi * gi))
+    lam = (b if a >= 0.0 else -b) - a
+    return lam * ex, lam * ey
 
 
 @parallel_kernel
@@ -325,9 +355,33 @@ def explicit_stage(U, geo, box, p, fx, fy, src, dt, out, still):
                 dh += fy[FM, j - 1, i] / p.dy
                 dqy += fy[FNU, j - 1, i] / p.dy
                 dqx += fy[FT, j - 1, i] / p.dy
+            if p.slope > 0.0:
+                # the bed's curvature on the momentum: each inflow turned onto this cell's slope (:func:`turn`)
+                zxi = geo[GZX, j, i]
+                zyi = geo[GZY, j, i]
+                if east and fx[FM, j, i] < 0.0:
+                    _, uk, vk = _prim(U, j, i + 1, hd)
+                    tx, ty = turn(uk, vk, geo[GZX, j, i + 1], geo[GZY, j, i + 1], zxi, zyi)
+                    dqx -= fx[FM, j, i] / p.dx * tx
+                    dqy -= fx[FM, j, i] / p.dx * ty
+                if west and fx[FM, j, i - 1] > 0.0:
+                    _, uk, vk = _prim(U, j, i - 1, hd)
+                    tx, ty = turn(uk, vk, geo[GZX, j, i - 1], geo[GZY, j, i - 1], zxi, zyi)
+                    dqx += fx[FM, j, i - 1] / p.dx * tx
+                    dqy += fx[FM, j, i - 1] / p.dx * ty
+                if north and fy[FM, j, i] < 0.0:
+                    _, uk, vk = _prim(U, j + 1, i, hd)
+                    tx, ty = turn(uk, vk, geo[GZX, j + 1, i], geo[GZY, j + 1, i], zxi, zyi)
+                    dqx -= fy[FM, j, i] / p.dy * tx
+                    dqy -= fy[FM, j, i] / p.dy * ty
+                if south and fy[FM, j - 1, i] > 0.0:
+                    _, uk, vk = _prim(U, j - 1, i, hd)
+                    tx, ty = turn(uk, vk, geo[GZX, j - 1, i], geo[GZY, j - 1, i], zxi, zyi)
+                    dqx += fy[FM, j - 1, i] / p.dy * tx
+                    dqy += fy[FM, j - 1, i] / p.dy * ty
             kap = 0.0
             if p.slope > 0.0 and h > hd:
-                # the curvature term only where the layer is thick enough to carry a speed (``speed_height``)
+                # the curvature's load on the base only where the layer is thick enough to carry a speed
                 cu = u if h * math.sqrt(geo[GC2, j, i]) >= p.speed_height else 0.0
                 cv = v if h * math.sqrt(geo[GC2, j, i]) >= p.speed_height else 0.0
                 bx, by, kap = _slope_terms(geo, src, j, i, p, h, cu, cv)
