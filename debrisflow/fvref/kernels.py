@@ -24,13 +24,11 @@ than the bed's step between two cells (``hv < Δx tan θ``) is driven by ``½ g 
 face, so thin fronts on steep beds lag at coarse spacings and converge with them. ``slope = 1`` is the core's
 slope-aligned form (A + B + C).
 
-Part C is not a cell source. As a source ``∝ hv |u|²`` it acts on a cell's contents for as long as they stay,
-and a finite-volume cell keeps a remnant of what passes through it far longer than the flow takes to cross it
-(the upwind flux drains it geometrically): on Kot at 5 m, cells on 50-66° gully walls with ``|∇∇Z| ≈ 0.05-0.15
-1/m`` took ``∂t u ∝ |u|²`` from it and blew up in finite time (a concave cell's remnant accelerated downhill, a
-convex cell's thin layer with an uphill speed, trapped by the hydrostatic reconstruction, accelerated uphill),
-the state going non-finite at 21-25 s of flow. The force is what keeps a parcel on the bed as the slope under it
-changes, so it is applied where the slope changes for the parcel, at the faces: the momentum a face brings into
+Part C is not a cell source: as a source ``∝ hv |u|²`` it acts on a cell's contents for as long as they stay,
+and a finite-volume cell keeps a remnant of what passes through it far longer than the flow takes to cross it,
+so on steep, sharply curved cells ``∂t u ∝ |u|²`` blows up in finite time (devnotes/measurements.md). The force
+is what keeps a parcel on the bed as the slope under it changes, so it is applied where the slope changes for
+the parcel, at the faces: the momentum a face brings into
 a cell is turned onto that cell's slope with its along-bed speed kept (:func:`turn`), which sums to ``-cos²θ κ
 ∇Z`` per unit time along a path (to first order in the cell-to-cell slope change) and can create no along-bed
 kinetic energy. The curvature still loads the base through ``κ`` in ``σ'b`` below.
