@@ -7,11 +7,12 @@ one-phase slope-aligned equations as the SPH core) runs a site of ``/work/shared
 the area with max height above 0.1 m and above 1 m, the runout (the farthest point along the ``path`` layer of a
 cell with max height ≥ 0.1 m), the runout angle (``atan(Δz / L)`` from the release's top along the path to the
 runout point, the drop on the 5 m DTM, as ``hazard.studies.convergence.level_metrics`` measures it), the peak height and
-speed, the steps and the wall time. Then the SPH at its defaults (``hazard.studies.kot_convergence.coulomb_scene`` at
+speed, the 99th percentile of the max speed over the cells above 0.1 m, the steps and the wall time. Then the SPH at its defaults (``hazard.studies.kot_convergence.coulomb_scene`` at
 2.25 m, run by ``hazard.pipeline.run``) against the finest reference, measured the same way on its own maps: the area
 ratio, the Jaccard index of the > 0.1 m footprints (on the SPH map's grid, the reference sampled bilinearly at
-its cell centres), the runout angle difference, the peak height and speed ratios and the lateral extent per
-100 m of path.
+its cell centres), the runout angle difference, the peak height and speed ratios, the areas only one of the two
+covers with their median distances from the path line, and the lateral extent per 100 m of path (mean and
+median over the bins).
 
 ``python -m hazard.studies.reference_study --out DIR [--site kot] [--spacings 5 2.5 1.25] [--no-sph]`` writes
 ``reference_convergence.csv/.md`` and ``sph_vs_reference.csv/.md`` (and ``lateral_extent.csv``) into DIR. The
@@ -193,7 +194,10 @@ def measures(max_height, max_speed, release_xy, path, dtm) -> dict:
     out["release_top_m"] = top
     out["runout_angle_deg"] = math.degrees(math.atan2(drop, runout - top)) if runout > top else None
     out["peak_height_m"] = float(np.nanmax(h))
-    out["peak_speed_m_s"] = float(np.nanmax(np.nan_to_num(np.asarray(max_speed.values, dtype=np.float64))))
+    speed = np.nan_to_num(np.asarray(max_speed.values, dtype=np.float64))
+    out["peak_speed_m_s"] = float(speed.max())
+    # a single cell's maximum can be a front's spike; the 99th percentile over the footprint is the flow's
+    out["speed_p99_m_s"] = float(np.percentile(speed[h > RUNOUT_THRESHOLD], 99.0)) if np.any(h > RUNOUT_THRESHOLD) else 0.0
     return out
 
 
@@ -232,6 +236,24 @@ def jaccard(sph_height, ref_height, threshold: float = RUNOUT_THRESHOLD) -> floa
     b = np.nan_to_num(bilinear(ref_height, X, Y)) > threshold
     union = np.count_nonzero(a | b)
     return float(np.count_nonzero(a & b) / union) if union else float("nan")
+
+
+def footprint_difference(sph_height, ref_height, path, threshold: float = RUNOUT_THRESHOLD) -> dict:
+    """Where the footprints (max height > ``threshold``) differ, on the SPH map's grid with the reference
+    sampled as :func:`jaccard` does: the area (m²) only the SPH covers and only the reference covers, and the
+    median distance from the path line (m) of each of the two."""
+    import shapely
+
+    a = np.nan_to_num(np.asarray(sph_height.values, dtype=np.float64)) > threshold
+    X, Y = np.meshgrid(sph_height["x"].values, sph_height["y"].values)
+    b = np.nan_to_num(bilinear(ref_height, X, Y)) > threshold
+    cell = abs(float(sph_height["x"][1] - sph_height["x"][0])) * abs(float(sph_height["y"][1] - sph_height["y"][0]))
+    out = {}
+    for name, sel in (("sph_only", a & ~b), ("reference_only", b & ~a)):
+        out[f"area_{name}_m2"] = float(np.count_nonzero(sel) * cell)
+        d = shapely.distance(path, shapely.points(X[sel], Y[sel]))
+        out[f"median_distance_from_path_{name}_m"] = float(np.median(d)) if d.size else None
+    return out
 
 
 # ------------------------------------------------------------------------------------------ tables
@@ -334,7 +356,7 @@ def study(site: str, spacings, out_dir, *, sph: bool = True, reuse: bool = False
         both = [b for b in bins if b in lat_s and b in lat_r]
         cmp_rows = []
         for key in ("area_above_0.1m_m2", "area_above_1m_m2", "runout_m", "runout_angle_deg", "peak_height_m",
-                    "peak_speed_m_s"):
+                    "peak_speed_m_s", "speed_p99_m_s"):
             a, b = ms[key], mr[key]
             ratio = a / b if (a is not None and b) else None
             diff = a - b if (a is not None and b is not None) else None
@@ -342,12 +364,24 @@ def study(site: str, spacings, out_dir, *, sph: bool = True, reuse: bool = False
                              "sph_over_reference": ratio})
         cmp_rows.append({"quantity": "jaccard_footprint_0.1m", "sph": jaccard(sx, fine["max_flow_height"]),
                          "reference": 1.0, "sph_minus_reference": None, "sph_over_reference": None})
+        diff = footprint_difference(sx, fine["max_flow_height"], path)
+        cmp_rows.append({"quantity": "area_covered_by_one_only_0.1m_m2", "sph": diff["area_sph_only_m2"],
+                         "reference": diff["area_reference_only_m2"], "sph_minus_reference": None,
+                         "sph_over_reference": None})
+        cmp_rows.append({"quantity": "its_median_distance_from_path_m",
+                         "sph": diff["median_distance_from_path_sph_only_m"],
+                         "reference": diff["median_distance_from_path_reference_only_m"],
+                         "sph_minus_reference": None, "sph_over_reference": None})
         if both:
             ws = np.array([lat_s[b] for b in both])
             wr = np.array([lat_r[b] for b in both])
             cmp_rows.append({"quantity": "lateral_extent_mean_m_per_100m_bin", "sph": float(ws.mean()),
                              "reference": float(wr.mean()), "sph_minus_reference": float((ws - wr).mean()),
                              "sph_over_reference": float(ws.mean() / wr.mean())})
+            cmp_rows.append({"quantity": "lateral_extent_median_m_per_100m_bin", "sph": float(np.median(ws)),
+                             "reference": float(np.median(wr)),
+                             "sph_minus_reference": float(np.median(ws) - np.median(wr)),
+                             "sph_over_reference": float(np.median(ws) / np.median(wr))})
         cmp_rows.append({"quantity": "steps", "sph": summary["run"]["steps"], "reference": fine.attrs["steps"], "sph_minus_reference": None, "sph_over_reference": None})
         cmp_rows.append({"quantity": "wall_s", "sph": wall, "reference": fine.attrs["wall_time_s"],
                          "sph_minus_reference": None, "sph_over_reference": None})
