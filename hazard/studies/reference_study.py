@@ -18,10 +18,9 @@ median over the bins).
 ``reference_convergence.csv/.md`` and ``sph_vs_reference.csv/.md`` (and ``lateral_extent.csv``) into DIR. The
 data are not shipped: without ``/work/shared`` the study says so and exits 2. Verification code, not a user path.
 
-Status: Kot runs at 5 and 2.5 m (about 4 and 12 minutes on two cores; 1.25 m would take eight times 2.5 m's)
-and keeps its volume to round-off; neither level stops completely within :data:`END_TIME` (films on cells
-steeper than the friction angle creep on). From 5 to 2.5 m the area above 0.1 m grows by 5 % (108,900 to
-114,356 m²); the SPH's is 1.38 times the 2.5 m reference's, its Jaccard index 0.60 (docs/reference_solver.md).
+Status: the reference runs Kot at 5 and 2.5 m and alr at 5 m to :data:`END_TIME` and keeps the volume to
+round-off; Kot at 1.25 m and alr at 2.5 m have not been run (their cost). The tables and what they show are in
+docs/reference_solver.md.
 """
 
 from __future__ import annotations
