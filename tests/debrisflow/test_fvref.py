@@ -120,9 +120,33 @@ def test_lake_at_rest_on_the_kot_dtm():
     assert _error(rows, "max speed (m/s), gentle") < 5e-12
 
 
-@pytest.mark.study  # about a minute on Kot before it fails
-@pytest.mark.xfail(strict=True, raises=FloatingPointError,
-                   reason="the slope-aligned form goes non-finite on Kot at 5 m after about 25 s of flow")
+def test_turning_onto_a_new_slope_keeps_the_along_bed_speed_and_is_the_curvature_force():
+    from debrisflow.fvref.kernels import turn
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        u, v = rng.normal(0.0, 20.0, 2)
+        zk = rng.normal(0.0, 1.5, 2)
+        zi = rng.normal(0.0, 1.5, 2)
+        tx, ty = turn(u, v, zk[0], zk[1], zi[0], zi[1])
+        before = u * u + v * v + (zk[0] * u + zk[1] * v) ** 2
+        after = (u + tx) ** 2 + (v + ty) ** 2 + (zi[0] * (u + tx) + zi[1] * (v + ty)) ** 2
+        assert after == pytest.approx(before, rel=1e-12)
+    assert turn(3.0, -4.0, 0.5, 0.2, 0.5, 0.2) == (0.0, 0.0)
+    # over a small step the turn is the curvature force of docs/model.md §3.3, -cos²θ κ ∇Z dt
+    u, v = 12.0, -5.0
+    z = np.array([0.6, -0.3])
+    H = np.array([[0.08, -0.02], [-0.02, 0.05]])
+    for dt in (1e-3, 1e-4):
+        zi = z + H @ np.array([u, v]) * dt
+        kap = np.array([u, v]) @ H @ np.array([u, v])
+        exact = -kap * zi / (1.0 + zi @ zi) * dt
+        got = np.array(turn(u, v, z[0], z[1], zi[0], zi[1]))
+        # first order: the relative error falls with dt (measured 0.60 dt)
+        assert np.abs(got - exact).max() < 1.0 * dt * np.abs(exact).max()
+
+
+@pytest.mark.study  # about four minutes on Kot at 5 m
 def test_reference_on_kot_at_5_m_comes_to_rest_and_keeps_its_volume():
     from hazard.studies import reference_study as rs
 
@@ -131,10 +155,16 @@ def test_reference_on_kot_at_5_m_comes_to_rest_and_keeps_its_volume():
     except rs.StudyDataMissing as exc:
         pytest.skip(str(exc))
     ds, h0 = rs.run_reference("kot", 5.0, data=data, say=lambda *a: None)
-    assert ds.attrs["status"] == "at_rest"
     released = ds.attrs["volume_released_m3"]
-    assert released == pytest.approx(15_188.0 / 0.83, rel=0.15)  # 1 m bed-normal over 15,188 m² of ~34° slope
+    # 1 m bed-normal over the 15,188 m² release, on a mean 44.5° (1/cos θ = 1.42) at 5 m
+    assert 1.3 < released / 15_188.0 < 1.5  # measured 21,539 m³
     assert abs(ds.attrs["volume_balance_error_m3"]) < 1e-9 * released
+    # at rest but for a creep of films on cells steeper than the friction angle: they never stop, and the run
+    # ends at the study's 600 s (measured 0.2 % of the volume in cells with any velocity left)
+    speed = np.hypot(ds["final_velocity_x"].values, ds["final_velocity_y"].values)
+    deposit = ds["deposit_height"].values
+    moving = float(deposit[speed > 0.0].sum() / deposit.sum())
+    assert ds.attrs["status"] == "at_rest" or moving < 0.01
     jj, ii = np.nonzero(h0)
     m = rs.measures(ds["max_flow_height"], ds["max_flow_speed"], (ds["x"].values[ii], ds["y"].values[jj]),
                     data[2], data[0])
