@@ -11,6 +11,8 @@ The public API:
   erosion, resistance areas, inflow, per-area basal laws;
 - :func:`simulate` — run, returning a :class:`SimulationResult` with xarray maps and snapshots;
 - :class:`PorePressure` — the pore fluid: columns of excess pore pressure, drag law, skeleton stiffness;
+- :class:`ScreenDrainage` — how a drainage screen lets the pore fluid out (open fraction, conductivity and
+  thickness of screen and filter cake; ``Physics(screen_drainage=...)``, docs/model.md §6);
 - :class:`TwoPhase` — the two-phase model's own parameters (n_min, Sr); ``Physics(model=...)`` picks the level
   (``1P``, ``1P+pwp``, ``2P``, ``2P+pwp`` or ``auto``, docs/model.md §2);
 - :class:`Erosion` — an erodible bed (Hungr's law, docs/model.md §7);
@@ -33,7 +35,7 @@ Everything else is the core's inside and may change; ``hazard`` uses only what i
 See ``docs/model.md`` in the repository for the equations each module implements, and where each is verified.
 """
 
-from .config import Material, Numerics, Output, Physics, Stopping, TwoPhase
+from .config import Material, Numerics, Output, Physics, ScreenDrainage, Stopping, TwoPhase
 from .erosion import Erosion
 from .errors import DebrisflowError, InputError, SolverError
 from .inflow import Hydrograph, Inflow
@@ -52,7 +54,7 @@ PUBLIC_MODULES = ("bench", "cli", "fields", "fvref", "resources", "rheology")
 
 __all__ = [
     "Terrain", "dam_raise", "NodeSet", "lattice_cell_area", "Rheology", "Material", "Numerics", "Output",
-    "Stopping", "Physics", "simulate",
+    "Stopping", "Physics", "ScreenDrainage", "simulate",
     "SimulationResult", "fit_volumes", "PorePressure", "TwoPhase", "Erosion", "Resistance", "Hydrograph", "Inflow",
     "DebrisflowError", "InputError",
     "SolverError", "MAP_OUTPUTS", "PUBLIC_MODULES", "__version__",

@@ -7,6 +7,8 @@ follow the solid's porosity and the fluid nodes over screens lose what the colum
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ._jit import kernel, parallel_kernel, prange
@@ -33,7 +35,8 @@ def screen_label(x, y, screens, bed):
 @parallel_kernel
 def prepare_columns(nodes, n, dt, cols, cw, bed, tp, g):
     """Per node: column height now and its rate of change over the step, the saturated height, the porosity
-    term, and the screen-boundary state (``cw.labels``, ``cw.drained``; docs/model.md §5, §6) into the column
+    term, and the screen-boundary state (``cw.labels``, ``cw.drained``, the screen's conductance in ``scratch``
+    row 7; docs/model.md §5, §6) into the column
     work ``cw`` (``records.ColumnWork``). Two-phase runs refresh the solid columns' coefficients from the porosity
     (``twophase.update_columns``); fluid rows get empty columns."""
     scratch = cw.scratch
@@ -44,6 +47,8 @@ def prepare_columns(nodes, n, dt, cols, cw, bed, tp, g):
     h_old = cw.h_old
     labels = cw.labels
     drained = cw.drained
+    conductance = scratch[7]
+    table = cols.conductance
     screens = cols.screens
     two_phase = tp.on
     any_screen = cols.screen_volume.shape[0] > 1  # labels 1.. are screens; without any, every node reads 0
@@ -58,7 +63,9 @@ def prepare_columns(nodes, n, dt, cols, cw, bed, tp, g):
         dhdt[i] = (h_now[i] - h_old[i]) / dt if dt > 0.0 else 0.0
         lab = screen_label(nodes[i, X], nodes[i, Y], screens, bed) if any_screen else 0
         labels[i] = lab
-        drained[i] = lab > 0
+        # a screen of zero conductance is closed: the node's base stays impermeable, as with no screen
+        conductance[i] = table[lab] if lab > 0 else 0.0
+        drained[i] = lab > 0 and conductance[i] > 0.0
 
 
 @parallel_kernel
@@ -80,7 +87,7 @@ def pore_pressure_step(nodes, n, dt, cols, cw, bed, tp, g):
     drain (``twophase.drain_fluid``, with the flux interpolated at them by the last evaluation).
 
     ``cols`` the columns (``records.Columns``; ``col`` rows: cv, k, ρ' per node), ``cw`` their work
-    (``records.ColumnWork``; ``scratch`` rows: h, dh/dt, hsat, dn/dt term, Δpb, Δp̄, flux).
+    (``records.ColumnWork``; ``scratch`` rows: h, dh/dt, hsat, dn/dt term, Δpb, Δp̄, flux, screen conductance).
     Returns the fluid volume that drained through screens over the step (m³), also booked per screen label in
     ``cols.screen_volume``. In the one-phase model it is the volume the columns let out (the mixture keeps its
     volume: dewatering is the two-phase model's). 0 at once in a run without columns (``cols.on`` False)."""
@@ -92,7 +99,7 @@ def pore_pressure_step(nodes, n, dt, cols, cw, bed, tp, g):
     drained = cw.drained
     labels = cw.labels
     screen_volume = cols.screen_volume
-    load = ColumnLoad(scratch[0], scratch[1], col[0], col[2], scratch[2], col[1], scratch[3], drained)
+    load = ColumnLoad(scratch[0], scratch[1], col[0], col[2], scratch[2], col[1], scratch[3], drained, scratch[7])
     step_columns(cols.dp, n, dt, g, cols.rho_w, load, (scratch[4], scratch[5], scratch[6]), cw.work,
                  (cols.basis, cols.eig, cols.scheme))
     basal_from_columns(nodes, n, scratch, drained)
@@ -131,19 +138,44 @@ def screen_labels(screens, shape: tuple[int, int]) -> tuple[np.ndarray, int]:
     return labels, int(labels.max()) + 1
 
 
+def screen_conductances(drainage, n_labels: int) -> np.ndarray:
+    """Per screen label the conductance ``C = f k_s / d_s`` (1/s) of ``drainage`` (``Physics.screen_drainage``:
+    ``None``, one :class:`~debrisflow.ScreenDrainage` for every screen, or a sequence of them, one per label 1..;
+    docs/model.md §6); ``inf`` an ideal screen, entry 0 (no screen) unused (Python side)."""
+    from .config import ScreenDrainage
+
+    out = np.full(n_labels, math.inf)
+    out[0] = 0.0
+    if drainage is None:
+        return out
+    if isinstance(drainage, ScreenDrainage):
+        out[1:] = drainage.conductance
+        return out
+    table = list(drainage)
+    if not all(isinstance(d, ScreenDrainage) for d in table):
+        raise InputError("screen_drainage must be a ScreenDrainage or a list of them, one per screen label 1..")
+    if len(table) != n_labels - 1:
+        raise InputError(f"screen_drainage lists {len(table)} screens but the screens mask has labels 1..{n_labels - 1}; "
+                         "give one ScreenDrainage per label (or a single one for all)")
+    out[1:] = [d.conductance for d in table]
+    return out
+
+
 def no_columns(screens: np.ndarray, n_labels: int, rho_w: float) -> Columns:
     """The ``Columns`` record of a run without pore pressure (``on`` False; placeholder arrays the kernels never
     read, of the types a run with columns passes; Python side)."""
     basis, eig = column_operators(3)
     return Columns(False, np.zeros((1, 3)), np.zeros((3, 1)), screens, float(rho_w), 0, basis, eig,
-                   np.zeros(n_labels))
+                   np.zeros(n_labels), np.zeros(n_labels))
 
 
 def pore_pressure_columns(rows, nodes, inflow, pore_pressure, material, rho_sub, g, first, per_node, two, screens,
-                          n_labels) -> Columns:
+                          conductance) -> Columns:
     """The pore-pressure columns of the rows (docs/model.md §5) at their initial ratios ``Ru`` (the nodes' own,
     else the inflow's, else ``pore_pressure.initial_ratio``) and their coefficients cv, k, ρ' (``records.Columns``,
-    with the screens' label grid); sets the rows' ``DPB``, ``DPM`` (Python side)."""
+    with the screens' label grid and their conductances per label, :func:`screen_conductances`); sets the rows'
+    ``DPB``, ``DPM`` (Python side)."""
+    n_labels = conductance.shape[0]
     n0 = material.porosity
     rho_s = material.solid_density
     rho_w = material.fluid_density
@@ -171,4 +203,4 @@ def pore_pressure_columns(rows, nodes, inflow, pore_pressure, material, rho_sub,
     col[2] = rho_sub
     basis, eig = column_operators(nz)
     return Columns(True, dp, col, screens, float(rho_w), int(pore_pressure.scheme_code), basis, eig,
-                   np.zeros(n_labels))
+                   np.zeros(n_labels), np.asarray(conductance, dtype=np.float64))

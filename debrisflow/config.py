@@ -10,7 +10,7 @@ import hashlib
 import json
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -327,6 +327,57 @@ class Stopping:
         object.__setattr__(self, "max_steps", int(steps))
 
 
+@dataclass(frozen=True, kw_only=True)
+class ScreenDrainage:
+    """How a drainage screen lets the pore fluid out (docs/model.md §6): in series with the debris column, a mesh and
+    its filter cake of conductivity ``k_s`` over a thickness ``d_s``, open over a fraction ``f`` of the plan, pass
+    ``q = f (k_s / d_s) pw,b / (ρw g)`` (m/s) for a basal pore pressure ``pw,b`` (Pa) above the outlet; the closed
+    part passes nothing. The conductance ``C = f k_s / d_s`` (1/s) sets the base of the columns over the screen.
+
+    open_fraction : f, 0 < f ≤ 1 (-).
+    conductivity : k_s (m/s), ≥ 0; ``None`` an ideal screen, whose base is fully drained (``pw,b = 0``, the limit
+        ``k_s / d_s → ∞``; then ``open_fraction`` must stay 1). 0 closes the screen: the base is impermeable.
+    thickness : d_s (m), > 0, the screen and filter cake the conductivity acts over; required with
+        ``conductivity``.
+    """
+
+    open_fraction: float = 1.0
+    conductivity: float | None = None
+    thickness: float | None = None
+
+    def __post_init__(self):
+        f = check_finite_positive("open_fraction (f)", self.open_fraction)
+        if f > 1.0:
+            raise InputError(f"open_fraction (f) must lie in (0, 1], got {f}")
+        object.__setattr__(self, "open_fraction", f)
+        if self.conductivity is None:
+            if f != 1.0:
+                raise InputError("an open_fraction below 1 needs the screen's conductivity (m/s) and thickness (m): "
+                                 "an ideal screen (conductivity None) drains its whole base")
+            if self.thickness is not None:
+                object.__setattr__(self, "thickness", check_finite_positive("thickness (d_s, m)", self.thickness))
+            return
+        k = check_finite_positive("conductivity (k_s, m/s)", self.conductivity, allow_zero=True)
+        object.__setattr__(self, "conductivity", k)
+        if self.thickness is None:
+            raise InputError("a screen's conductivity (m/s) needs its thickness (d_s, m): give thickness=...")
+        object.__setattr__(self, "thickness", check_finite_positive("thickness (d_s, m)", self.thickness))
+
+    @property
+    def ideal(self) -> bool:
+        return self.conductivity is None
+
+    @property
+    def conductance(self) -> float:
+        """``C = f k_s / d_s`` (1/s); ``inf`` for an ideal screen."""
+        if self.conductivity is None:
+            return math.inf
+        return self.open_fraction * self.conductivity / self.thickness
+
+    def to_dict(self) -> dict:
+        return {k: v for k, v in asdict(self).items() if v is not None}
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Physics:
     """What a run models besides the material (docs/model.md §2–§7): the model level and the features.
@@ -338,6 +389,8 @@ class Physics:
     pore_pressure : a :class:`~debrisflow.PorePressure` (columns, drag law, stiffness; docs/model.md §5).
     two_phase : a :class:`TwoPhase`, the two-phase model's own parameters (docs/model.md §3).
     screens : a mask on the terrain grid, boolean or integer labels (0 none, k > 0 screen k; docs/model.md §6).
+    screen_drainage : how the screens drain: ``None`` (every screen ideal, its base fully drained), one
+        :class:`ScreenDrainage` for all, or a list of them, one per label 1.. (docs/model.md §6).
     rheologies : a list of :class:`~debrisflow.Rheology` giving release areas their own basal laws: node ``i``
         uses ``rheologies[nodes.rheology_index[i]]`` (``None``: every node ``material.rheology``).
     erosion : an :class:`~debrisflow.Erosion`, an erodible bed (Hungr's law, docs/model.md §7).
@@ -354,6 +407,7 @@ class Physics:
     pore_pressure: PorePressure | None = None
     two_phase: TwoPhase | None = None
     screens: np.ndarray | None = None
+    screen_drainage: ScreenDrainage | list | None = None
     rheologies: list | None = None
     erosion: Erosion | None = None
     resistance: Resistance | None = None
@@ -378,4 +432,4 @@ def config_hash(*objs) -> str:
     return hashlib.sha256(blob).hexdigest()[:12]
 
 
-__all__ = ["Material", "TwoPhase", "Numerics", "Output", "Stopping", "Physics", "to_dict", "config_hash"]
+__all__ = ["Material", "TwoPhase", "ScreenDrainage", "Numerics", "Output", "Stopping", "Physics", "to_dict", "config_hash"]

@@ -73,6 +73,9 @@ import numpy as np
 
 from ._jit import kernel, parallel_kernel, prange
 from .errors import InputError, check_finite_positive
+from .robin import advance_robin, basal_gradient
+from .robin import phi1 as _phi1
+from .robin import phi2 as _phi2
 
 EXPONENTIAL, BACKWARD_EULER = 0, 1
 SCHEME_CODES = {"exponential": EXPONENTIAL, "backward_euler": BACKWARD_EULER}
@@ -366,22 +369,6 @@ def initial_columns(dp, h, rho_sub, g, ru):
 
 
 @kernel
-def _phi1(z):
-    """``(e^z - 1) / z``, with its limit 1 at z = 0 (expm1 keeps it accurate for small |z|)."""
-    if z == 0.0:
-        return 1.0
-    return math.expm1(z) / z
-
-
-@kernel
-def _phi2(z):
-    """``(e^z - 1 - z) / z²``; a short series near 0, where the difference cancels."""
-    if abs(z) < 1e-3:
-        return 0.5 + z / 6.0 + z * z / 24.0
-    return (math.expm1(z) - z) / (z * z)
-
-
-@kernel
 def _column_mean(u, dz):
     """Trapezoid depth average of a column (Pa)."""
     nz = u.shape[0]
@@ -453,9 +440,11 @@ def _advance_exponential(u, diff, dt, src_load, src_const, drained, base_value, 
 
 
 @kernel
-def _advance_backward_euler(u, diff, dt, src_load, src_const, drained, base_value, cp, rhs):
+def _advance_backward_euler(u, diff, dt, src_load, src_const, drained, base_value, cp, rhs, bi):
     """Advance one column over ``dt`` with backward Euler (one Thomas solve). Same arguments and return value as
-    :func:`_advance_exponential`, except that the returned basal gradient is the end-of-step one."""
+    :func:`_advance_exponential`, except that the returned basal gradient is the end-of-step one. ``bi`` > 0 with
+    ``drained`` False is a semi-permeable base ``∂Δp/∂ζ = Bi (Δp0 - b)`` (:mod:`.robin`; its ghost node moves
+    ``2 r Δζ Bi`` onto row 0's diagonal and ``2 r Δζ Bi b`` to its right-hand side); 0 the impermeable one."""
     nz = u.shape[0]
     n_seg = nz - 1
     dz = 1.0 / n_seg
@@ -466,11 +455,16 @@ def _advance_backward_euler(u, diff, dt, src_load, src_const, drained, base_valu
         rhs[j] = u[j] + dt * (src_load * (1.0 - j * dz) + src_const)
     if drained:
         rhs[1] += r * base_value  # the known base value moves to the right-hand side
+    robin = bi > 0.0 and not drained
+    diag0 = diag
+    if robin:
+        diag0 = diag + 2.0 * r * dz * bi
+        rhs[0] += 2.0 * r * dz * bi * base_value
     # Forward sweep. Row j: lower -r, diagonal 1+2r, upper -r; the ghost node doubles the upper entry of row 0
     # (impermeable base); the top value 0 drops out of row N-1. Rows are diagonally dominant: no pivoting needed.
     upper0 = -r if drained else -2.0 * r
-    cp[j0] = upper0 / diag
-    rhs[j0] = rhs[j0] / diag
+    cp[j0] = upper0 / diag0
+    rhs[j0] = rhs[j0] / diag0
     for j in range(j0 + 1, n_seg):
         den = diag + r * cp[j - 1]
         cp[j] = -r / den
@@ -480,6 +474,8 @@ def _advance_backward_euler(u, diff, dt, src_load, src_const, drained, base_valu
     u[n_seg - 1] = rhs[n_seg - 1]
     for j in range(n_seg - 2, j0 - 1, -1):
         u[j] = rhs[j] - cp[j] * u[j + 1]
+    if robin:
+        return basal_gradient(bi, dz, u[0] - base_value, u[0], u[1], u[2])
     if not drained:
         return 0.0
     u[0] = base_value
@@ -498,6 +494,7 @@ class ColumnLoad(NamedTuple):
     k: np.ndarray
     dndt_term: np.ndarray
     drained: np.ndarray
+    conductance: np.ndarray
 
 
 @parallel_kernel
@@ -509,7 +506,7 @@ def step_columns(dp, n, dt, g, rho_w, load, out, work, ops):
     dp : ``(n_nodes, nz)`` float64, excess pore pressure Δp (Pa), index 0 the base; updated in place.
     n : number of active nodes (rows) to advance.
     dt, g, rho_w : as below.
-    load : a :class:`ColumnLoad` ``(h, dhdt, cv, rho_sub, hsat, k, dndt_term, drained)``.
+    load : a :class:`ColumnLoad` ``(h, dhdt, cv, rho_sub, hsat, k, dndt_term, drained, conductance)``.
     out : ``(out_base, out_mean, out_flux)``.
     work : as below.
     ops : ``(basis, eig, scheme)``.
@@ -521,7 +518,10 @@ def step_columns(dp, n, dt, g, rho_w, load, out, work, ops):
     dt : time step (s), scalar.
     rho_sub : submerged density ρ' = (1-n)(ρs - ρw) (kg/m³), per node.
     g : gravitational acceleration (m/s², bed-normal component if the caller carries slope factors), scalar.
-    drained : bool per node, True over a drainage screen (base Δp = -ρw g h_sat).
+    drained : bool per node, True over a drainage screen.
+    conductance : the screen's conductance ``C = f k_s / d_s`` (1/s) per node, read where ``drained``: ``inf`` an
+        ideal screen, a drained base ``Δp = -ρw g h_sat`` (Dirichlet); finite, a semi-permeable base
+        ``∂Δp/∂ζ = Bi (Δp0 + ρw g h_sat)`` with ``Bi = C h / k`` (:mod:`.robin`, docs/model.md §6).
     rho_w : fluid density (kg/m³), scalar.
     hsat : saturated height above the base (m), per node (``h`` for a saturated column); used where drained.
     k : hydraulic conductivity (m/s) for the basal flux, per node.
@@ -546,6 +546,7 @@ def step_columns(dp, n, dt, g, rho_w, load, out, work, ops):
     k = load.k
     dndt_term = load.dndt_term
     drained = load.drained
+    conductance = load.conductance
     out_base = out[0]
     out_mean = out[1]
     out_flux = out[2]
@@ -569,9 +570,14 @@ def step_columns(dp, n, dt, g, rho_w, load, out, work, ops):
         src_const = -dndt_term[i]
         is_drained = drained[i]
         base_value = -rho_w * g * hsat[i]
+        # an ideal screen keeps the Dirichlet base; a finite conductance gives the Robin one, Bi = C h / k
+        robin = is_drained and conductance[i] < math.inf
+        bi = conductance[i] * hi / k[i] if robin else 0.0
         if scheme == BACKWARD_EULER:
-            grad_zeta = _advance_backward_euler(u, diff, dt, src_load, src_const, is_drained, base_value,
-                                                work[i, 0], work[i, 1])
+            grad_zeta = _advance_backward_euler(u, diff, dt, src_load, src_const, is_drained and not robin,
+                                                base_value, work[i, 0], work[i, 1], bi)
+        elif robin:
+            grad_zeta = advance_robin(u, diff, dt, src_load, src_const, bi, base_value, work[i, 0], work[i, 1])
         else:
             grad_zeta = _advance_exponential(u, diff, dt, src_load, src_const, is_drained, base_value,
                                              basis, eig, work[i, 0], work[i, 1])

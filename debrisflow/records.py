@@ -150,7 +150,9 @@ class Columns(NamedTuple):
     on : whether the run carries them. dp : ``(rows, nz)`` excess pore pressure (Pa). col : ``(3, rows)`` per
     node cv (m²/s), k (m/s), ρ' (kg/m³). screens : the int64 screen-label grid on the terrain. rho_w : fluid
     density (kg/m³). scheme : the time scheme's code. basis, eig : the column operators
-    (``porepressure.column_operators``). screen_volume : the volume drained per screen label (m³), updated."""
+    (``porepressure.column_operators``). screen_volume : the volume drained per screen label (m³), updated.
+    conductance : per screen label its conductance ``f k_s / d_s`` (1/s; ``inf`` an ideal, drained screen, 0 a
+    closed one; docs/model.md §6)."""
 
     on: bool
     dp: np.ndarray
@@ -161,6 +163,7 @@ class Columns(NamedTuple):
     basis: np.ndarray
     eig: np.ndarray
     screen_volume: np.ndarray
+    conductance: np.ndarray
 
 
 class Entrainment(NamedTuple):
@@ -275,7 +278,7 @@ class ColumnWork(NamedTuple):
     """Work arrays of the pore-pressure step (``columns.pore_pressure_step``).
 
     work : the columns' scratch ``(rows, 2, nz)``. scratch : per-node rows ``(8, rows)``: h, dh/dt, hsat,
-    dn/dt term, Δpb, Δp̄, flux. labels : the screen label under each node (int64). drained : whether it drains.
+    dn/dt term, Δpb, Δp̄, flux, the conductance of the screen under the node (1/s). labels : the screen label under each node (int64). drained : whether it drains.
     h_old, por_old : the heights (m) and porosities at the step's start."""
 
     work: np.ndarray

@@ -14,7 +14,8 @@ Contents
 * Bingham (yield-stress) deposit: :func:`bingham_deposit_height`,
   :func:`bingham_deposit_front`, :func:`bingham_critical_thickness`
 * Terzaghi consolidation:        :func:`terzaghi_basal_ratio`,
-  :func:`terzaghi_profile`
+  :func:`terzaghi_profile`, :func:`semipermeable_consolidation` (a
+  semi-permeable base, the column over a screen)
 
 Only numpy is used.
 """
@@ -35,6 +36,8 @@ __all__ = [
     "bingham_critical_thickness",
     "terzaghi_basal_ratio",
     "terzaghi_profile",
+    "semipermeable_consolidation",
+    "semipermeable_drained_volume",
     "resistance_decay_speed",
 ]
 
@@ -610,6 +613,74 @@ def terzaghi_profile(zeta, Tv, *, terms=200):
     series = np.sum(modes, axis=-1)
     return _scalar_or_array(np.where(Tv == 0.0, 1.0 - zeta, series))
 
+
+def _semipermeable_modes(biot, initial, outlet, terms):
+    """``(l_n, coefficients, A)`` of :func:`semipermeable_consolidation`'s series."""
+    if not biot >= 0.0:
+        raise ValueError("biot must be non-negative")
+    n = np.arange(1, terms + 1, dtype=float)
+    if biot == 0.0:
+        lam, steady = (n - 0.5) * math.pi, 0.0
+    elif math.isinf(biot):
+        lam, steady = n * math.pi, float(outlet)
+    else:
+        lo, hi = (n - 0.5) * math.pi, n * math.pi
+        s_lo = np.sign(biot * np.sin(lo))
+        for _ in range(200):  # bisection, each root in its own bracket
+            mid = 0.5 * (lo + hi)
+            same = np.sign(mid * np.cos(mid) + biot * np.sin(mid)) == s_lo
+            lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+        lam, steady = 0.5 * (lo + hi), biot * outlet / (1.0 + biot)
+    coef = (initial - steady) * (np.sin(lam) - lam * np.cos(lam)) / (lam**2 * (0.5 - np.sin(2.0 * lam) / (4.0 * lam)))
+    return lam, coef, steady
+
+
+def semipermeable_consolidation(zeta, Tv, *, biot, initial, outlet, terms=400):
+    """Excess pore pressure (Pa) of a column drained at the top over a semi-permeable base (docs/model.md §6).
+
+    Solves ``du/dTv = d2u/dzeta2`` (``zeta = x3/H``, ``Tv = cv t / H^2``) with
+    ``u = 0`` at the top, ``du/dzeta = Bi (u - b)`` at the base (a screen of
+    Biot number ``Bi = biot`` toward the outlet value ``b = outlet``) and the
+    linear initial profile ``u = P0 (1 - zeta)``, ``P0 = initial``.  The
+    steady state is ``A (1 - zeta)`` with ``A = Bi b / (1 + Bi)``; the rest
+    decays in ``sin(l (1 - zeta))``, whose base condition
+    ``l cos l + Bi sin l = 0`` (``tan l = -l / Bi``) puts one ``l_n`` in each
+    ``((n - 1/2) pi, n pi)``.  With ``eta = 1 - zeta`` the coefficients are
+    ``(P0 - A) int eta sin(l eta) / int sin^2(l eta)`` over ``[0, 1]``::
+
+        u = A (1 - zeta) + sum_n c_n sin(l_n (1 - zeta)) exp(-l_n^2 Tv),
+        c_n = (P0 - A) (sin l - l cos l) / (l^2 (1/2 - sin 2l / (4 l)))
+
+    ``biot = 0`` is Terzaghi's impermeable base (:func:`terzaghi_profile`
+    times ``P0``), ``biot = inf`` the drained one (``u(0) = b``).  ``Tv > 0``
+    (the series converges slowly at 0, where the initial profile holds).
+    """
+    zeta = np.asarray(zeta, dtype=float)
+    if not Tv > 0.0:
+        raise ValueError("Tv must be positive")
+    if np.any((zeta < 0.0) | (zeta > 1.0)):
+        raise ValueError("zeta must lie in [0, 1]")
+    lam, coef, steady = _semipermeable_modes(biot, initial, outlet, terms)
+    modes = coef * np.sin(np.multiply.outer(1.0 - zeta, lam)) * np.exp(-lam**2 * Tv)
+    return _scalar_or_array(steady * (1.0 - zeta) + np.sum(modes, axis=-1))
+
+
+def semipermeable_drained_volume(Tv, *, biot, initial, outlet, height, cv, conductivity, unit_weight, terms=400):
+    """The fluid volume per plan area (m) that leaves :func:`semipermeable_consolidation`'s column through its
+    screen by ``Tv``: the screen's flux ``q = (C / (ρw g)) (u(0) - b)``, ``C = Bi k / H``, integrated in time with
+    ``u(0) = A + sum c_n sin(l_n) exp(-l_n^2 Tv)``::
+
+        V = (C / (ρw g)) [(A - b) t + (H^2 / cv) sum c_n sin(l_n) (1 - exp(-l_n^2 Tv)) / l_n^2],  t = Tv H^2 / cv
+
+    ``height`` H (m), ``cv`` (m²/s), ``conductivity`` the column's k (m/s), ``unit_weight`` ρw g (N/m³); ``biot``
+    finite and positive."""
+    if not (0.0 < biot < math.inf) or not Tv > 0.0:
+        raise ValueError("biot must be finite and positive, Tv positive")
+    lam, coef, steady = _semipermeable_modes(biot, initial, outlet, terms)
+    t = Tv * height * height / cv
+    integral = (steady - outlet) * t + height * height / cv * float(
+        np.sum(coef * np.sin(lam) * -np.expm1(-lam**2 * Tv) / lam**2))
+    return biot * conductivity / height / unit_weight * integral
 
 def resistance_decay_speed(t, *, v0, coefficient, height, effective_height=math.inf):
     """Speed (m/s) of a uniform layer sliding on a flat, frictionless bed through a uniform resistance area

@@ -286,6 +286,10 @@ def _result(run: Run, loop: Loop, t_wall) -> SimulationResult:
     }
     if run.physics.resistance is not None:
         attrs["resistance"] = run.physics.resistance.to_dict()
+    if run.physics.screen_drainage is not None:
+        drainage = run.physics.screen_drainage
+        attrs["screen_drainage"] = ([d.to_dict() for d in drainage] if isinstance(drainage, (list, tuple))
+                                    else drainage.to_dict())
     maps = None
     if run.maps.on:
         maps = to_dataset(run.maps.acc, run.terrain.x, run.terrain.y, attrs={

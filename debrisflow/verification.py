@@ -22,6 +22,7 @@ docs/verification.md`` runs the whole table and writes it into that file between
 from __future__ import annotations
 
 import csv
+import functools
 import math
 import time
 from dataclasses import asdict, dataclass
@@ -31,6 +32,7 @@ import numpy as np
 
 from . import references as ref
 from . import verification_lateral as lat
+from . import verification_screens as scr
 from .config import Material, Numerics, Output, Physics, Stopping, TwoPhase
 from .porepressure import PorePressure
 from .nodes import NodeSet
@@ -146,6 +148,7 @@ LADDERS = {
     "granular_dam_break": ("spacing", (1.0, 0.7, 0.5)),
     "seed_chapter3": ("dx", (0.5, 0.25, 0.125)),
     "consolidation": ("points", (11, 20, 40)),
+    "screen_consolidation": ("points", (11, 21, 41)),
     "mixture_ritter": ("dx", (0.1, 0.05, 0.025)),
     "locked_phases": ("dx", (0.5, 0.25, 0.125)),
     "saturated_rest": ("spacing", (1.0, 0.5)),
@@ -589,12 +592,13 @@ def seed_chapter4_run(*, terminal_velocity: float = 1.0, pore_pressure: bool = T
                       end_time: float = 10.0, model: str | None = None, points: int = CH4_POINTS,
                       snapshot_times=(), friction_angle: float = CH4_FRICTION, porosity_gradient: bool = False,
                       scheme: str = CH4_SCHEME,
-                      porosity_rate: bool = False, observer=None, observe_interval: float | None = None):
+                      porosity_rate: bool = False, observer=None, observe_interval: float | None = None,
+                      screen_drainage=None):
     """The seed's chapter-4 two-phase dam break (docs/model.md §10): 10 m high, 10 m long (a symmetric 20 m lock stands
     for the back wall, as in chapter 3), ρs = 2400, ρw = 1000 kg/m³, n0 = 0.42, n_min = 0.4, liquefied at release
     (Ru = 1), Anderson–Jackson drag with ``terminal_velocity`` (m/s, exponent 2), Young's modulus ``stiffness``
-    (Pa, ν = 0.3), frictional base. A screen of ``screen_length`` m starts ``screen_start`` m past the dam.
-    ``observer``, ``observe_interval`` go to ``simulate``'s :class:`Output`. Returns ``(result, runout past the dam
+    (Pa, ν = 0.3), frictional base. A screen of ``screen_length`` m starts ``screen_start`` m past the dam; it drains
+    as ``screen_drainage`` says (a :class:`~debrisflow.ScreenDrainage`; ``None`` an ideal screen). ``observer``, ``observe_interval`` go to ``simulate``'s :class:`Output`. Returns ``(result, runout past the dam
     in m)``; the runout is the farthest solid node past the dam."""
     terrain = _flume(700.0, -300.0, 0.25)
     numerics = Numerics(dimension=1)
@@ -613,6 +617,7 @@ def seed_chapter4_run(*, terminal_velocity: float = 1.0, pore_pressure: bool = T
     if not level.endswith("+pwp") and screens is not None:
         raise ValueError("screens need a pore-pressure level")
     physics = Physics(model=level, pore_pressure=pp, screens=screens,
+                      screen_drainage=screen_drainage if screens is not None else None,
                       two_phase=TwoPhase(min_porosity=CH4_MIN_POROSITY, porosity_gradient=porosity_gradient,
                                          porosity_rate=porosity_rate))
     res = simulate(terrain, nodes, material, end_time=end_time, physics=physics, numerics=numerics,
@@ -719,7 +724,7 @@ def _column_run(points, mult, targets, *, drained=False, h=2.0, cv=1e-3, scheme=
         while t < t_end * (1 - 1e-12):
             step = min(dt, t_end - t)
             load = pp.ColumnLoad(hh, arrays["dhdt"], arrays["cv"], arrays["rho_sub"], arrays["hsat"], arrays["k"],
-                                 arrays["dndt"], arrays["drained"])
+                                 arrays["dndt"], arrays["drained"], np.full(1, math.inf))
             pp.step_columns(dp, 1, step, g, rho_w, load, (base, mean, flux), work, (basis, eig, scheme))
             t += step
             steps += 1
@@ -753,6 +758,29 @@ def case_consolidation(level: int):
         Measure("oscillation: largest rise of Δp along ζ at 100x/1000x (Pa; profile must fall)", max(wiggle, 0.0),
                 "oscillation"),
         Measure("drained base: max |Δp + ρw g h (1-ζ)| / (ρw g h) at Tv = 1", float(ed.max()), "drained"),
+    ]
+
+
+def case_screen_consolidation(level: int):
+    """A column over a semi-permeable screen (docs/model.md §6; ``verification_screens``): the profile and the volume
+    drained against the series solution (``Bi = 2``, from the liquefied release profile), and the two limits, a
+    screen of huge conductance the ideal (drained) one and a screen of tiny conductance no screen, on the column and
+    through a short chapter-4 run over a 5 m screen (its final nodes)."""
+    points = LADDERS["screen_consolidation"][1][level]
+    e_profile, e_volume, s1 = scr.series_errors(points)
+    e_open, e_closed, s2 = scr.limit_errors(points)
+    run = functools.partial(seed_chapter4_run, dx=1.0, end_time=4.0, points=points)
+    r_open, r_closed, s3, nodes = scr.run_limit_errors(points, run)
+    tv = ", ".join(f"{t:g}" for t in scr.TIMES)
+    return _Cost(s1 + s2 + s3, nodes), f"points={points}", [
+        Measure(f"screen Bi = {scr.BIOT:g}: max |Δp - series| / P0 at Tv {tv}", e_profile, "profile"),
+        Measure(f"screen Bi = {scr.BIOT:g}: volume drained by Tv = 1, |V - series| / series", e_volume, "volume"),
+        Measure("Bi = 1e14 column: max |Δp - drained screen's| / P0", e_open, "ideal"),
+        Measure("Bi = 1e-14 column: max |Δp - impermeable base's| / P0", e_closed, "closed"),
+        Measure("run over a screen of conductance 1e16/s: max |x, h, v - ideal screen's| / max", r_open,
+                "ideal_run"),
+        Measure("run over a screen of conductance 1e-16/s: max |x, h, v - no screen's| / max", r_closed,
+                "closed_run"),
     ]
 
 
@@ -1412,6 +1440,7 @@ CASES = {
     "granular_dam_break": ("1P", case_granular_dam_break, 3),
     "seed_chapter3": ("1P", case_seed_chapter3, 3),
     "consolidation": ("pwp", case_consolidation, 3),
+    "screen_consolidation": ("pwp", case_screen_consolidation, 3),
     "mixture_ritter": ("2P", case_mixture_ritter, 3),
     "locked_phases": ("2P", case_locked_phases, 3),
     "saturated_rest": ("2P", case_saturated_rest, 2),
@@ -1481,6 +1510,12 @@ TOLERANCES: dict[str, dict[str, ErrorModel]] = {
     "consolidation": {"explicit": ErrorModel(5e-4, 2.0), "x100": ErrorModel(2.5e-4, 2.0),
                       "x1000": ErrorModel(2.5e-4, 2.0), "oscillation": EXACT(),
                       "drained": ErrorModel(1.5e-4, kind="bound")},
+    # a screen of Bi = 2: the profile second order in the column's interval (0.0046 / 0.0012 / 0.00029), the volume
+    # drained (the blended basal flux) 4.3e-4 / 2.6e-4 / 8.7e-5; the limits at round-off (column 1e-14 - 4e-14, runs
+    # 1e-16 - 2e-15)
+    "screen_consolidation": {"profile": ErrorModel(6e-4, 2.0), "volume": ErrorModel(2e-4, 1.5),
+                             "ideal": ROUND_OFF(1e-12), "closed": ROUND_OFF(1e-12),
+                             "ideal_run": ROUND_OFF(1e-12), "closed_run": ROUND_OFF(1e-12)},
     # 2P against 1P with locked phases: the same arithmetic but for round-off (1e-16 - 2e-14); with pore pressure
     # the runout differs by 0.28-0.30 %, the profile by 0.42 / 0.35 / 0.28 %
     "locked_phases": {"dry_runout": ROUND_OFF(1e-13), "dry_l1": ROUND_OFF(1e-12),

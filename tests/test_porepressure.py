@@ -33,6 +33,7 @@ class Column:
         self.cv = np.full(n, float(cv))
         self.rho_sub = np.full(n, RHO_SUB)
         self.drained = np.full(n, bool(drained))
+        self.conductance = np.full(n, math.inf)  # an ideal screen where drained
         self.hsat = self.h.copy()
         self.k = np.full(n, float(k))
         self.dndt = np.zeros(n)
@@ -42,7 +43,8 @@ class Column:
         self.t = 0.0
 
     def step(self, dt):
-        load = ColumnLoad(self.h, self.dhdt, self.cv, self.rho_sub, self.hsat, self.k, self.dndt, self.drained)
+        load = ColumnLoad(self.h, self.dhdt, self.cv, self.rho_sub, self.hsat, self.k, self.dndt, self.drained,
+                          self.conductance)
         step_columns(self.dp, self.n, dt, G, RHO_W, load, (self.base, self.mean, self.flux), self.work,
                      (self.basis, self.eig, self.scheme))
         self.t += dt
