@@ -13,9 +13,12 @@ Boundary conditions:
 
 - top ``ζ = 1``: ``Δp = 0`` (drained free surface);
 - base ``ζ = 0``: impermeable, ``∂Δp/∂ζ = 0``, discretised with a ghost node ``Δp[-1] = Δp[1]`` (second order);
-- over a drainage screen (docs/model.md §6) the base is drained: the total pore pressure there is atmospheric,
-  ``pw,b = ρw g h_sat + Δpb = 0``, so ``Δpb = -ρw g h_sat`` (Dirichlet). Pore fluid then leaves through the base
-  with the Darcy flux ``q = (k / (ρw g)) ∂Δp/∂x3 |b``, positive out of the column (see :func:`basal_darcy_flux`).
+- over an ideal drainage screen (docs/model.md §6) the base is drained: the total pore pressure there is
+  atmospheric, ``pw,b = ρw g h_sat + Δpb = 0``, so ``Δpb = -ρw g h_sat`` (Dirichlet). Pore fluid then leaves through
+  the base with the Darcy flux ``q = (k / (ρw g)) ∂Δp/∂x3 |b``, positive out of the column (see
+  :func:`basal_darcy_flux`);
+- over a screen of finite conductance ``C = f k_s / d_s`` the base is semi-permeable,
+  ``∂Δp/∂ζ = Bi (Δpb + ρw g h_sat)`` with ``Bi = C h / k`` (Robin; :mod:`.robin`, which advances those columns).
 
 Initial state (docs/model.md §5): linear, ``Δp = Ru ρ' g h (1 - ζ)``.
 
