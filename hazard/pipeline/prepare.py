@@ -45,6 +45,7 @@ class PreparedScene:
     screen_polygons: list
     screen_names: list
     screen_permeability: list
+    screen_drainage: list  # debrisflow.ScreenDrainage per screen; empty: ideal screens
     erodible_depth: np.ndarray | None  # m
     checkpoints: list[Checkpoint]
     path_line: object  # shapely LineString or None
@@ -255,6 +256,8 @@ def simulate_arguments(p: PreparedScene, observer=None) -> tuple[tuple, dict]:
             effective_height=math.inf if p.resistance_height is None else p.resistance_height)
     if p.screen_labels is not None:
         physics["screens"] = p.screen_labels  # integer labels, kept integer by the core
+        if p.screen_drainage:
+            physics["screen_drainage"] = list(p.screen_drainage)
     if p.release is not None and p.release.rheologies is not None:
         physics["rheologies"] = p.release.rheologies
     if p.inflow is not None:

@@ -316,6 +316,10 @@ def _summary(p: PreparedScene, sim, maps, checkpoints, recorder, level, reason) 
                 "drained_volume_m3": drained,
                 "hydraulic_conductivity_m_s": p.screen_permeability[k] if p.screen_permeability else None,
             })
+            if p.screen_drainage:  # a screen of its own conductance (docs/model.md §6); else ideal
+                d = p.screen_drainage[k]
+                screens[-1].update(hydraulic_conductivity_m_s=d.conductivity, filter_thickness_m=d.thickness,
+                                   open_fraction=d.open_fraction, conductance_per_s=d.conductance)
         summary["screens"] = screens
     if p.dams:
         summary["dams"] = [dam.summary() for dam in p.dams]

@@ -52,7 +52,7 @@ def unit_suffix(unit: str) -> str:
 
 def check_value(kind: str, value) -> str | None:
     """A description of what is wrong with ``value`` for a key of ``kind``, or None."""
-    if kind in ("pos", "nonneg", "fraction", "fraction0", "angle"):
+    if kind in ("pos", "nonneg", "fraction", "fraction0", "fraction1", "angle"):
         v = number(value)
         if v is None:
             return f"must be a number, got {value!r}"
@@ -68,6 +68,8 @@ def check_value(kind: str, value) -> str | None:
             return f"must lie in (0, 1), got {v}"
         if kind == "fraction0" and v >= 1:
             return f"must lie in [0, 1), got {v}"
+        if kind == "fraction1" and not 0 < v <= 1:
+            return f"must lie in (0, 1], got {v}"
         if kind == "angle" and not 0 < v < 90:
             return f"must lie in (0, 90) degrees, got {v}"
         return None
@@ -262,6 +264,37 @@ def consistency_problems(scene, bad_sections=frozenset()) -> list[HazardInputErr
         problem("[screens]", "screens drain pore pressure, and this scene has no [pore_pressure] section (screens "
                 "need one)", "add a [pore_pressure] section (hydraulic_conductivity and a modulus, with [material] "
                 "porosity), or remove [screens]")
+    if scene.screens is not None:
+        out.extend(screen_drainage_problems(scene.screens, src))
+    return out
+
+
+def screen_drainage_problems(sc, src) -> list[HazardInputError]:
+    """The ``[screens]`` drainage keys together (docs/model.md §6): one way to give each of conductivity, thickness
+    and open fraction; a thickness goes with a conductivity and the other way round (a conductivity named without a
+    thickness is only recorded: the screens drain ideally); an open fraction below 1 needs both."""
+    out: list[HazardInputError] = []
+    for value_key, attribute_key in (("conductivity", "permeability_attribute"),
+                                     ("filter_thickness", "filter_thickness_attribute"),
+                                     ("open_fraction", "open_fraction_attribute")):
+        if getattr(sc, value_key) is not None and getattr(sc, attribute_key) is not None:
+            out.append(HazardInputError(src, f"[screens] {value_key}", f"{value_key} and {attribute_key}: both given",
+                                        "give one of them"))
+    has_k = sc.conductivity is not None or sc.permeability_attribute is not None
+    has_d = sc.filter_thickness is not None or sc.filter_thickness_attribute is not None
+    if sc.conductivity is not None and not has_d:
+        out.append(HazardInputError(src, "[screens] conductivity", "a screen conductivity needs the thickness it acts "
+                                    "over", "add filter_thickness = <m> (screen and filter cake, e.g. 0.05) or "
+                                    "filter_thickness_attribute, or remove conductivity (ideal screens)"))
+    if has_d and not has_k:
+        out.append(HazardInputError(src, "[screens] filter_thickness", "a filter thickness without a conductivity",
+                                    "add conductivity = <m/s> or permeability_attribute, or remove the thickness"))
+    partly_open = sc.open_fraction_attribute is not None or (sc.open_fraction is not None and sc.open_fraction != 1)
+    if partly_open and not (has_k and has_d):
+        out.append(HazardInputError(src, "[screens] open_fraction", "an open fraction needs the screens' "
+                                    "conductivity and thickness (an ideal screen drains its whole base)",
+                                    "add conductivity (or permeability_attribute) and filter_thickness, or remove "
+                                    "the open fraction"))
     return out
 
 
@@ -272,4 +305,4 @@ def min_porosity_not_below_porosity(scene) -> bool:
 
 
 __all__ = ["check_key", "check_section", "check_value", "consistency_problems", "is_dataarray", "is_geodataframe",
-           "min_porosity_not_below_porosity", "unit_suffix"]
+           "min_porosity_not_below_porosity", "screen_drainage_problems", "unit_suffix"]

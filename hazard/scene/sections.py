@@ -128,8 +128,20 @@ class ScreensSection:
                         "pressure: the scene needs a `[pore_pressure]` section", "vector", required=True)
     layer: str | None = _key(None, "-", "layer name in a multi-layer file", "str")
     permeability_attribute: str | None = _key(None, "-", "polygon attribute with each screen's hydraulic "
-                                              "conductivity (m/s); recorded in the summary (the core drains with "
-                                              "the material's k for now)", "str")
+                                              "conductivity k_s (m/s, >= 0; screen and filter cake). With a filter "
+                                              "thickness the screens drain through it (docs/model.md §6); without "
+                                              "one they drain ideally and k_s is only recorded", "str")
+    conductivity: float | None = _key(None, "m/s", "one k_s for every screen instead of `permeability_attribute` "
+                                      "(0 closes them); needs a filter thickness", "nonneg")
+    filter_thickness: float | None = _key(None, "m", "thickness d_s of screen and filter cake that k_s acts over: "
+                                          "the screen passes q = f (k_s / d_s) pw,b / (ρw g) (docs/model.md §6)",
+                                          "pos")
+    filter_thickness_attribute: str | None = _key(None, "-", "polygon attribute with each screen's d_s (m), "
+                                                  "instead of `filter_thickness`", "str")
+    open_fraction: float | None = _key(None, "-", "open-area fraction f of every screen, 0 < f <= 1 (default 1); "
+                                       "below 1 it needs a conductivity and a filter thickness", "fraction1")
+    open_fraction_attribute: str | None = _key(None, "-", "polygon attribute with each screen's f, instead of "
+                                               "`open_fraction`", "str")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -298,6 +310,8 @@ LATER_SECTIONS = ("dams", "resistance", "zones", "inflow")
 #: Keys added to a section after scene hashes were first recorded, with their defaults: at the default they stay
 #: out of :meth:`Scene.hash` for the same reason.
 LATER_KEYS = {("run", "min_smoothing_ratio"): 0.25}
+LATER_KEYS.update({("screens", k): None for k in ("conductivity", "filter_thickness", "filter_thickness_attribute",
+                                                  "open_fraction", "open_fraction_attribute")})
 #: Basal-law parameters the scene hash has held from the start; any other (a law added later) stays out of it
 #: while unset, so adding a law to the core keeps every scene's hash.
 _HASHED_LAW_PARAMETERS = ("friction_angle", "turbulence", "viscosity", "yield_stress")
@@ -324,7 +338,10 @@ UNIQUE_KEYS = _unique_parameter_names()
 #: other.
 EXCLUSIVE_KEYS = {"release": (("thickness", "thickness_attribute"),), "erosion": (("depth", "depth_attribute"),),
                   "dams": (("height", "height_attribute"),),
-                  "resistance": (("coefficient", "coefficient_attribute"),)}
+                  "resistance": (("coefficient", "coefficient_attribute"),),
+                  "screens": (("conductivity", "permeability_attribute"),
+                              ("filter_thickness", "filter_thickness_attribute"),
+                              ("open_fraction", "open_fraction_attribute"))}
 
 
 def key_owner(key: str) -> tuple[str | None, str]:

@@ -41,7 +41,7 @@ HELP = "fit scene keys (friction angle, turbulence, Ru ...) to an observed event
 #: What the command writes into its ``--out`` folder.
 FIT_FILES = ("fit.json", "fit.nc", "fit.txt")
 #: Scene-key kinds a fit can vary (numbers).
-_NUMERIC = ("pos", "nonneg", "fraction", "fraction0", "angle")
+_NUMERIC = ("pos", "nonneg", "fraction", "fraction0", "fraction1", "angle")
 
 
 # ------------------------------------------------------------------------------------------------ the observation

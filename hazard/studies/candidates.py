@@ -3,20 +3,21 @@ scene's path line, both, or the scene's own screens."""
 
 from __future__ import annotations
 
+import math
+
 from ..common.errors import HazardInputError
 from . import placements as _placements
-from .scenarios import is_hazard_scene
+from .scenarios import CONDUCTIVITY_COLUMN, THICKNESS_COLUMN, is_hazard_scene
 
 
 def candidates_for(scene, screens: str | None = None, stations: str | None = None, *, length: float = 20.0,
                    width: float = 30.0, conductivity: float | None = None, offset: float | str = 0.0,
-                   required: bool = True):
+                   required: bool = True, thickness: float | None = None):
     """The candidate screens of the command line: a layer (``FILE`` or ``FILE:LAYER``), generated stations, both,
     or the scene's own (None if it has none and not ``required``).
 
-    Generated screens get the hydraulic conductivity ``conductivity`` (m/s) in the scene's screen permeability
-    attribute; by default the one value the scene's own screens share, if they do (else none: they drain with
-    the scene's pore-pressure permeability). ``offset`` moves them across the path (m, positive left of its
+    Generated screens drain as :func:`generated_drainage` says (``conductivity`` m/s and ``thickness`` m, by
+    default the scene's own screens'). ``offset`` moves them across the path (m, positive left of its
     direction; one value, or comma-separated one per station; :func:`hazard.studies.placements.flow_offsets` finds where
     a baseline run's flow crosses)."""
     import pandas as pd
@@ -45,11 +46,8 @@ def candidates_for(scene, screens: str | None = None, stations: str | None = Non
             offs = offset
         gen = _placements.along_path(line, st, length=length, width=width, crs=crs, offset=offs,
                                      source="--stations")
-        attr, value = own_conductivity(scene)
-        if conductivity is not None:
-            value = float(conductivity)
-        if attr is not None and value is not None:
-            gen[attr] = value
+        for column, value in generated_drainage(scene, conductivity, thickness).items():
+            gen[column] = value
         parts.append(gen)
     if not parts:
         own = own_screens(scene)
@@ -87,9 +85,51 @@ def own_conductivity(scene) -> tuple[str | None, float | None]:
     if not is_hazard_scene(scene) or scene.screens is None or scene.screens.permeability_attribute is None:
         return (None, None)
     attr = scene.screens.permeability_attribute
+    return attr, _shared_value(scene, attr)
+
+
+def _shared_value(scene, attr: str) -> float | None:
+    """The one value the scene's own screens share in column ``attr`` (None if they differ or lack it)."""
     own = own_screens(scene)
     values = set(own[attr].tolist()) if attr in own.columns else set()
-    return attr, (float(values.pop()) if len(values) == 1 else None)
+    return float(values.pop()) if len(values) == 1 else None
+
+
+def generated_drainage(scene, conductivity: float | None = None, thickness: float | None = None) -> dict:
+    """The columns (name: value) that carry generated screens' drainage (docs/model.md §6): the hydraulic
+    conductivity ``conductivity`` (m/s; default the one value the scene's own screens share) in the scene's
+    ``permeability_attribute`` (or :data:`CONDUCTIVITY_COLUMN`); the filter thickness ``thickness`` (m) in the
+    scene's ``filter_thickness_attribute`` (or :data:`THICKNESS_COLUMN`), by default the scene's own (a scene-wide
+    ``filter_thickness`` applies as it is); an ``open_fraction_attribute``'s shared value. A conductivity given
+    where no thickness is would change nothing (the screens stay ideal): a :class:`HazardInputError`."""
+    for option, v, low in (("--screen-conductivity", conductivity, 0.0), ("--screen-thickness", thickness, None)):
+        if v is not None and not (math.isfinite(v) and (v >= 0.0 if low is not None else v > 0.0)):
+            raise HazardInputError(option, option.lstrip("-").replace("-", " "),
+                                   f"is {v}, must be finite and {'>= 0' if low is not None else '> 0'}",
+                                   "give the screen's hydraulic conductivity in m/s (0 closes it)"
+                                   if low is not None else "give the thickness of screen and filter cake in m")
+    sc = scene.screens if is_hazard_scene(scene) else None
+    attr, value = own_conductivity(scene)
+    if conductivity is not None:
+        value = float(conductivity)
+        attr = attr or CONDUCTIVITY_COLUMN
+    out = {attr: value} if attr is not None and value is not None else {}
+    d_attr = sc.filter_thickness_attribute if sc is not None else None
+    if thickness is not None:
+        out[d_attr or THICKNESS_COLUMN] = float(thickness)
+    elif d_attr is not None and _shared_value(scene, d_attr) is not None:
+        out[d_attr] = _shared_value(scene, d_attr)
+    f_attr = sc.open_fraction_attribute if sc is not None else None
+    if f_attr is not None and _shared_value(scene, f_attr) is not None:
+        out[f_attr] = _shared_value(scene, f_attr)
+    has_thickness = thickness is not None or (sc is not None and (sc.filter_thickness is not None
+                                                                  or d_attr is not None))
+    if conductivity is not None and not has_thickness:
+        raise HazardInputError("--screen-conductivity", "screen filter thickness", "a screen conductivity needs the "
+                               "thickness of screen and filter cake it acts over (without one the screens drain "
+                               "ideally and the conductivity changes nothing)",
+                               "give --screen-thickness <m> (e.g. 0.05) or filter_thickness in the scene's [screens]")
+    return out
 
 
 def own_screens(scene):
@@ -104,4 +144,4 @@ def own_screens(scene):
     return _placements.from_layer(sc.path, layer=sc.layer)
 
 
-__all__ = ["candidates_for", "own_conductivity", "own_screens", "path_line_of"]
+__all__ = ["candidates_for", "generated_drainage", "own_conductivity", "own_screens", "path_line_of"]

@@ -387,7 +387,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--offset", default="0", help="generated screens' offset across the path (m, positive left of "
                    "its direction; one value or one per station)")
     p.add_argument("--screen-conductivity", type=float, default=None,
-                   help="hydraulic conductivity of generated screens (m/s; default: that of the scene's screens)")
+                   help="hydraulic conductivity k_s of generated screens and their filter cake (m/s; default: that "
+                   "of the scene's screens); needs a filter thickness (--screen-thickness or the scene's)")
+    p.add_argument("--screen-thickness", type=float, default=None, metavar="M",
+                   help="filter thickness d_s of generated screens (m; default: the scene's [screens] "
+                   "filter_thickness): they pass q = k_s/d_s pw,b/(ρw g) (docs/model.md §6)")
     p.add_argument("--dams", default=None, metavar="FILE[:LAYER]",
                    help="candidate dams and walls: a line layer (a 'name' or 'Name' column names them; the crest "
                    "from --dam-height, a 'height' column, or the lines' Z), e.g. hazard/data/kot/features.gpkg:dam")
@@ -426,7 +430,7 @@ def main(args) -> int:
         scene = Scene.from_toml(args.scene)
         cands = candidates_for(scene, args.screens, args.stations, length=args.screen_length,
                                width=args.screen_width, conductivity=args.screen_conductivity,
-                               offset=args.offset, required=args.dams is None)
+                               offset=args.offset, required=args.dams is None, thickness=args.screen_thickness)
         dams = None
         if args.dams is not None:
             dams = _placements.dam_candidates(args.dams, height=args.dam_height, slope=args.dam_slope)

@@ -164,9 +164,9 @@ def select(objectives: Sequence[float], costs: Sequence[float], n: int, *, best:
 
 # ------------------------------------------------------------------------------------------------- the runs
 
-def screens_of(p: Mapping, line, crs, width: float, offsets: Sequence[float], conductivity):
+def screens_of(p: Mapping, line, crs, width: float, offsets: Sequence[float], drainage: Mapping):
     """The placement's screens as one GeoDataFrame (``along_path`` rectangles), named as :func:`name_of`'s
-    parts, ``conductivity`` = ``(attribute, m/s)`` or None."""
+    parts, with the columns of ``drainage`` (name: value; :func:`hazard.studies.candidates.generated_drainage`)."""
     import geopandas as gpd
     import pandas as pd
 
@@ -180,8 +180,8 @@ def screens_of(p: Mapping, line, crs, width: float, offsets: Sequence[float], co
     gdf = gpd.GeoDataFrame(pd.concat(parts, ignore_index=True), crs=crs)
     if len(set(gdf["name"])) != len(gdf):
         gdf["name"] = [f"{n}_{i}" for i, n in enumerate(gdf["name"])]
-    if conductivity is not None:
-        gdf[conductivity[0]] = conductivity[1]
+    for column, value in drainage.items():
+        gdf[column] = value
     return gdf
 
 
@@ -272,7 +272,8 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
              coarse_factor: float = 2.0, best: int | None = None, objective: str = "volume_passed",
              checkpoint: str | None = None,
              members: int = 1, parameters: Mapping[str, tuple] | None = None, seed: int = 0,
-             conductivity: float | None = None, out_dir=None, client=None, scheduler: str | None = None,
+             conductivity: float | None = None, thickness: float | None = None, out_dir=None, client=None,
+             scheduler: str | None = None,
              n_workers: int | None = None, processes: bool = True, progress: bool = True,
              overwrite: bool = False) -> OptimiseResult:
     """Search placements of up to ``bounds.k_max`` screens (``width`` m across the path) of ``scene`` within
@@ -280,13 +281,13 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
     ``n_coarse`` placements at ``coarse_factor`` times the scene's node spacing, the best and the Pareto front of
     them (at most ``confirm``; ``best`` of them the best objectives, default half, :func:`select`) again at the
     scene's spacing (docs/model.md §9.3). ``members`` samples of
-    ``parameters`` (:mod:`hazard.studies.sampling`) per placement; ``conductivity`` (m/s) of the screens (default: the
-    one value the scene's own screens share). On Dask (:func:`hazard.common.cluster.connect`). With ``out_dir`` writes
+    ``parameters`` (:mod:`hazard.studies.sampling`) per placement; ``conductivity`` (m/s) and filter ``thickness``
+    (m) of the screens (default: the scene's own screens'; docs/model.md §6). On Dask (:func:`hazard.common.cluster.connect`). With ``out_dir`` writes
     ``optimise.json``, ``optimise.csv`` and ``optimise.txt``. A failed run is recorded with its error; its
     placement has no objective at that stage, the others go on."""
     from ..common.cluster import connect, share
     from . import scenarios as ens
-    from .candidates import own_conductivity
+    from .candidates import generated_drainage
     from .placements import flow_offsets
     from .sampling import sample_member
 
@@ -322,10 +323,7 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
                                "screens along", "add a [path] section (a polyline down the track)")
     crs = bases["fine"].prepared.grid.crs
     bounds = check_bounds(bounds, float(line.length))
-    attr, value = own_conductivity(scene)
-    if conductivity is not None:
-        value = float(conductivity)
-    cond = (attr, value) if attr is not None and value is not None else None
+    cond = generated_drainage(scene, conductivity, thickness)
     if parameters:
         from .sampling import check_distributions
 
@@ -580,7 +578,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    "budget in metres)")
     p.add_argument("--screen-width", type=float, default=30.0, metavar="M", help="screen width across the path, m")
     p.add_argument("--screen-conductivity", type=float, default=None, metavar="M_S", help="screens' hydraulic "
-                   "conductivity, m/s (default: the one value the scene's own screens share)")
+                   "conductivity k_s, m/s (default: the one value the scene's own screens share); needs a filter "
+                   "thickness (--screen-thickness or the scene's)")
+    p.add_argument("--screen-thickness", type=float, default=None, metavar="M", help="screens' filter thickness "
+                   "d_s, m (default: the scene's [screens] filter_thickness; docs/model.md §6)")
     p.add_argument("--coarse-runs", type=int, default=24, help="placements in the coarse design (default 24)")
     p.add_argument("--confirm", type=int, default=4, help="most placements confirmed at the fine spacing")
     p.add_argument("--best", type=int, default=None, help="of those, how many are the coarse stage's best "
@@ -615,7 +616,8 @@ def main(args) -> int:
                        coarse_factor=args.coarse_factor, best=args.best, objective=args.objective,
                        checkpoint=args.checkpoint,
                        members=args.members, parameters=params, seed=args.seed,
-                       conductivity=args.screen_conductivity, out_dir=args.out, scheduler=args.scheduler,
+                       conductivity=args.screen_conductivity, thickness=args.screen_thickness, out_dir=args.out,
+                       scheduler=args.scheduler,
                        n_workers=args.workers, processes=not args.threads, progress=not args.quiet,
                        overwrite=args.overwrite)
     except HazardInputError as exc:

@@ -195,16 +195,29 @@ def make_base(scene, runner=None) -> Base:
     return Base(base, prepared)
 
 
+#: The columns generated screens carry their conductivity and filter thickness in when the scene names no attribute
+#: of its own (``[screens] permeability_attribute``, ``filter_thickness_attribute``;
+#: :func:`hazard.studies.candidates.generated_drainage`).
+CONDUCTIVITY_COLUMN, THICKNESS_COLUMN = "hydraulic_conductivity", "filter_thickness"
+
+
 def screens_change(scene, gdf):
     """The ``screens=`` change that puts the candidates ``gdf`` (or none) in place.
 
-    For a :class:`hazard.Scene` the new section is the polygons alone (no ``layer``), with the scene's own
-    ``permeability_attribute`` if the candidates carry that column (else the screens drain with the scene's
-    pore-pressure permeability)."""
+    For a :class:`hazard.Scene` the new section is the polygons alone (no ``layer``), keeping the scene's other
+    ``[screens]`` keys, with the scene's own ``permeability_attribute`` if the candidates carry that column (else
+    :data:`CONDUCTIVITY_COLUMN` if they carry that one), and ``filter_thickness_attribute`` likewise
+    (:data:`THICKNESS_COLUMN`): how generated screens drain (:func:`hazard.studies.candidates.generated_drainage`,
+    docs/model.md §6)."""
     if gdf is None or not is_hazard_scene(scene):
         return gdf
-    own = scene.screens.permeability_attribute if scene.screens is not None else None
-    return {"path": gdf, "layer": None, "permeability_attribute": own if own in gdf.columns else None}
+    sc = scene.screens
+    k_attr = (sc.permeability_attribute if sc is not None else None) or CONDUCTIVITY_COLUMN
+    change = {"path": gdf, "layer": None, "permeability_attribute": k_attr if k_attr in gdf.columns else None}
+    d_attr = (sc.filter_thickness_attribute if sc is not None else None) or THICKNESS_COLUMN
+    if d_attr in gdf.columns:
+        change["filter_thickness_attribute"] = d_attr
+    return change
 
 
 #: The columns a scenario's ``[dams]`` layer carries (besides the geometry): what :func:`dams_change` names.
@@ -475,6 +488,6 @@ def _write_maps(maps: xr.Dataset, path: str, record: dict) -> None:
         replace_atomically(path, lambda tmp: write_netcdf(ds, tmp))
 
 
-__all__ = ["BASELINE", "COSTS", "DAM_COLUMNS", "METRICS", "OBJECTIVES", "Base", "Scenario", "check_dam_candidates",
+__all__ = ["BASELINE", "CONDUCTIVITY_COLUMN", "COSTS", "DAM_COLUMNS", "THICKNESS_COLUMN", "METRICS", "OBJECTIVES", "Base", "Scenario", "check_dam_candidates",
            "dams_change", "file_name", "is_hazard_scene", "make_base", "measure_limits", "own_dams", "run_scenario",
            "scenario_hash", "scenario_metrics", "scenarios", "screens_change"]
