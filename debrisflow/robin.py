@@ -27,8 +27,9 @@ the characteristic polynomial of the column. Its roots interlace with those of `
 ``Σ wj uj vj`` (``w0 = 1/2``, else 1), as the impermeable base's cosines are, so each mode advances exactly over the
 step as in ``porepressure`` (``exp(z)`` and ``φ1``, ``φ2`` for the step-averaged basal flux). The eigenvectors
 depend on ``Bi = C h / k``, which changes with the height, so they are found per column and step: ``N`` roots of
-``~60 N`` operations each, then ``N²`` for the transforms — ten times the cost of a drained column at 11 points,
-paid only over screens that are not ideal.
+~60 bisections of ``N`` operations each, then ``N²`` for the transforms. Measured per column and step: 74 µs
+against a drained column's 2.9 µs at 11 points, 1.4 ms against 18 µs at 41 — paid only over screens that are not
+ideal (a Newton step on the roots would cut most of it).
 """
 
 from __future__ import annotations
