@@ -180,8 +180,20 @@ def _kot(name: str = "scene.toml"):
     return Scene.from_toml(data_dir() / name)
 
 
+#: Runs already made by this process, by scene hash: the demo is a column of three tables, and it runs to rest.
+_RUNS: dict[str, dict] = {}
+
+
 def _run(scene) -> dict:
-    """A run's summary and its area above 30 kPa (m²)."""
+    """A run's summary and its area above 30 kPa (m²); a scene already run in this process is not run again (a
+    run repeated on the same code and machine gives the same digits)."""
+    key = scene.hash()
+    if key not in _RUNS:
+        _RUNS[key] = _run_once(scene)
+    return json.loads(json.dumps(_RUNS[key]))
+
+
+def _run_once(scene) -> dict:
     import numpy as np
 
     from .pipeline.run import run_scene
@@ -217,8 +229,15 @@ def slow_convergence() -> dict:
     from .studies.convergence import map_lines, run_convergence
 
     with tempfile.TemporaryDirectory() as tmp:
-        res = run_convergence(_kot(), Path(tmp) / "study", levels=3, progress=False)
+        # at 150 s, as docs/convergence.md says: each of the three levels run to rest would cost the demo's ten
+        # times over (`debrisflow run kot/scene.toml --convergence --end-time 150`)
+        res = run_convergence(_kot().replace(run_end_time=CONVERGENCE_END_TIME), Path(tmp) / "study", levels=3,
+                              progress=False)
         return {"table": res.table(), "maps": map_lines(res.maps)}
+
+
+#: The end time (s) of the convergence figure's runs of the demo scene.
+CONVERGENCE_END_TIME = 150.0
 
 
 def slow_bench() -> dict:
@@ -279,7 +298,7 @@ def render_slow(name: str, data: dict) -> str:
     if name == "demo-screens":
         return _rows(data, ["with the two screens", "without screens"])
     if name == "demo-hydrograph":
-        return _rows(data, ["block release (the demo, 150 s)", "hydrograph (`scene_hydrograph.toml`)"])
+        return _rows(data, ["block release (the demo)", "hydrograph (`scene_hydrograph.toml`)"])
     if name == "demo-measures":
         return _rows(data, ["demo (`scene.toml`)", "with dam and resistance (`scene_measures.toml`)"])
     if name == "fit-event":

@@ -87,6 +87,27 @@ def test_kot_demo_writes_georeferenced_maps_a_user_can_open(kot_demo):
         assert tif.rio.crs == "EPSG:31287"
 
 
+def test_kot_demo_runs_until_the_flow_has_stopped(kot_demo):
+    """The demo's maps are of a deposit: the run ends by the energy criterion well before its end time, with a
+    sliver of the volume still creeping and its fastest node a small fraction of the peak speed, and no note
+    that the flow was still moving (a run cut at 150 s had 35 % of the volume moving, the fastest at 9.2 m/s)."""
+    import xarray as xr
+
+    p, out = kot_demo
+    assert p.returncode == 0, p.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    run, v = summary["run"], summary["volumes_m3"]
+    assert run["status"] == "kinetic energy below threshold"
+    assert run["simulated_time_s"] < 0.9 * run["end_time_s"]
+    assert run["moving_volume_at_end_m3"] < 0.02 * v["final"]
+    assert run["max_speed_at_end_m_s"] < 0.05 * summary["peaks"]["max_flow_speed_m_s"]
+    assert not any(n.startswith("still moving") for n in summary["notes"])
+    assert any(n.startswith("practically at rest: ") for n in summary["notes"])
+    with xr.open_dataset(out / "hazard.nc") as ds:
+        assert "NOT a final deposit" not in ds["deposit_height"].attrs.get("comment", "")
+        assert "still_moving_at_end" not in ds.attrs
+
+
 def test_solver_failure_exits_1(tmp_path, monkeypatch, capsys):
     import debrisflow
     import hazard.pipeline.run

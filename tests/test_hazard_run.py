@@ -253,3 +253,22 @@ def test_result_table_formats_counts_and_spacing():
     assert rows["runout along path"] == "1,357 m of 2,176 m"
     assert rows["checkpoint c"] == "16,081 m³ passed (75 % of released), peak 11.5 m/s"
     assert rows["screen s"] == "18,440 m³ crossed, drained n/a"
+
+
+def test_a_run_ended_by_the_energy_criterion_says_how_much_still_moved():
+    # the same plane as above: a loose energy threshold ends it while its front still slides
+    scene = Scene.build(dtm=hs.plane_dtm(), release=hs.release_gdf(), release_thickness=2.0, friction_angle=18.0,
+                        turbulence=500.0, end_time=200.0, node_spacing=3.0, kinetic_energy_fraction=0.2,
+                        output_quicklook=False)
+    result = run_scene(scene)
+    run, v = result.summary["run"], result.summary["volumes_m3"]
+    assert run["status"] == "kinetic energy below threshold" and run["simulated_time_s"] < 200.0
+    final = result.simulation.final_nodes()
+    speed = np.hypot(final["vx"], final["vy"])
+    assert run["max_speed_at_end_m_s"] == pytest.approx(float(speed.max())) and speed.max() > 0.01
+    moving = float(final["volume"][speed > 0.01].sum())
+    assert run["moving_volume_at_end_m3"] == pytest.approx(moving) and 0.0 < moving <= v["final"] * (1 + 1e-12)
+    (note,) = result.summary["notes"]
+    assert note.startswith("practically at rest: the kinetic energy fell below 0.2 of its peak at ")
+    assert f"({100 * moving / v['final']:.1f} % of the final volume)" in note and f"{speed.max():.2f} m/s" in note
+    assert "comment" not in result.maps.deposit_height.attrs

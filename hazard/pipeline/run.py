@@ -325,7 +325,8 @@ def _summary(p: PreparedScene, sim, maps, checkpoints, recorder, level, reason) 
     return summary
 
 
-#: Speed (m/s) above which a node still counts as moving when the run reaches its end time.
+#: Speed (m/s) above which a node still counts as moving when the run ends (at its end time or by the energy
+#: criterion).
 MOVING_SPEED = 0.01
 
 
@@ -368,13 +369,24 @@ def _notes(p: PreparedScene, sim, maps, summary: dict, affected: np.ndarray) -> 
         notes.append("flow at the DTM's edge: the flow reached the edge of the DTM (or of a nodata area), so the maps "
                      "are cut there; enlarge the DTM")
     final = sim.final_nodes()
-    speed = float(np.max(np.hypot(final["vx"], final["vy"]))) if final["vx"].size else 0.0
+    node_speed = np.hypot(final["vx"], final["vy"])
+    speed = float(np.max(node_speed)) if node_speed.size else 0.0
+    moving = node_speed > MOVING_SPEED
+    summary["run"]["max_speed_at_end_m_s"] = speed
+    summary["run"]["moving_volume_at_end_m3"] = float(np.sum(final["volume"][moving]))
     if sim.status == "reached end time" and speed > MOVING_SPEED:
         text = (f"still moving at the end time: the fastest node ran at {speed:.2f} m/s at {sim.time:.0f} s, so "
                 "deposit_height is the flow height then, not a final deposit; raise [run] end_time")
         notes.append(text)
         maps["deposit_height"].attrs["comment"] = ("NOT a final deposit: " + text)
         maps.attrs["still_moving_at_end"] = 1
+    elif sim.status == "kinetic energy below threshold" and speed > MOVING_SPEED:
+        # the energy criterion ends a run whose last nodes creep on; say how much, so the deposit is read right
+        share = summary["run"]["moving_volume_at_end_m3"] / max(v["final"], 1e-300)
+        notes.append(f"practically at rest: the kinetic energy fell below {p.scene.run.kinetic_energy_fraction:g} "
+                     f"of its peak at {sim.time:,.0f} s ([run] kinetic_energy_fraction); {int(moving.sum())} nodes "
+                     f"({100 * share:.1f} % of the final volume) still moved faster than {MOVING_SPEED:g} m/s, the "
+                     f"fastest at {speed:.2f} m/s")
     elif sim.status == "step limit":
         notes.append(f"step limit: the run stopped at its step limit at {sim.time:.1f} s; the maps are incomplete")
     if v.get("inflow_waiting", 0.0) > 0.0:
