@@ -157,8 +157,9 @@ def fast_figures(folder) -> dict[str, str]:
                        + written_line(z, True) + "\n```\n"),
         "zones-share": (f"Of the {reached:,.0f} m² the demo's flow reached, {high:,.0f} m² "
                         f"({100 * high / reached:.0f} %) is of high intensity — deeper than 1 m and faster than "
-                        f"1 m/s at some time — and {areas.get('medium', 0.0):,.0f} m² medium, mostly the fringe of "
-                        "the track and of the release area; as a 100-year scenario (probability class \"medium\") "
+                        f"1 m/s at some time — and {areas.get('medium', 0.0):,.0f} m² medium: the fringe of the "
+                        "track and of the release area and the thin layers that crept on below the screens; as a "
+                        "100-year scenario (probability class \"medium\") "
                         "the high intensity is red and the medium blue.\n"),
     }
 
