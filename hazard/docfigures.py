@@ -147,7 +147,7 @@ def fast_figures(folder) -> dict[str, str]:
     return {
         "demo-intro": (f"The level chosen is `{summary['model']['level']}` ({summary['model']['reason']}): "
                        f"{n['count']:,} nodes at {n['spacing_m']:g} m, {summary['run']['steps']:,} steps to "
-                       f"{summary['run']['simulated_time_s']:g} s; {v['released']:,.0f} m³ released and "
+                       f"{summary['run']['simulated_time_s']:,.0f} s; {v['released']:,.0f} m³ released and "
                        f"{v['entrained']:,.0f} m³ entrained.\n"),
         "demo-table": "```\n" + table + ("\n" + notes if notes else "") + "\n```\n",
         "demo-estimate": "```\n  " + estimate + "\n```\n",
@@ -290,7 +290,7 @@ def _rows(runs: dict[str, dict], heads: list[str]) -> str:
              row("max flow height, speed, impact pressure",
                  lambda s: f"{s['peaks']['max_flow_height_m']:.1f} m, {s['peaks']['max_flow_speed_m_s']:.1f} m/s, "
                            f"{s['peaks']['max_impact_pressure_kPa']:,.0f} kPa"),
-             row("steps, simulated time", lambda s: f"{s['run']['steps']:,}, {s['run']['simulated_time_s']:g} s "
+             row("steps, simulated time", lambda s: f"{s['run']['steps']:,}, {s['run']['simulated_time_s']:,.0f} s "
                                                      f"({s['run']['status']})")]
     return "\n".join(lines) + "\n"
 

@@ -20,4 +20,5 @@ def kot_demo(tmp_path_factory):
     import hazard_scenes as hs
 
     out = tmp_path_factory.mktemp("kot-demo") / "demo"
-    return hs.run_cli("demo", "--out", str(out), "--quiet"), out
+    # it runs until the flow has practically stopped: about two minutes of CPU, far longer on a busy machine
+    return hs.run_cli("demo", "--out", str(out), "--quiet", timeout=3600), out
