@@ -71,7 +71,8 @@ def test_a_figure_edited_by_hand_fails_the_check(shown):
     edited = table.replace(runout, runout.replace(value, f"{float(value.replace(',', '')) * 1.016:,.0f}", 1))
     assert dfig.compare(table, table) == []
     assert dfig.compare(edited, table) != []  # a runout moved by 1.6 %
-    assert dfig.compare(table.replace("reached end time", "came to rest"), table) != []
+    assert "kinetic energy below threshold" in table
+    assert dfig.compare(table.replace("kinetic energy below threshold", "reached end time"), table) != []
     assert dfig.compare(table.replace(" m³ crossed", " m³ passed"), table) != []
 
 
