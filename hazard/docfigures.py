@@ -147,7 +147,7 @@ def fast_figures(folder) -> dict[str, str]:
     return {
         "demo-intro": (f"The level chosen is `{summary['model']['level']}` ({summary['model']['reason']}): "
                        f"{n['count']:,} nodes at {n['spacing_m']:g} m, {summary['run']['steps']:,} steps to "
-                       f"{summary['run']['simulated_time_s']:g} s; {v['released']:,.0f} m³ released and "
+                       f"{summary['run']['simulated_time_s']:,.0f} s; {v['released']:,.0f} m³ released and "
                        f"{v['entrained']:,.0f} m³ entrained.\n"),
         "demo-table": "```\n" + table + ("\n" + notes if notes else "") + "\n```\n",
         "demo-estimate": "```\n  " + estimate + "\n```\n",
@@ -157,8 +157,9 @@ def fast_figures(folder) -> dict[str, str]:
                        + written_line(z, True) + "\n```\n"),
         "zones-share": (f"Of the {reached:,.0f} m² the demo's flow reached, {high:,.0f} m² "
                         f"({100 * high / reached:.0f} %) is of high intensity — deeper than 1 m and faster than "
-                        f"1 m/s at some time — and {areas.get('medium', 0.0):,.0f} m² medium, mostly the fringe of "
-                        "the track and of the release area; as a 100-year scenario (probability class \"medium\") "
+                        f"1 m/s at some time — and {areas.get('medium', 0.0):,.0f} m² medium: the fringe of the "
+                        "track and of the release area and the thin layers that crept on below the screens; as a "
+                        "100-year scenario (probability class \"medium\") "
                         "the high intensity is red and the medium blue.\n"),
     }
 
@@ -180,8 +181,20 @@ def _kot(name: str = "scene.toml"):
     return Scene.from_toml(data_dir() / name)
 
 
+#: Runs already made by this process, by scene hash: the demo is a column of three tables, and it runs to rest.
+_RUNS: dict[str, dict] = {}
+
+
 def _run(scene) -> dict:
-    """A run's summary and its area above 30 kPa (m²)."""
+    """A run's summary and its area above 30 kPa (m²); a scene already run in this process is not run again (a
+    run repeated on the same code and machine gives the same digits)."""
+    key = scene.hash()
+    if key not in _RUNS:
+        _RUNS[key] = _run_once(scene)
+    return json.loads(json.dumps(_RUNS[key]))
+
+
+def _run_once(scene) -> dict:
     import numpy as np
 
     from .pipeline.run import run_scene
@@ -217,8 +230,15 @@ def slow_convergence() -> dict:
     from .studies.convergence import map_lines, run_convergence
 
     with tempfile.TemporaryDirectory() as tmp:
-        res = run_convergence(_kot(), Path(tmp) / "study", levels=3, progress=False)
+        # at 150 s, as docs/convergence.md says: each of the three levels run to rest would cost the demo's ten
+        # times over (`debrisflow run kot/scene.toml --convergence --end-time 150`)
+        res = run_convergence(_kot().replace(run_end_time=CONVERGENCE_END_TIME), Path(tmp) / "study", levels=3,
+                              progress=False)
         return {"table": res.table(), "maps": map_lines(res.maps)}
+
+
+#: The end time (s) of the convergence figure's runs of the demo scene.
+CONVERGENCE_END_TIME = 150.0
 
 
 def slow_bench() -> dict:
@@ -270,7 +290,7 @@ def _rows(runs: dict[str, dict], heads: list[str]) -> str:
              row("max flow height, speed, impact pressure",
                  lambda s: f"{s['peaks']['max_flow_height_m']:.1f} m, {s['peaks']['max_flow_speed_m_s']:.1f} m/s, "
                            f"{s['peaks']['max_impact_pressure_kPa']:,.0f} kPa"),
-             row("steps, simulated time", lambda s: f"{s['run']['steps']:,}, {s['run']['simulated_time_s']:g} s "
+             row("steps, simulated time", lambda s: f"{s['run']['steps']:,}, {s['run']['simulated_time_s']:,.0f} s "
                                                      f"({s['run']['status']})")]
     return "\n".join(lines) + "\n"
 
@@ -279,7 +299,7 @@ def render_slow(name: str, data: dict) -> str:
     if name == "demo-screens":
         return _rows(data, ["with the two screens", "without screens"])
     if name == "demo-hydrograph":
-        return _rows(data, ["block release (the demo, 150 s)", "hydrograph (`scene_hydrograph.toml`)"])
+        return _rows(data, ["block release (the demo)", "hydrograph (`scene_hydrograph.toml`)"])
     if name == "demo-measures":
         return _rows(data, ["demo (`scene.toml`)", "with dam and resistance (`scene_measures.toml`)"])
     if name == "fit-event":
