@@ -226,6 +226,35 @@ def slow_fit_event() -> dict:
     return {"event": _run(scene.replace(friction_angle=27.0, snapshot_times=[]))}
 
 
+#: The demo question as docs/studies.md asks it: 20 m screens at four stations along the lower track and every
+#: pair, at 8 m node spacing, run to rest and cut at 150 s.
+ENSEMBLE_STATIONS = (1000, 1100, 1200, 1300)
+ENSEMBLE_OFFSETS = (61, 53, 53, 48)
+ENSEMBLE_SPACING = 8.0
+
+
+def slow_ensemble_demo() -> dict:
+    from .studies.candidates import path_line_of
+    from .studies.ensemble import run_ensemble
+    from .studies.placements import along_path
+
+    scene = _kot().replace(node_spacing=ENSEMBLE_SPACING)
+    line, crs = path_line_of(scene)
+    candidates = along_path(line, list(ENSEMBLE_STATIONS), length=20, width=90, crs=crs,
+                            offset=list(ENSEMBLE_OFFSETS))
+    candidates["hydraulic_conductivity"] = 1e-3
+    out = {}
+    for label, sc in (("rest", scene), ("cut", scene.replace(end_time=CONVERGENCE_END_TIME))):
+        with tempfile.TemporaryDirectory() as tmp:
+            res = run_ensemble(sc, candidates, max_screens=2, out_dir=Path(tmp) / "ens", progress=False)
+            ds = res.scenarios
+            out[label] = {"passed": {str(k): float(v) for k, v in zip(ds["screens"].values,
+                                                                      ds["volume_passed"].values, strict=True)},
+                          "status": sorted({str(v) for v in ds["status"].values}),
+                          "notes": sorted({str(n) for n in ds["notes"].values})}
+    return out
+
+
 def slow_convergence() -> dict:
     from .studies.convergence import map_lines, run_convergence
 
@@ -250,7 +279,7 @@ def slow_bench() -> dict:
 
 SLOW = {"demo-screens": slow_demo_screens, "demo-hydrograph": slow_demo_hydrograph,
         "demo-measures": slow_demo_measures, "fit-event": slow_fit_event,
-        "convergence-demo": slow_convergence, "bench": slow_bench}
+        "convergence-demo": slow_convergence, "ensemble-demo": slow_ensemble_demo, "bench": slow_bench}
 
 
 def _m3(v) -> str:
@@ -306,6 +335,14 @@ def render_slow(name: str, data: dict) -> str:
         s = data["event"]
         return (f"The event: runout {s['runout']['runout_m']:,.2f} m along the path line, affected area "
                 f"{s['peaks']['affected_area_m2']:,.0f} m² ({s['run']['steps']:,} steps, {s['run']['status']}).\n")
+    if name == "ensemble-demo":
+        rest, cut = data["rest"]["passed"], data["cut"]["passed"]
+        order = sorted(rest, key=lambda k: (k != "none", rest[k]))
+        lines = [f"| placement | passed at the checkpoint, run to rest | cut at {CONVERGENCE_END_TIME:g} s |",
+                 "|---|---|---|"]
+        lines += [f"| {'no screen' if k == 'none' else k} | {_m3(rest[k])} | {_m3(cut.get(k, float('nan')))} |"
+                  for k in order]
+        return "\n".join(lines) + "\n"
     if name == "convergence-demo":
         return "```\n" + data["table"] + "\n\n" + "\n".join(data["maps"]) + "\n```\n"
     if name == "bench":
