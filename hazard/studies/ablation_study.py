@@ -1,0 +1,228 @@
+"""Why the SPH footprint on Kot is wider than the finite-volume reference's: one ingredient switched at a time
+(docs/reference_solver.md, "Why the SPH map is wider"; docs/model.md §8, §9).
+
+The case is the reference study's (:mod:`hazard.studies.reference_study`): the shipped Kot scene as a dry Coulomb
+flow, μ = 0.4, release 1 m, to rest (:func:`hazard.studies.kot_convergence.coulomb_scene`), run through
+``hazard.pipeline.run`` at ``--spacing`` (m). Each row of :data:`VARIANTS` changes one thing against the
+defaults (the first row):
+
+- a :class:`debrisflow.Numerics` field (smoothing floor and growth cap, Courant number, artificial viscosity,
+  node splitting and merging), given to the core as the scene's own numerics with that field replaced;
+- or, for an ingredient the configuration does not expose, a study-only patch applied in a fresh process whose
+  numba cache is its own (``DIR/numba_<name>``), so the constants and the wrapped kernels are compiled in and no
+  cached kernel of the defaults is touched: the map's footprint rule (``maps.COVERED``, the fill fraction at
+  which a grid point counts as inside), the pressure scaled by an earth-pressure coefficient K (``P = K ½ g
+  cos²θ hv²``; K = 0 leaves sliding blocks coupled only by the artificial viscosity), and the curvature term
+  left out of the basal normal stress (``g_n = cos θ g``; the centripetal term of the motion stays). The core's
+  code and defaults are not changed.
+
+Each variant's maps go to ``DIR/sph_<name>.nc``; the table ``ablation_kot.csv/.md`` gives against the
+reference map at 2.5 m (``reference_kot_2.5m.nc`` in DIR or in ``--reference``, as the reference study leaves
+it) the areas above 0.1 and 1 m, the Jaccard index of the 0.1 m footprints, the runout angle, the peak height,
+the mean lateral extent per 100 m of path, the steps and the wall time (a patched row's includes compiling).
+
+``python -m hazard.studies.ablation_study --out DIR [--spacing 2.25] [--only NAME,...] [--reuse]
+[--reference DIR]``. Without ``/work/shared`` (the DTM the measures use) it says so and exits 2. A study, not
+a user path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import reference_study as rs
+
+#: name -> (what it changes, Numerics fields, study patch (name, value) or None). The first row is the baseline.
+VARIANTS = {
+    "defaults": ("the defaults", {}, None),
+    "covered_0.75": ("footprint rule: fill fraction >= 0.75 (default 0.5)", {}, ("covered", 0.75)),
+    "covered_0.9": ("footprint rule: fill fraction >= 0.9 (default 0.5)", {}, ("covered", 0.9)),
+    "ell_floor_0.5": ("smoothing-length floor 0.5 of the release's (default 0.25)", {"min_smoothing_ratio": 0.5}, None),
+    "ell_cap_3": ("smoothing-length growth cap 3 (default 10)", {"max_smoothing_growth": 3.0}, None),
+    "curvature_off": ("no curvature in the basal normal stress", {}, ("no_normal_curvature", 1.0)),
+    "pressure_K0.5": ("pressure times K = 0.5", {}, ("earth_pressure", 0.5)),
+    "pressure_off": ("pressure off (K = 0): sliding blocks", {}, ("earth_pressure", 0.0)),
+    "no_split_merge": ("node splitting and merging off", {"split_ratio": 0.0, "merge_ratio": 0.0}, None),
+    "no_split": ("node splitting off", {"split_ratio": 0.0}, None),
+    "cfl_0.2": ("Courant number 0.2 (default 0.4)", {"cfl": 0.2}, None),
+    "alpha_0.2": ("artificial viscosity α = 0.2 (default 0.1)", {"artificial_viscosity": 0.2}, None),
+    "alpha_0": ("artificial viscosity α = 0", {"artificial_viscosity": 0.0}, None),
+}
+
+
+# ------------------------------------------------------------------------------------------ the study patches
+
+def apply_patch(kind: str, value: float) -> None:
+    """Install a study patch in this process before any kernel is compiled (its numba cache must be private:
+    :func:`run_one`'s parent sets ``NUMBA_CACHE_DIR``)."""
+    import debrisflow.maps as maps
+    import debrisflow.onephase as onephase
+    import debrisflow.stepper as stepper
+    import numba
+    from numba import prange
+    from debrisflow.sph import PRES, PRESSURE_FIELDS, copy_fields
+
+    if kind == "covered":
+        maps.COVERED = float(value)  # a global numba freezes into ``maps.accumulate`` when it compiles
+    elif kind == "earth_pressure":
+        k_earth = float(value)
+        state = onephase.node_state
+
+        # not cached (a closure over the coefficient), compiled in this process only
+        @numba.njit(parallel=True, nogil=True, error_model="numpy")
+        def node_state_k(nodes, n, hv_new, g, kappa, ell_min, ell_max, dim, pf):
+            state(nodes, n, hv_new, g, kappa, ell_min, ell_max, dim, pf)
+            for i in prange(n):
+                nodes[i, PRES] *= k_earth
+                copy_fields(nodes, i, PRESSURE_FIELDS, pf)
+
+        stepper.node_state = node_state_k
+    elif kind == "no_normal_curvature":
+        step = onephase.basal_step
+
+        @numba.njit(nogil=True, error_model="numpy")
+        def basal_flat(nodes, i, vx, vy, dt, g, curv, gg, law, rh, density, loading_density, height, drag):
+            step(nodes, i, vx, vy, dt, g, 0.0, gg, law, rh, density, loading_density, height, drag)
+
+        onephase.basal_step = basal_flat
+    else:
+        raise ValueError(f"unknown patch {kind!r}")
+
+
+def run_one(name: str, spacing: float, out: Path) -> None:
+    """Run one variant in this process and write ``out/sph_<name>.nc`` (its steps and wall time as attributes)."""
+    what, fields, patch = VARIANTS[name]
+    if patch is not None:
+        apply_patch(*patch)
+    from unittest import mock
+
+    from ..pipeline import run as pipeline_run
+    from ..pipeline.prepare import prepare, simulate_arguments
+    from .kot_convergence import coulomb_scene
+
+    def arguments(p, observer=None):
+        args, kwargs = simulate_arguments(p, observer)
+        kwargs["numerics"] = dataclasses.replace(kwargs["numerics"], **fields)
+        return args, kwargs
+
+    p = prepare(coulomb_scene(spacing))
+    t0 = time.perf_counter()
+    with mock.patch.object(pipeline_run, "simulate_arguments", arguments):
+        result = pipeline_run.run_prepared(p)
+    wall = time.perf_counter() - t0
+    maps = result.maps.assign_attrs(variant=name, change=what, steps=int(result.summary["run"]["steps"]),
+                                    wall_time_s=float(wall), spacing_m=float(spacing),
+                                    numerics=json.dumps(fields), patch=json.dumps(patch))
+    maps.to_netcdf(out / f"sph_{name}.nc")
+    print(f"  {name}: {maps.attrs['steps']} steps, {wall:.0f} s", flush=True)
+
+
+def spawn(name: str, spacing: float, out: Path) -> int:
+    """Run a variant in a child process (a patched one with its own numba cache); returns its exit code."""
+    env = dict(os.environ)
+    if VARIANTS[name][2] is not None:
+        env["NUMBA_CACHE_DIR"] = str(out / f"numba_{name}")
+    cmd = [sys.executable, "-m", "hazard.studies.ablation_study", "--out", str(out), "--spacing", str(spacing),
+           "--one", name]
+    return subprocess.run(cmd, env=env).returncode
+
+
+# ------------------------------------------------------------------------------------------ the table
+
+def row_of(name: str, maps, ref, rel_xy, path, dtm) -> dict:
+    """The study's quantities of one variant's maps against the reference map ``ref``."""
+    h = maps["max_flow_height"]
+    m = rs.measures(h, maps["max_flow_speed"], rel_xy, path, dtm)
+    lat_s = rs.lateral_extent(h, path)
+    lat_r = rs.lateral_extent(ref["max_flow_height"], path)
+    both = [b for b in lat_s if b in lat_r]
+    diff = rs.footprint_difference(h, ref["max_flow_height"], path)
+    return {"variant": name, "change": maps.attrs.get("change", ""),
+            "area_above_0.1m_m2": m["area_above_0.1m_m2"], "area_above_1m_m2": m["area_above_1m_m2"],
+            "jaccard_0.1m": rs.jaccard(h, ref["max_flow_height"]),
+            "sph_only_m2": diff["area_sph_only_m2"], "reference_only_m2": diff["area_reference_only_m2"],
+            "runout_angle_deg": m["runout_angle_deg"], "peak_height_m": m["peak_height_m"],
+            "speed_p99_m_s": m["speed_p99_m_s"],
+            "lateral_extent_mean_m": float(np.mean([lat_s[b] for b in both])) if both else None,
+            "steps": int(maps.attrs.get("steps", 0)), "wall_s": float(maps.attrs.get("wall_time_s", 0.0))}
+
+
+def reference_row(ref, rel_xy, path, dtm) -> dict:
+    """The reference's own quantities, as a row of the table."""
+    h = ref["max_flow_height"]
+    m = rs.measures(h, ref["max_flow_speed"], rel_xy, path, dtm)
+    lat = rs.lateral_extent(h, path)
+    return {"variant": "reference_2.5m", "change": "finite-volume reference at 2.5 m",
+            "area_above_0.1m_m2": m["area_above_0.1m_m2"], "area_above_1m_m2": m["area_above_1m_m2"],
+            "jaccard_0.1m": 1.0, "sph_only_m2": 0.0, "reference_only_m2": 0.0,
+            "runout_angle_deg": m["runout_angle_deg"], "peak_height_m": m["peak_height_m"],
+            "speed_p99_m_s": m["speed_p99_m_s"], "lateral_extent_mean_m": float(np.mean(list(lat.values()))),
+            "steps": int(ref.attrs["steps"]), "wall_s": float(ref.attrs["wall_time_s"])}
+
+
+def tabulate(names, out: Path, reference: Path) -> list[dict]:
+    """The table of the variants whose maps are in ``out`` (in :data:`VARIANTS`' order), written to
+    ``ablation_kot.csv/.md``."""
+    import xarray as xr
+
+    dtm, release, path = rs.load_site("kot")
+    ref = xr.load_dataset(reference / "reference_kot_2.5m.nc")
+    h0 = rs.release_grid(release, ref["x"].values, ref["y"].values)
+    jj, ii = np.nonzero(h0)
+    rel_xy = (ref["x"].values[ii], ref["y"].values[jj])
+    rows = [reference_row(ref, rel_xy, path, dtm)]
+    for name in names:
+        f = out / f"sph_{name}.nc"
+        if f.is_file():
+            rows.append(row_of(name, xr.load_dataset(f), ref, rel_xy, path, dtm))
+    rs._write(out, "ablation_kot", rows)
+    return rows
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m hazard.studies.ablation_study", description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", required=True, help="output folder for the maps and the table")
+    p.add_argument("--spacing", type=float, default=2.25, help="SPH node spacing, m (default 2.25)")
+    p.add_argument("--only", default=None, help="comma-separated variants (default: all); " + ", ".join(VARIANTS))
+    p.add_argument("--reuse", action="store_true", help="keep the maps of variants already in --out")
+    p.add_argument("--reference", default=None, help="folder holding reference_kot_2.5m.nc (default: --out)")
+    p.add_argument("--one", default=None, help=argparse.SUPPRESS)  # the child process of one variant
+    args = p.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        rs.site_files("kot")
+    except rs.StudyDataMissing as exc:
+        print(f"ablation study skipped: {exc}", file=sys.stderr)
+        return 2
+    if args.one:
+        run_one(args.one, args.spacing, out)
+        return 0
+    names = list(VARIANTS) if args.only is None else [n.strip() for n in args.only.split(",") if n.strip()]
+    unknown = [n for n in names if n not in VARIANTS]
+    if unknown:
+        p.error(f"unknown variants {unknown}; choose from {list(VARIANTS)}")
+    reference = Path(args.reference) if args.reference else out
+    for name in names:
+        if args.reuse and (out / f"sph_{name}.nc").is_file():
+            continue
+        if spawn(name, args.spacing, out) != 0:
+            print(f"  {name}: failed", file=sys.stderr)
+        tabulate(names, out, reference)
+    rows = tabulate(names, out, reference)
+    print((out / "ablation_kot.md").read_text())
+    print(f"written to {out}: {len(rows) - 1} variants")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
