@@ -13,8 +13,12 @@ defaults (the first row):
   cached kernel of the defaults is touched: the map's footprint rule (``maps.COVERED``, the fill fraction at
   which a grid point counts as inside), the pressure scaled by an earth-pressure coefficient K (``P = K ½ g
   cos²θ hv²``; K = 0 leaves sliding blocks coupled only by the artificial viscosity), and the curvature term
-  left out of the basal normal stress (``g_n = cos θ g``; the centripetal term of the motion stays). The core's
-  code and defaults are not changed.
+  left out of the basal normal stress (``g_n = cos θ g``; the centripetal term of the motion stays);
+- or the bed: the DTM resampled bilinearly to 2.5 m, the reference's bed (``reference_study.resample``), so the
+  slopes and curvatures the nodes sample come from central differences over 5 m instead of 10 m (the maps are
+  then on that 2.5 m grid).
+
+The core's code and defaults are not changed.
 
 Each variant's maps go to ``DIR/sph_<name>.nc``; the table ``ablation_kot.csv/.md`` gives against the
 reference map at 2.5 m (``reference_kot_2.5m.nc`` in DIR or in ``--reference``, as the reference study leaves
@@ -53,10 +57,14 @@ VARIANTS = {
     "pressure_off": ("pressure off (K = 0): sliding blocks", {}, ("earth_pressure", 0.0)),
     "no_split_merge": ("node splitting and merging off", {"split_ratio": 0.0, "merge_ratio": 0.0}, None),
     "no_split": ("node splitting off", {"split_ratio": 0.0}, None),
+    "defaults_again": ("the defaults, run again (run-to-run spread)", {}, None),
     "cfl_0.2": ("Courant number 0.2 (default 0.4)", {"cfl": 0.2}, None),
     "alpha_0.2": ("artificial viscosity α = 0.2 (default 0.1)", {"artificial_viscosity": 0.2}, None),
     "alpha_0": ("artificial viscosity α = 0", {"artificial_viscosity": 0.0}, None),
+    "bed_2.5m": ("bed: the DTM resampled bilinearly to 2.5 m, as the reference's", {}, ("bed", 2.5)),
 }
+#: The patches that change compiled code (run with a numba cache of their own).
+COMPILED_PATCHES = ("covered", "earth_pressure", "no_normal_curvature")
 
 
 # ------------------------------------------------------------------------------------------ the study patches
@@ -98,10 +106,28 @@ def apply_patch(kind: str, value: float) -> None:
         raise ValueError(f"unknown patch {kind!r}")
 
 
+def finer_bed(terrain, spacing: float):
+    """``terrain`` (a :class:`debrisflow.Terrain`) resampled bilinearly to ``spacing`` (m) over its own extent, as
+    the reference resamples the DTM (``reference_study.resample``); nodata stays nodata."""
+    import xarray as xr
+    from debrisflow import Terrain
+
+    z = np.asarray(terrain.elevation, dtype=np.float64)
+    if terrain.nodata_mask is not None:
+        z = np.where(terrain.nodata_mask, np.nan, z)
+    ny, nx = z.shape
+    da = xr.DataArray(z, dims=("y", "x"), coords={"y": terrain.y0 + terrain.dy * np.arange(ny),
+                                                  "x": terrain.x0 + terrain.dx * np.arange(nx)})
+    bounds = (terrain.x0 - 0.5 * terrain.dx, terrain.y0 - 0.5 * terrain.dy,
+              terrain.x0 + (nx - 0.5) * terrain.dx, terrain.y0 + (ny - 0.5) * terrain.dy)
+    zz, mask, x0, y0 = rs.resample(da, spacing, bounds)
+    return Terrain(zz, x0=x0, y0=y0, dx=spacing, dy=spacing, nodata_mask=mask if mask.any() else None)
+
+
 def run_one(name: str, spacing: float, out: Path) -> None:
     """Run one variant in this process and write ``out/sph_<name>.nc`` (its steps and wall time as attributes)."""
     what, fields, patch = VARIANTS[name]
-    if patch is not None:
+    if patch is not None and patch[0] in COMPILED_PATCHES:
         apply_patch(*patch)
     from unittest import mock
 
@@ -116,10 +142,20 @@ def run_one(name: str, spacing: float, out: Path) -> None:
 
     p = prepare(coulomb_scene(spacing))
     t0 = time.perf_counter()
-    with mock.patch.object(pipeline_run, "simulate_arguments", arguments):
-        result = pipeline_run.run_prepared(p)
+    if patch is not None and patch[0] == "bed":
+        # the core on the finer bed, its maps on that grid (the pipeline's maps are on the DTM's)
+        import debrisflow
+
+        args, kwargs = arguments(p)
+        sim = debrisflow.simulate(finer_bed(args[0], patch[1]), *args[1:], **kwargs)
+        maps, steps, released = sim.maps, sim.steps, sim.volume["released"]
+    else:
+        with mock.patch.object(pipeline_run, "simulate_arguments", arguments):
+            result = pipeline_run.run_prepared(p)
+        maps, steps = result.maps, result.summary["run"]["steps"]
+        released = result.simulation.volume["released"]
     wall = time.perf_counter() - t0
-    maps = result.maps.assign_attrs(variant=name, change=what, steps=int(result.summary["run"]["steps"]),
+    maps = maps.assign_attrs(variant=name, change=what, steps=int(steps), volume_released_m3=float(released),
                                     wall_time_s=float(wall), spacing_m=float(spacing),
                                     numerics=json.dumps(fields), patch=json.dumps(patch))
     maps.to_netcdf(out / f"sph_{name}.nc")
@@ -129,7 +165,8 @@ def run_one(name: str, spacing: float, out: Path) -> None:
 def spawn(name: str, spacing: float, out: Path) -> int:
     """Run a variant in a child process (a patched one with its own numba cache); returns its exit code."""
     env = dict(os.environ)
-    if VARIANTS[name][2] is not None:
+    patch = VARIANTS[name][2]
+    if patch is not None and patch[0] in COMPILED_PATCHES:
         env["NUMBA_CACHE_DIR"] = str(out / f"numba_{name}")
     cmd = [sys.executable, "-m", "hazard.studies.ablation_study", "--out", str(out), "--spacing", str(spacing),
            "--one", name]
