@@ -45,23 +45,33 @@ import numpy as np
 
 from . import reference_study as rs
 
-#: name -> (what it changes, Numerics fields, study patch (name, value) or None). The first row is the baseline.
+#: name -> (what it changes, Numerics fields, study patches: ``(kind, value)``, a tuple of them, or None). The
+#: first row is the baseline; the rows after ``bed_2.5m`` combine it with one more change (its interactions).
 VARIANTS = {
     "defaults": ("the defaults", {}, None),
     "covered_0.75": ("footprint rule: fill fraction >= 0.75 (default 0.5)", {}, ("covered", 0.75)),
     "covered_0.9": ("footprint rule: fill fraction >= 0.9 (default 0.5)", {}, ("covered", 0.9)),
     "ell_floor_0.5": ("smoothing-length floor 0.5 of the release's (default 0.25)", {"min_smoothing_ratio": 0.5}, None),
+    "kappa_1.0": ("smoothing length κ = 1.0 (default 1.2)", {"smoothing": 1.0}, None),
+    "kappa_1.5": ("smoothing length κ = 1.5 (default 1.2)", {"smoothing": 1.5}, None),
     "ell_cap_3": ("smoothing-length growth cap 3 (default 10)", {"max_smoothing_growth": 3.0}, None),
     "curvature_off": ("no curvature in the basal normal stress", {}, ("no_normal_curvature", 1.0)),
     "pressure_K0.5": ("pressure times K = 0.5", {}, ("earth_pressure", 0.5)),
     "pressure_off": ("pressure off (K = 0): sliding blocks", {}, ("earth_pressure", 0.0)),
     "no_split_merge": ("node splitting and merging off", {"split_ratio": 0.0, "merge_ratio": 0.0}, None),
     "no_split": ("node splitting off", {"split_ratio": 0.0}, None),
+    "no_merge": ("node merging off", {"merge_ratio": 0.0}, None),
+    "plain_heights": ("heights by the plain sum, not normalised near edges", {"normalise_heights": False}, None),
     "defaults_again": ("the defaults, run again (run-to-run spread)", {}, None),
     "cfl_0.2": ("Courant number 0.2 (default 0.4)", {"cfl": 0.2}, None),
     "alpha_0.2": ("artificial viscosity α = 0.2 (default 0.1)", {"artificial_viscosity": 0.2}, None),
     "alpha_0": ("artificial viscosity α = 0", {"artificial_viscosity": 0.0}, None),
+    "curvature_compact": ("bed curvature by the compact 3-point second differences (default: central differences "
+                          "of the central-difference slopes, a 5-point stencil)", {}, ("compact_curvature", 1.0)),
     "bed_2.5m": ("bed: the DTM resampled bilinearly to 2.5 m, as the reference's", {}, ("bed", 2.5)),
+    "bed_2.5m+covered_0.75": ("bed 2.5 m and footprint rule 0.75", {}, (("bed", 2.5), ("covered", 0.75))),
+    "bed_2.5m+pressure_K0.5": ("bed 2.5 m and pressure times 0.5", {}, (("bed", 2.5), ("earth_pressure", 0.5))),
+    "bed_2.5m+alpha_0.2": ("bed 2.5 m and α = 0.2", {"artificial_viscosity": 0.2}, ("bed", 2.5)),
 }
 #: The patches that change compiled code (run with a numba cache of their own).
 COMPILED_PATCHES = ("covered", "earth_pressure", "no_normal_curvature")
@@ -102,6 +112,19 @@ def apply_patch(kind: str, value: float) -> None:
             step(nodes, i, vx, vy, dt, g, 0.0, gg, law, rh, density, loading_density, height, drag)
 
         onephase.basal_step = basal_flat
+    elif kind == "compact_curvature":
+        from debrisflow.terrain import Terrain
+
+        fill = Terrain.fill_grids
+
+        def fill_compact(self, z, valid, out):
+            fill(self, z, valid, out)
+            # the second differences over one cell each way (interior points; the edges keep the default's)
+            out[:, 1:-1, 3] = (z[:, 2:] - 2.0 * z[:, 1:-1] + z[:, :-2]) / self.dx ** 2
+            out[1:-1, 1:-1, 4] = (z[2:, 2:] - z[2:, :-2] - z[:-2, 2:] + z[:-2, :-2]) / (4.0 * self.dx * self.dy)
+            out[1:-1, :, 5] = (z[2:] - 2.0 * z[1:-1] + z[:-2]) / self.dy ** 2
+
+        Terrain.fill_grids = fill_compact
     else:
         raise ValueError(f"unknown patch {kind!r}")
 
@@ -124,11 +147,21 @@ def finer_bed(terrain, spacing: float):
     return Terrain(zz, x0=x0, y0=y0, dx=spacing, dy=spacing, nodata_mask=mask if mask.any() else None)
 
 
+def patches_of(name: str) -> list[tuple[str, float]]:
+    """A variant's study patches as a list of ``(kind, value)``."""
+    patch = VARIANTS[name][2]
+    if patch is None:
+        return []
+    return [patch] if isinstance(patch[0], str) else list(patch)
+
+
 def run_one(name: str, spacing: float, out: Path) -> None:
     """Run one variant in this process and write ``out/sph_<name>.nc`` (its steps and wall time as attributes)."""
     what, fields, patch = VARIANTS[name]
-    if patch is not None and patch[0] in COMPILED_PATCHES:
-        apply_patch(*patch)
+    patches = dict(patches_of(name))
+    for kind, value in patches.items():
+        if kind != "bed":
+            apply_patch(kind, value)
     from unittest import mock
 
     from ..pipeline import run as pipeline_run
@@ -142,12 +175,12 @@ def run_one(name: str, spacing: float, out: Path) -> None:
 
     p = prepare(coulomb_scene(spacing))
     t0 = time.perf_counter()
-    if patch is not None and patch[0] == "bed":
+    if "bed" in patches:
         # the core on the finer bed, its maps on that grid (the pipeline's maps are on the DTM's)
         import debrisflow
 
         args, kwargs = arguments(p)
-        sim = debrisflow.simulate(finer_bed(args[0], patch[1]), *args[1:], **kwargs)
+        sim = debrisflow.simulate(finer_bed(args[0], patches["bed"]), *args[1:], **kwargs)
         maps, steps, released = sim.maps, sim.steps, sim.volume["released"]
     else:
         with mock.patch.object(pipeline_run, "simulate_arguments", arguments):
@@ -165,8 +198,7 @@ def run_one(name: str, spacing: float, out: Path) -> None:
 def spawn(name: str, spacing: float, out: Path) -> int:
     """Run a variant in a child process (a patched one with its own numba cache); returns its exit code."""
     env = dict(os.environ)
-    patch = VARIANTS[name][2]
-    if patch is not None and patch[0] in COMPILED_PATCHES:
+    if any(kind in COMPILED_PATCHES for kind, _ in patches_of(name)):
         env["NUMBA_CACHE_DIR"] = str(out / f"numba_{name}")
     cmd = [sys.executable, "-m", "hazard.studies.ablation_study", "--out", str(out), "--spacing", str(spacing),
            "--one", name]
