@@ -13,7 +13,8 @@ defaults (the first row):
   cached kernel of the defaults is touched: the map's footprint rule (``maps.COVERED``, the fill fraction at
   which a grid point counts as inside), the pressure scaled by an earth-pressure coefficient K (``P = K ½ g
   cos²θ hv²``; K = 0 leaves sliding blocks coupled only by the artificial viscosity), and the curvature term
-  left out of the basal normal stress (``g_n = cos θ g``; the centripetal term of the motion stays);
+  left out of the basal normal stress (``g_n = cos θ g``; the centripetal term of the motion stays); and, not
+  compiled, the bed's curvature grids by compact three-point second differences (``Terrain.fill_grids``);
 - or the bed: the DTM resampled bilinearly to 2.5 m, the reference's bed (``reference_study.resample``), so the
   slopes and curvatures the nodes sample come from central differences over 5 m instead of 10 m (the maps are
   then on that 2.5 m grid).
@@ -22,8 +23,10 @@ The core's code and defaults are not changed.
 
 Each variant's maps go to ``DIR/sph_<name>.nc``; the table ``ablation_kot.csv/.md`` gives against the
 reference map at 2.5 m (``reference_kot_2.5m.nc`` in DIR or in ``--reference``, as the reference study leaves
-it) the areas above 0.1 and 1 m, the Jaccard index of the 0.1 m footprints, the runout angle, the peak height,
-the mean lateral extent per 100 m of path, the steps and the wall time (a patched row's includes compiling).
+it) the areas above 0.1 and 1 m, the Jaccard index of the 0.1 m footprints and the areas only one of the two
+covers, the runout angle, the peak height, the 99th-percentile speed, the mean lateral extent per 100 m of path,
+the steps and the wall time (a row with a compiled patch includes compiling it). ``ablation_bins_kot.csv/.md``
+breaks the footprints of the reference and of :data:`BINNED` down along the path (:func:`binned_areas`).
 
 ``python -m hazard.studies.ablation_study --out DIR [--spacing 2.25] [--only NAME,...] [--reuse]
 [--reference DIR]``. Without ``/work/shared`` (the DTM the measures use) it says so and exits 2. A study, not
@@ -254,6 +257,37 @@ def tabulate(names, out: Path, reference: Path) -> list[dict]:
         if f.is_file():
             rows.append(row_of(name, xr.load_dataset(f), ref, rel_xy, path, dtm))
     rs._write(out, "ablation_kot", rows)
+    maps = {"reference_2.5m": ref, **{n: xr.load_dataset(out / f"sph_{n}.nc") for n in BINNED
+                                      if n in names and (out / f"sph_{n}.nc").is_file()}}
+    rs._write(out, "ablation_bins_kot", binned_areas(maps, path))
+    return rows
+
+
+#: The variants whose footprints :func:`binned_areas` breaks down along the path.
+BINNED = ("defaults", "covered_0.75", "pressure_K0.5", "bed_2.5m")
+#: Along-path bins (m) and height thresholds (m) of that breakdown.
+PATH_BIN = 200.0
+BIN_THRESHOLDS = (0.01, 0.1, 1.0)
+
+
+def binned_areas(maps: dict, path) -> list[dict]:
+    """Where along the path each map covers ground: per :data:`PATH_BIN` of path (the cells' nearest point of
+    the line) the area (m²) with max height above each of :data:`BIN_THRESHOLDS`, one row per map and bin."""
+    import shapely
+
+    rows = []
+    for name, ds in maps.items():
+        h = np.nan_to_num(np.asarray(ds["max_flow_height"].values, dtype=np.float64))
+        x, y = ds["x"].values, ds["y"].values
+        cell = abs(float(x[1] - x[0])) * abs(float(y[1] - y[0]))
+        jj, ii = np.nonzero(h > min(BIN_THRESHOLDS))
+        along = shapely.line_locate_point(path, shapely.points(x[ii], y[jj]))
+        k = np.floor(along / PATH_BIN)
+        for b in np.unique(k):
+            sel = k == b
+            rows.append({"map": name, "along_path_from_m": float(b * PATH_BIN),
+                         **{f"area_above_{t:g}m_m2": float(np.count_nonzero(h[jj[sel], ii[sel]] > t) * cell)
+                            for t in BIN_THRESHOLDS}})
     return rows
 
 
