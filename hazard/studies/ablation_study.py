@@ -241,6 +241,29 @@ def reference_row(ref, rel_xy, path, dtm) -> dict:
             "steps": int(ref.attrs["steps"]), "wall_s": float(ref.attrs["wall_time_s"])}
 
 
+def write_table(out: Path, name: str, rows: list[dict]) -> None:
+    """``rows`` as ``out/<name>.csv`` and as a Markdown table ``out/<name>.md`` (4 significant digits, thousands
+    separated)."""
+    import csv
+
+    keys = list(rows[0])
+    with open(out / f"{name}.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+
+    def cell(v):
+        if v is None:
+            return "n/a"
+        if isinstance(v, float):
+            return f"{v:,.4g}" if abs(v) < 1000 else f"{v:,.0f}"
+        return str(v)
+
+    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    lines += ["| " + " | ".join(cell(r[k]) for k in keys) + " |" for r in rows]
+    (out / f"{name}.md").write_text("\n".join(lines) + "\n")
+
+
 def tabulate(names, out: Path, reference: Path) -> list[dict]:
     """The table of the variants whose maps are in ``out`` (in :data:`VARIANTS`' order), written to
     ``ablation_kot.csv/.md``."""
@@ -256,10 +279,10 @@ def tabulate(names, out: Path, reference: Path) -> list[dict]:
         f = out / f"sph_{name}.nc"
         if f.is_file():
             rows.append(row_of(name, xr.load_dataset(f), ref, rel_xy, path, dtm))
-    rs._write(out, "ablation_kot", rows)
+    write_table(out, "ablation_kot", rows)
     maps = {"reference_2.5m": ref, **{n: xr.load_dataset(out / f"sph_{n}.nc") for n in BINNED
                                       if n in names and (out / f"sph_{n}.nc").is_file()}}
-    rs._write(out, "ablation_bins_kot", binned_areas(maps, path))
+    write_table(out, "ablation_bins_kot", binned_areas(maps, path))
     return rows
 
 
