@@ -29,7 +29,8 @@ ANGLE_TARGET_DEG = 0.3
 
 def coulomb_scene(finest: float = FINEST):
     """The shipped Kot scene (``hazard/data/kot/scene.toml``) as a dry 1P Coulomb flow, μ = 0.4, without erosion,
-    screens or pore pressure, run until every node is at rest (at most :data:`END_TIME`)."""
+    screens or pore pressure, run until every node is at rest (at most :data:`END_TIME`; not by the demo's
+    kinetic-energy stop)."""
     from ..scene.demo import scene_path
     from ..scene.scene import Scene
 
@@ -38,7 +39,8 @@ def coulomb_scene(finest: float = FINEST):
                          screens=None, erosion=None, pore_pressure=None, release_pore_pressure_ratio=0.0,
                          material_law="coulomb", friction_angle=math.degrees(math.atan(MU)),
                          material_turbulence=None, material_porosity=None, run_model="1P",
-                         run_end_time=END_TIME, run_stop_at_rest=True, run_node_spacing=float(finest),
+                         run_end_time=END_TIME, run_stop_at_rest=True, run_kinetic_energy_fraction=0.0,
+                         run_node_spacing=float(finest),
                          output_snapshot_times=[])
 
 

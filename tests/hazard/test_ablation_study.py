@@ -1,5 +1,8 @@
-"""The ablation study's own pieces (hazard.studies.ablation_study) on synthetic maps and terrain whose answers are
+"""The ablation study's own pieces (tools/ablation_study.py) on synthetic maps and terrain whose answers are
 known: the footprint broken down along the path, the finer bed, the variants' patches."""
+
+import importlib.util
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -7,7 +10,11 @@ import shapely
 import xarray as xr
 
 from debrisflow import Terrain
-from hazard.studies import ablation_study as ab
+
+_SPEC = importlib.util.spec_from_file_location(
+    "ablation_study", Path(__file__).resolve().parents[2] / "tools" / "ablation_study.py")
+ab = importlib.util.module_from_spec(_SPEC)
+_SPEC.loader.exec_module(ab)
 
 
 def _wedge(spacing=2.0):

@@ -213,10 +213,11 @@ def test_laws_and_their_keys_are_the_cores():
 
 
 def test_the_demo_scene_keeps_its_hash():
-    """The hash the user guide shows for the demo scene (docs/scenes.md's summary.json): a basal law (and its keys) added to the core since stays out of
-    the hash of a scene that does not use it."""
+    """The hash the user guide shows for the demo scene (docs/scenes.md's summary.json): a basal law or a screen
+    key (and their keys) added to the core stays out of the hash of a scene that does not use it. (The hash last
+    changed with the scene itself, when the demo began to run until its flow has practically stopped.)"""
     from hazard.scene.demo import scene_path
 
-    assert Scene.from_toml(scene_path()).hash() == "9f4e03e3619c98a67c145e4459cf44e068f5f92a5b01b7c399914ee35950dbdc"
-    assert "9f4e03e3619c98a67c145e4459cf44e068f5f92a5b01b7c399914ee35950dbdc" in \
+    assert Scene.from_toml(scene_path()).hash() == "d9ce4159b162e5f81984e4339a3e1eb2c14a46636d62a88c9b80d2e55b2014f0"
+    assert "d9ce4159b162e5f81984e4339a3e1eb2c14a46636d62a88c9b80d2e55b2014f0" in \
         (README.parent / "docs" / "scenes.md").read_text()

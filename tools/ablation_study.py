@@ -28,9 +28,10 @@ covers, the runout angle, the peak height, the 99th-percentile speed, the mean l
 the steps and the wall time (a row with a compiled patch includes compiling it). ``ablation_bins_kot.csv/.md``
 breaks the footprints of the reference and of :data:`BINNED` down along the path (:func:`binned_areas`).
 
-``python -m hazard.studies.ablation_study --out DIR [--spacing 2.25] [--only NAME,...] [--reuse]
+``python tools/ablation_study.py --out DIR [--spacing 2.25] [--only NAME,...] [--reuse]
 [--reference DIR]``. Without ``/work/shared`` (the DTM the measures use) it says so and exits 2. A study, not
-a user path.
+a user path: it lives in tools/ because it patches the core's internals (hazard uses only the core's public
+API).
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import reference_study as rs
+from hazard.studies import reference_study as rs
 
 #: name -> (what it changes, Numerics fields, study patches: ``(kind, value)``, a tuple of them, or None). The
 #: first row is the baseline; the rows after ``bed_2.5m`` combine it with one more change (its interactions).
@@ -167,9 +168,9 @@ def run_one(name: str, spacing: float, out: Path) -> None:
             apply_patch(kind, value)
     from unittest import mock
 
-    from ..pipeline import run as pipeline_run
-    from ..pipeline.prepare import prepare, simulate_arguments
-    from .kot_convergence import coulomb_scene
+    from hazard.pipeline import run as pipeline_run
+    from hazard.pipeline.prepare import prepare, simulate_arguments
+    from hazard.studies.kot_convergence import coulomb_scene
 
     def arguments(p, observer=None):
         args, kwargs = simulate_arguments(p, observer)
@@ -203,7 +204,7 @@ def spawn(name: str, spacing: float, out: Path) -> int:
     env = dict(os.environ)
     if any(kind in COMPILED_PATCHES for kind, _ in patches_of(name)):
         env["NUMBA_CACHE_DIR"] = str(out / f"numba_{name}")
-    cmd = [sys.executable, "-m", "hazard.studies.ablation_study", "--out", str(out), "--spacing", str(spacing),
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--out", str(out), "--spacing", str(spacing),
            "--one", name]
     return subprocess.run(cmd, env=env).returncode
 
@@ -315,7 +316,7 @@ def binned_areas(maps: dict, path) -> list[dict]:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m hazard.studies.ablation_study", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python tools/ablation_study.py", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", required=True, help="output folder for the maps and the table")
     p.add_argument("--spacing", type=float, default=2.25, help="SPH node spacing, m (default 2.25)")
     p.add_argument("--only", default=None, help="comma-separated variants (default: all); " + ", ".join(VARIANTS))
