@@ -242,22 +242,7 @@ def granular_dam_break_run(spacing: float):
     """The run of :func:`case_granular_dam_break` at node spacing ``spacing`` (m): ``(result, reference)``, the
     reference a dict of the exact solution's pieces (``c0``, ``a``, ``shift`` = a t²/2, the along-slope unit
     ``cos θ``, the end time)."""
-    th = math.radians(GDB["slope_deg"])
-    ct = math.cos(th)
-    h0, t_end = GDB["h0"], GDB["t_end"]
-    terrain = Terrain.inclined_plane(slope_deg=GDB["slope_deg"], length=110.0, width=40.0, spacing=0.5,
-                                     x0=-50.0, y0=-20.0)
-    numerics = Numerics()
-    nodes = NodeSet.from_thickness(terrain, lambda x, y: np.where((x <= 0.0) & (x > -40.0 * ct)
-                                                                  & (np.abs(y) <= 12.0), h0, 0.0),
-                                   spacing=spacing)
-    nodes = fit_volumes(terrain, nodes, numerics)
-    material = Material(density=2000.0, rheology=Rheology(law="frictional", friction_angle=GDB["friction_deg"]))
-    res = simulate(terrain, nodes, material, end_time=t_end, numerics=numerics, output=Output(maps=False),
-                   stopping=Stopping(at_rest=False))
-    c0 = math.sqrt(G * h0 * ct)
-    acc = G * (math.sin(th) - ct * math.tan(math.radians(GDB["friction_deg"])))
-    return res, dict(c0=c0, a=acc, shift=0.5 * acc * t_end**2, cos=ct, t=t_end, h0=h0)
+    return lat.granular_strip_run(GDB, spacing, length=110.0, width=40.0, x0=-50.0, y0=-20.0, half_width=12.0)
 
 
 def granular_dam_break_height(xi, ref: dict):

@@ -98,28 +98,38 @@ NEAR_FRICTION = dict(slope_deg=22.0, friction_deg=20.0, h0=1.0, t_end=8.0)
 """The granular dam break of :func:`debrisflow.verification.case_near_friction_front`."""
 
 
-def near_friction_run(spacing: float, numerics: Numerics | None = None):
-    """The run of :func:`debrisflow.verification.case_near_friction_front` at node spacing ``spacing`` (m): ``(result, reference)`` as
-    :func:`debrisflow.verification.granular_dam_break_run` gives them. A 40 m reservoir (its back's rarefaction
-    does not reach the front's 1 % point for some 200 s) in a 60 m wide strip (its sides' rarefactions reach
-    ``c0 t ≈ 24 m`` inwards by 8 s: the centre line sees the dam break alone)."""
-    p = NEAR_FRICTION
-    th = math.radians(p["slope_deg"])
+def granular_strip_run(params: dict, spacing: float, *, length: float, width: float, x0: float, y0: float,
+                       half_width: float, numerics: Numerics | None = None):
+    """A granular dam break on a frictional plane (Mangeney et al. 2000): ``params`` (``slope_deg``,
+    ``friction_deg``, ``h0`` m bed-normal, ``t_end`` s), a 40 m reservoir behind ``x = 0``, ``2 half_width`` m
+    wide, on a ``length`` × ``width`` m plane from ``(x0, y0)``, at node spacing ``spacing`` (m). Returns
+    ``(result, reference)``, the reference a dict of the exact solution's pieces (``c0``, ``a``, ``shift`` =
+    a t²/2, the along-slope unit ``cos θ``, the end time, ``h0``)."""
+    th = math.radians(params["slope_deg"])
     ct = math.cos(th)
-    h0, t_end = p["h0"], p["t_end"]
-    terrain = Terrain.inclined_plane(slope_deg=p["slope_deg"], length=130.0, width=70.0, spacing=0.5,
-                                     x0=-45.0, y0=-35.0)
+    h0, t_end = params["h0"], params["t_end"]
+    terrain = Terrain.inclined_plane(slope_deg=params["slope_deg"], length=length, width=width, spacing=0.5,
+                                     x0=x0, y0=y0)
     numerics = numerics or Numerics()
     nodes = NodeSet.from_thickness(terrain, lambda x, y: np.where((x <= 0.0) & (x > -40.0 * ct)
-                                                                  & (np.abs(y) <= 30.0), h0, 0.0),
+                                                                  & (np.abs(y) <= half_width), h0, 0.0),
                                    spacing=spacing)
     nodes = fit_volumes(terrain, nodes, numerics)
-    material = Material(density=2000.0, rheology=Rheology(law="frictional", friction_angle=p["friction_deg"]))
+    material = Material(density=2000.0, rheology=Rheology(law="frictional", friction_angle=params["friction_deg"]))
     res = simulate(terrain, nodes, material, end_time=t_end, numerics=numerics, output=Output(maps=False),
                    stopping=Stopping(at_rest=False))
     c0 = math.sqrt(G * h0 * ct)
-    acc = G * (math.sin(th) - ct * math.tan(math.radians(p["friction_deg"])))
+    acc = G * (math.sin(th) - ct * math.tan(math.radians(params["friction_deg"])))
     return res, dict(c0=c0, a=acc, shift=0.5 * acc * t_end**2, cos=ct, t=t_end, h0=h0)
+
+
+def near_friction_run(spacing: float, numerics: Numerics | None = None):
+    """The run of :func:`debrisflow.verification.case_near_friction_front` at node spacing ``spacing`` (m): ``(result, reference)`` as
+    :func:`granular_strip_run` gives them. A 40 m reservoir (its back's rarefaction does not reach the front's
+    1 % point for some 200 s) in a 60 m wide strip (its sides' rarefactions reach ``c0 t ≈ 24 m`` inwards by
+    8 s: the centre line sees the dam break alone)."""
+    return granular_strip_run(NEAR_FRICTION, spacing, length=130.0, width=70.0, x0=-45.0, y0=-35.0,
+                              half_width=30.0, numerics=numerics)
 
 
 BEND = dict(radius=30.0, bank=100.0, omega=0.1, centre_height=0.5, width=10.0, t_end=15.0)

@@ -4,7 +4,7 @@ its cost (``python -m debrisflow.fvref`` prints the table; ``tests/debrisflow/te
 - Ritter (1892): a frictionless dam break on a dry, flat bed (``references.ritter_height``).
 - Stoker (1957): the same on a wet bed of depth ``hr``; the middle height ``hm`` is the root of
   ``2 (sqrt(g hl) - sqrt(g hm)) = (hm - hr) sqrt(g (hm + hr) / (2 hm hr))`` (rarefaction meets shock), the shock
-  speed ``S = hm um / (hm - hr)`` (Rankine–Hugoniot), solved here by bisection (:func:`stoker_state`).
+  speed ``S = hm um / (hm - hr)`` (Rankine–Hugoniot), solved by bisection (:func:`debrisflow.verification_lateral.stoker_state`).
 - Mangeney et al. (2000): a granular dam break on a 30° plane with Coulomb friction δ = 20°, Ritter's solution in
   a frame sliding at ``g (sin θ - cos θ tan δ)`` (``verification.granular_dam_break_height``), which tests the
   slope-aligned form (bed-normal heights, ``g cos θ`` pressure, friction on the along-bed speed).
@@ -29,42 +29,10 @@ from ..references import ritter_height
 from ..rheology import Rheology
 from ..terrain import Terrain
 from ..verification import granular_dam_break_height
+from ..verification_lateral import stoker_height, stoker_state
 from .solver import FVSettings, solve
 
 G = 9.81
-
-
-def stoker_state(hl: float, hr: float, g: float = G) -> tuple[float, float, float]:
-    """``(hm, um, S)`` of Stoker's wet-bed dam break (m, m/s, m/s): left depth ``hl``, right depth ``hr`` > 0,
-    both at rest; the middle state between the rarefaction and the shock and the shock speed (module docstring).
-    Bisection on ``hm ∈ (hr, hl)`` to 1e-14 relative."""
-    if not (0.0 < hr < hl):
-        raise ValueError(f"need 0 < hr < hl, got hl={hl}, hr={hr}")
-
-    def f(hm):
-        return 2.0 * (math.sqrt(g * hl) - math.sqrt(g * hm)) - (hm - hr) * math.sqrt(g * (hm + hr) / (2.0 * hm * hr))
-
-    lo, hi = hr, hl  # f(hr) > 0, f(hl) < 0
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if f(mid) > 0.0:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo <= 1e-14 * hl:
-            break
-    hm = 0.5 * (lo + hi)
-    um = 2.0 * (math.sqrt(g * hl) - math.sqrt(g * hm))
-    return hm, um, hm * um / (hm - hr)
-
-
-def stoker_height(x, t: float, *, hl: float, hr: float, g: float = G) -> np.ndarray:
-    """Exact height (m) of Stoker's dam break at ``x`` (m, dam at 0) and time ``t`` > 0 (s)."""
-    hm, um, S = stoker_state(hl, hr, g)
-    x = np.asarray(x, dtype=np.float64)
-    cl, cm = math.sqrt(g * hl), math.sqrt(g * hm)
-    fan = (2.0 * cl - x / t) ** 2 / (9.0 * g)
-    return np.where(x <= -cl * t, hl, np.where(x <= (um - cm) * t, fan, np.where(x <= S * t, hm, hr)))
 
 
 def _channel(dx: float, x_min: float, x_max: float, slope_deg: float = 0.0) -> tuple[Terrain, np.ndarray]:
@@ -121,7 +89,7 @@ def case_stoker(dx: float, ratio: float, *, hl: float = 1.0, t_end: float = 5.0)
                settings=FVSettings(slope=False))
     wall = time.perf_counter() - t0
     hh = ds["deposit_height"].values[0]
-    exact = stoker_height(x, t_end, hl=hl, hr=hr)
+    exact = stoker_height(x, t_end, h0=hl, h1=hr)
     win = (x > -cl * t_end) & (x < 1.2 * S * t_end)
     width = 1.2 * S * t_end + cl * t_end
     err_h = np.sum(np.abs(hh - exact)[win]) * dx / (width * hl)
