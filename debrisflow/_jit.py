@@ -93,6 +93,14 @@ def kernel(fn):
     return numba.njit(**_OPTIONS)(fn)
 
 
+def inline_kernel(fn):
+    """Compile a serial kernel that numba inlines into its callers' code (``inline="always"``): for the functions
+    a node loop calls per node with arrays among their arguments. A call that passes an array pays its reference
+    counts every time, which in a loop over nodes costs more than the arithmetic of a basal law; inlined, the
+    call costs nothing (devnotes/measurements.md)."""
+    return numba.njit(inline="always", **_OPTIONS)(fn)
+
+
 def parallel_kernel(fn):
     """Compile a kernel whose outer ``prange`` loop runs on all cores."""
     return numba.njit(parallel=True, **_OPTIONS)(fn)

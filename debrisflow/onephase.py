@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from ._jit import kernel, parallel_kernel, prange
+from ._jit import inline_kernel, kernel, parallel_kernel, prange
 from .resistance import node_drag
 from .rheology import implicit_speed
 from .sph import (ALIVE, AX, AY, DPB, ELL, H, HV, PRES, PRESSURE_FIELDS, RH, SPEED, VOL, VX, VY, X, Y, ZX, ZXX, ZXY,
@@ -56,7 +56,7 @@ def node_state(nodes, n, hv_new, g, kappa, ell_min, ell_max, dim, pf):
         copy_fields(nodes, i, PRESSURE_FIELDS, pf)
 
 
-@kernel
+@inline_kernel
 def basal_step(nodes, i, vx, vy, dt, g, curv, gg, law, rh, density, loading_density, height, drag):
     """Apply the basal law implicitly to the trial plan velocity ``(vx, vy)`` of node ``i``: effective normal
     stress ``σ'b = ρ_load g_n h - Δpb`` (≥ 0), ``g_n = (g + κ)/sqrt(1 + |∇Z|²)``; the deceleration
@@ -87,7 +87,7 @@ def basal_step(nodes, i, vx, vy, dt, g, curv, gg, law, rh, density, loading_dens
     nodes[i, SPEED] = s
 
 
-@kernel
+@inline_kernel
 def law_of(nodes, i, rh):
     """Node ``i``'s basal law as ``(code, row)``: its row of the rheology table ``rh`` (``RH`` picks it) and the
     law's code in that row's column 0 (``rheology.Rheology.kernel_args``)."""

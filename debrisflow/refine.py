@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ._jit import kernel
+from ._jit import kernel, parallel_kernel, prange
 from .fields import COUNTS
 from .sph import AX, AY, ALIVE, ELL, H, HV, ID, NCOL, PRES, RH, SPEED, VOL, VX, VY, X, X0, Y, Y0
 from .terrain import place_node
@@ -29,7 +29,50 @@ C_NEXT_ID = COUNTS["C_NEXT_ID"].index
 
 
 @kernel
-def split_rows(nodes, listed, n, free_end, par, nbr, nown, bed, sample, counters):
+def _is_front(nodes, i, nbr, nown, split_ell, split_vol, split_h, ahead):
+    """Whether live node ``i`` is a split candidate of :func:`split_rows`: wider than ``split_ell``, holding at
+    least ``2 split_vol``, thinner than ``split_h``, moving, no neighbour of its set more than ``ahead ℓ`` ahead
+    along its motion and one at least behind it (a node alone is no front: split, its halves would push each other
+    apart)."""
+    if (nodes[i, ALIVE] == 0.0 or nodes[i, ELL] <= split_ell or nodes[i, VOL] < 2.0 * split_vol
+            or nodes[i, H] >= split_h):
+        return False
+    vx = nodes[i, VX]
+    vy = nodes[i, VY]
+    q = math.sqrt(vx * vx + vy * vy)
+    if q == 0.0:
+        return False  # a front that does not move does not stretch
+    reach = ahead * nodes[i, ELL] * q
+    behind = 0
+    for k in range(nown[i]):
+        j = nbr[i, k]
+        if j != i and nodes[j, ALIVE] != 0.0:
+            along = (nodes[j, X] - nodes[i, X]) * vx + (nodes[j, Y] - nodes[i, Y]) * vy
+            if along > reach:
+                return False
+            if along < 0.0:
+                behind += 1
+    return behind > 0
+
+
+@parallel_kernel
+def _front_flags(nodes, listed, nbr, nown, split_ell, split_vol, split_h, ahead, front, moved):
+    """:func:`_is_front` of every row below ``listed`` into ``front``, on all cores, and ``moved`` cleared."""
+    for i in prange(listed):
+        front[i] = _is_front(nodes, i, nbr, nown, split_ell, split_vol, split_h, ahead)
+        moved[i] = False
+
+
+@kernel
+def _neighbour_moved(i, nbr, nown, moved):
+    for k in range(nown[i]):
+        if moved[nbr[i, k]]:
+            return True
+    return False
+
+
+@kernel
+def split_rows(nodes, listed, n, free_end, par, nbr, nown, bed, sample, counters, front, moved):
     """Split the live nodes of ``nodes[:listed]`` (the rows the neighbour list ``nbr``, ``nown`` names) that are
     front nodes (none more than ``par.split_ahead ℓ`` ahead along the motion, one behind), wider than
     ``par.split_ell`` (m), thinner than ``par.split_h`` (m) and hold at least ``2 par.split_vol`` (m³), the
@@ -38,7 +81,12 @@ def split_rows(nodes, listed, n, free_end, par, nbr, nown, bed, sample, counters
     ``sample`` a scratch of 7. Runs on the plan, at the 1P level (no pore-pressure columns; ``build.build_run``). Counts the splits, and those refused for want of a
     free row, in ``counters`` (``records.Counters``, ``fields.COUNTS``); a daughter takes the ID
     ``counters.counts[C_NEXT_ID]``. Returns the new live count; ``n`` at once when nothing splits
-    (``par.split_ell`` 0)."""
+    (``par.split_ell`` 0).
+
+    The nodes are taken in row order, and a split moves its node, which may change the test of a later one; so
+    the test runs first on all cores on the state before any split (``front``, ``moved``: flag scratches of
+    ``listed`` rows), and a node is tested again, in order, only when a neighbour of it has split before it in
+    this pass: the splits are those of the serial pass."""
     split_ell = par.split_ell
     if split_ell <= 0.0:
         return n
@@ -46,32 +94,17 @@ def split_rows(nodes, listed, n, free_end, par, nbr, nown, bed, sample, counters
     split_h = par.split_h
     ahead = par.split_ahead
     eps = par.split_eps
+    _front_flags(nodes, listed, nbr, nown, split_ell, split_vol, split_h, ahead, front, moved)
     m = n
     for i in range(listed):
-        if (nodes[i, ALIVE] == 0.0 or nodes[i, ELL] <= split_ell or nodes[i, VOL] < 2.0 * split_vol
-                or nodes[i, H] >= split_h):
+        if m > n and _neighbour_moved(i, nbr, nown, moved):
+            if not _is_front(nodes, i, nbr, nown, split_ell, split_vol, split_h, ahead):
+                continue
+        elif not front[i]:
             continue
         vx = nodes[i, VX]
         vy = nodes[i, VY]
         q = math.sqrt(vx * vx + vy * vy)
-        if q == 0.0:
-            continue  # a front that does not move does not stretch
-        # a front node: no neighbour of its own set stands ahead of it by more than ahead ℓ along its motion, and
-        # one at least stands behind it (a node alone is no front: split, its halves would push each other apart)
-        reach = ahead * nodes[i, ELL] * q
-        front = True
-        behind = 0
-        for k in range(nown[i]):
-            j = nbr[i, k]
-            if j != i and nodes[j, ALIVE] != 0.0:
-                along = (nodes[j, X] - nodes[i, X]) * vx + (nodes[j, Y] - nodes[i, Y]) * vy
-                if along > reach:
-                    front = False
-                    break
-                if along < 0.0:
-                    behind += 1
-        if not front or behind == 0:
-            continue
         if m >= free_end:
             counters.counts[C_SPLITS_REFUSED] += 1
             continue
@@ -86,6 +119,7 @@ def split_rows(nodes, listed, n, free_end, par, nbr, nown, bed, sample, counters
         if not (place_node(nodes, m, x + d * ux, y + d * uy, bed, sample)
                 and place_node(nodes, i, x - d * ux, y - d * uy, bed, sample)):
             continue
+        moved[i] = True
         nodes[m, ID] = counters.counts[C_NEXT_ID]
         counters.counts[C_NEXT_ID] += 1
         counters.counts[C_SPLITS] += 1

@@ -17,7 +17,8 @@ rheology table (:data:`ROW_WIDTH`), the one dispatch by code (:func:`implicit_sp
 docs/model.md §4.1 (:func:`law_table`) and the laws and keys of a scene's ``[material]`` section (``hazard``).
 
 A new law is one :class:`BasalLaw` entry in :data:`LAWS`, one kernel with the signature of
-:func:`frictionless_speed`, and one branch in :func:`implicit_speed`.
+:func:`frictionless_speed` (an ``inline_kernel``, as the others: the kicks call it per node), and one branch in
+:func:`implicit_speed`.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, make_dataclass
 
-from ._jit import kernel
+from ._jit import inline_kernel, kernel
 from .errors import InputError
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -103,7 +104,7 @@ FLOW_INDEX = Parameter("flow_index", "n", "-", "flow index", low=0.0, low_open=T
 # g (m/s²) and the resistance areas' drag (1/m, >= 0; with drag = 0 each law takes the arithmetic it took before
 # drag existed, bit for bit). Each returns the speed after the step, in [0, s].
 
-@kernel
+@inline_kernel
 def frictionless_speed(rh, r, s, dt, h, density, normal_stress, g, drag):
     """``τb = 0``: the speed is the trial speed, less the drag ``dt · drag · s²`` solved implicitly (m/s)."""
     if drag > 0.0:
@@ -111,7 +112,7 @@ def frictionless_speed(rh, r, s, dt, h, density, normal_stress, g, drag):
     return s
 
 
-@kernel
+@inline_kernel
 def newtonian_speed(rh, r, s, dt, h, density, normal_stress, g, drag):
     """``τb = 3 μ s / h`` (thesis 3.9; the depth average of a Newtonian layer's parabolic profile), linear in
     ``s``: ``s = s* / (1 + 3 μ dt / (ρ h²))`` (m/s). Row: ``(code, μ)``."""
@@ -124,7 +125,7 @@ def newtonian_speed(rh, r, s, dt, h, density, normal_stress, g, drag):
     return s / lin
 
 
-@kernel
+@inline_kernel
 def bingham_speed(rh, r, s, dt, h, density, normal_stress, g, drag):
     """Bingham (thesis 3.15): ``τb`` the root ``≥ τy`` of ``2 τb³ - (3 τy + 6 μ s/h) τb² + τy³ = 0``, the exact
     depth average of a Bingham layer's steady profile (a sheared layer under a plug). Parametrised by the stress,
@@ -169,7 +170,7 @@ def bingham_speed(rh, r, s, dt, h, density, normal_stress, g, drag):
     return out if out > 0.0 else 0.0
 
 
-@kernel
+@inline_kernel
 def frictional_speed(rh, r, s, dt, h, density, normal_stress, g, drag):
     """Coulomb / Voellmy (thesis 3.16): ``τb = σ'b tan φb + ρ g s² / ξ``, with ``σ'b = ρ_b g_n h - Δpb ≥ 0``
     (docs/model.md §4.1). Quadratic in ``s``: ``a s² + s - b = 0`` with ``b = s* - dt σ'b tan φb / (ρ h)`` (the
@@ -299,7 +300,7 @@ def herschel_bulkley_stress(speed, h, yield_stress, consistency, flow_index):
     return _hb_root(speed, 0.0, 0.0, h, yield_stress, consistency, flow_index, yield_stress, hi)
 
 
-@kernel
+@inline_kernel
 def herschel_bulkley_speed(rh, r, s, dt, h, density, normal_stress, g, drag):
     """Herschel–Bulkley (docs/model.md §4.1.1): ``τb`` the stress whose steady uniform depth-averaged speed
     (:func:`herschel_bulkley_velocity`, the exact integral of ``τ = τy + K (du/dz)^n`` over the depth, as the
@@ -488,7 +489,7 @@ Rheology = make_dataclass(
 # The dispatch
 # ---------------------------------------------------------------------------------------------------------------
 
-@kernel
+@inline_kernel
 def implicit_speed(code, rh, r, trial_speed, dt, h, density, normal_stress, g, drag=0.0):
     """Speed (m/s) after the basal stress of law ``code`` (parameters: row ``r`` of the rheology table ``rh``)
     acts implicitly over ``dt`` on a node of height ``h`` (m), density ``density`` (kg/m³) and basal effective

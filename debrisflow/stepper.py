@@ -419,7 +419,8 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
                    np.zeros((cap, 4)) if two_phase else np.zeros((1, 4)),
                    np.zeros((cap, 2)) if two_phase else np.zeros((1, 2)), np.empty((cap, NPF)))
     entering = np.empty(7)
-    merge_flags = np.zeros(cap, dtype=np.bool_)
+    merge_flags = np.zeros(cap, dtype=np.bool_)  # also the split pass's moved flags (the two never overlap)
+    split_flags = np.zeros(cap, dtype=np.bool_)
     status = STEP_LIMIT
     taken = 0
     # The loop's state carries over from the last chunk (``clock``, ``cl.count``): a chunk's start neither
@@ -484,7 +485,7 @@ def advance(nodes, n, clock, dom, bed, par, basal, maps, cols, tp, ero, feed, co
         if fresh:
             # the neighbour list names the rows of the last evaluation: not after a resort
             n = split_rows(nodes, listed, n, first + counters.counts[C_INFLOW_NODES], par, lists.nbr, lists.nown,
-                           bed, entering, counters)
+                           bed, entering, counters, split_flags, merge_flags)
         live += n - n_before
         column_start(nodes, n, cols, cw)
         dt_next, cl, lists = evaluate(nodes, n, dom, bed, par, cl, lists, work, tp)

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ._jit import kernel
+from ._jit import inline_kernel, kernel
 from .errors import InputError, check_finite_positive
 from .sph import X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY
 
@@ -304,7 +304,7 @@ def nearest_cell(x, y, x0, y0, dx, dy, nx, ny, periodic_x, periodic_y):
     return i, j, inside
 
 
-@kernel
+@inline_kernel
 def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, x, y, out):
     """Bilinear interpolation of every terrain grid at one point into ``out`` (7 values, see ``surface_grids``).
 

@@ -58,7 +58,8 @@ def _split(rows, n, free_end):
     counters = Counters(np.zeros(NTOTAL), np.zeros(NCOUNT, dtype=np.int64))
     counters.counts[C_NEXT_ID] = 100
     nbr, nown = _list(rows, n)
-    m = split_rows(rows, n, n, free_end, _par(), nbr, nown, _bed(PLANE), np.empty(7), counters)
+    m = split_rows(rows, n, n, free_end, _par(), nbr, nown, _bed(PLANE), np.empty(7), counters,
+                   np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_))
     return m, counters
 
 
