@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..common.qml import format_value
+
 # how each layer is drawn: one place, so the quicklook, the notebooks and the legend agree
 RELEASE = {"color": "red", "lw": 1.2}
 ERODIBLE = {"color": "saddlebrown", "lw": 1.0}
@@ -146,11 +148,6 @@ def symmetric_scale(values, percentile: float = 99.0, cmap: str = DIFFERENCE_CMA
 def probability_scale(cmap: str = PROBABILITY_CMAP) -> ColourScale:
     """Probabilities, 0..1."""
     return ColourScale(0.0, 1.0, 0.0, 1.0, "neither", cmap, None)
-
-
-def format_value(value: float) -> str:
-    """Three significant figures, without an exponent for large values: ``8.14``, ``13.2``, ``1,830``."""
-    return f"{value:,.0f}" if abs(value) >= 100.0 else f"{value:.3g}"
 
 
 def colorbar(fig, mappable, ax, label: str, scale: ColourScale, unit: str = "", **kwargs):

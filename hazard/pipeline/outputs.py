@@ -4,10 +4,11 @@
 
 - ``hazard.nc`` — the maps of docs/model.md §9 on the DTM grid (CF-1.8, float32, deflated; CRS and transform through
   rioxarray, read back by a plain ``xr.open_dataset``: see :func:`hazard.inputs.grid.write_netcdf`);
-- ``<map>.tif`` — one GeoTIFF per map, with the DTM's CRS and transform (float32, NaN as nodata);
+- ``<map>.tif`` — one GeoTIFF per map, with the DTM's CRS and transform (float32, NaN as nodata), and its QGIS style
+  ``<map>.qml`` (:mod:`hazard.pipeline.qgisstyle`: the quicklook's colours, the map's unit, "not reached" clear);
 - ``checkpoints.nc`` — discharge and passed volume per checkpoint line over time (when there are checkpoints);
 - ``measures.gpkg`` — the checkpoint lines, screens, dams, resistance areas and inflow lines with their results, as
-  vector layers (when there are any);
+  vector layers (when there are any), each with its QGIS style in the file's ``layer_styles``;
 - ``summary.json`` — volumes, runout, peaks, model level, checkpoints, screens, dams, resistance areas, timing,
   versions, scene hash, and ``output_dir``, the absolute folder the files were written to;
 - ``quicklook.png`` — hillshade, maximum flow height, release, inflow lines, resistance areas, screens, dams,
@@ -38,6 +39,7 @@ import debrisflow
 from ..common.store import jsonable
 from ..inputs.grid import write_netcdf
 from .outdir import OutputFolder, check_output_folder
+from .qgisstyle import style_measures, write_map_styles
 
 #: The hazard maps: name -> (units, long_name). The core's table (``debrisflow.MAP_OUTPUTS``) plus what the
 #: scene adds (docs/model.md §9); every variable of ``hazard.nc`` is declared here, and a test checks it.
@@ -95,6 +97,7 @@ class HazardResult:
                     da = da.rio.write_nodata(np.float32(np.nan), encoded=False)
                     da.rio.to_raster(tmp / f"{name}.tif", compress="deflate")
                     files.append(f"{name}.tif")
+                files += write_map_styles(self.maps, tmp, _arrival_threshold(self))
             if zones is not None:
                 files += zone_files(zones, self.maps, tmp)
             if self.checkpoints is not None:
@@ -104,6 +107,7 @@ class HazardResult:
                                               or self.prepared.dams or self.prepared.resistance_areas
                                               or self.prepared.inflow_lines):
                 _write_measures(self, tmp / "measures.gpkg")
+                style_measures(tmp / "measures.gpkg")
                 files.append("measures.gpkg")
             if self.snapshots is not None:
                 write_netcdf(self.snapshots, tmp / "snapshots.nc")
@@ -160,7 +164,14 @@ def output_files(maps=None) -> tuple[str, ...]:
     from ..scene.intensity import ZONE_FILES
 
     return ("hazard.nc", "checkpoints.nc", "measures.gpkg", "snapshots.nc", "quicklook.png", "summary.json",
-            *(f"{n}.tif" for n in names), *ZONE_FILES)
+            *(f"{n}.tif" for n in names), *(f"{n}.qml" for n in names), *ZONE_FILES)
+
+
+def _arrival_threshold(result: HazardResult) -> float:
+    """The run's arrival threshold (m): where its maps count as reached."""
+    if result.prepared is not None:
+        return float(result.prepared.scene.run.arrival_threshold)
+    return float(result.maps.attrs.get("arrival_threshold_m", 0.05))
 
 
 def _write_measures(result: HazardResult, path: Path) -> None:

@@ -22,7 +22,7 @@ Outputs (:func:`zone_files`, :func:`add_flag_variables`; written into a run's fo
 ``hazard_level.tif``), uint8 GeoTIFFs with a colour table that GDAL and QGIS show as paletted classes and the
 class names as GDAL category names (in ``<file>.aux.xml``), 255 over the DTM's nodata; the same as CF flag variables
 (``flag_values``, ``flag_meanings``) in ``hazard.nc``; ``zones.gpkg`` with one dissolved polygon per class (layers
-``intensity`` and ``hazard``); the area of each class in ``summary.json`` (``zones``).
+``intensity`` and ``hazard``, styled in the table's colours in its ``layer_styles``); the area of each class in ``summary.json`` (``zones``).
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ import numpy as np
 
 from ..common.errors import HazardInputError, raise_all
 from ..common.names import did_you_mean
+from ..common.qml import class_raster_style, style_zones
 
 #: The table's variables: name -> (map in hazard.nc or None for a product, unit, meaning).
 VARIABLES: dict[str, tuple[str | None, str, str]] = {
@@ -529,24 +530,8 @@ def write_class_raster(path, codes: np.ndarray, transform, crs, names, colours, 
            + "    </CategoryNames>\n  </PAMRasterBand>\n</PAMDataset>\n")
     Path(str(path) + ".aux.xml").write_text(xml)
     qml = path.with_suffix(".qml")
-    qml.write_text(qgis_style(names, colours))
+    qml.write_text(class_raster_style(names, colours))
     return [path.name, path.name + ".aux.xml", qml.name]
-
-
-def qgis_style(names, colours) -> str:
-    """A QGIS layer style (``.qml``) for a class raster: the classes ``1..n`` in their colours and names, and
-    nothing else drawn — class 0 (not reached) and the nodata value stay transparent, so the map under the
-    zones shows. QGIS applies a ``.qml`` of the raster's name when it opens the raster. (A GeoTIFF palette
-    stores no alpha, so without it QGIS would paint class 0 opaque white.)"""
-    from xml.sax.saxutils import quoteattr
-
-    entries = "".join(f"        <paletteEntry value=\"{k}\" color={quoteattr(c)} alpha=\"255\" label={quoteattr(n)}/>\n"
-                      for k, (n, c) in enumerate(zip(names, colours, strict=True), start=1))
-    return ("<!DOCTYPE qgis PUBLIC 'http://mrcc.com/qgis.dtd' 'SYSTEM'>\n"
-            "<qgis version=\"3.28\" styleCategories=\"AllStyleCategories\">\n  <pipe>\n"
-            "    <rasterrenderer type=\"paletted\" band=\"1\" opacity=\"1\" alphaBand=\"-1\" nodataColor=\"\">\n"
-            "      <rasterTransparency/>\n      <colorPalette>\n" + entries + "      </colorPalette>\n"
-            "    </rasterrenderer>\n  </pipe>\n</qgis>\n")
 
 
 def flag_variable(codes: np.ndarray, template, names, what: str, table: ClassTable):
@@ -658,6 +643,7 @@ def zone_files(z: Zones, maps, folder: Path) -> list[str]:
     polys = class_polygons(z.intensity, names, transform, crs, what="intensity")
     polys["colour"] = [t.classes[k - 1].colour for k in polys["code"]]
     polys.to_file(folder / "zones.gpkg", layer="intensity")
+    styled = {"intensity": "intensity"}
     if z.hazard is not None:
         levels = [lv.name for lv in t.levels]
         files += write_class_raster(folder / "hazard_level.tif", z.hazard, transform, crs, levels,
@@ -665,6 +651,8 @@ def zone_files(z: Zones, maps, folder: Path) -> list[str]:
         hp = class_polygons(z.hazard, levels, transform, crs, what="hazard")
         hp["colour"] = [t.levels[k - 1].colour for k in hp["code"]]
         hp.to_file(folder / "zones.gpkg", layer="hazard")
+        styled["hazard"] = "hazard"
+    style_zones(folder / "zones.gpkg", t, styled)
     files.append("zones.gpkg")
     return files
 

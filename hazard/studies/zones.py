@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.errors import HazardInputError
+from ..common.qml import style_zones
 from ..scene.intensity import (
     NODATA,
     ZONE_FILES,
@@ -48,8 +49,8 @@ HELP = "intensity classes and hazard zones of a run's (or an ensemble's) maps"
 #: What the command writes into an ensemble store.
 ENSEMBLE_FILES = ("zones.nc", "zones.gpkg", "zones.json", "zones")
 #: What it writes into the ``--out`` folder of several runs combined.
-COMBINED_FILES = ("hazard_level.tif", "hazard_level.tif.aux.xml", "intensity_class.tif",
-                  "intensity_class.tif.aux.xml", "zones.gpkg", "zones.nc", "zones.json")
+COMBINED_FILES = ("hazard_level.tif", "hazard_level.tif.aux.xml", "hazard_level.qml", "intensity_class.tif",
+                  "intensity_class.tif.aux.xml", "intensity_class.qml", "zones.gpkg", "zones.nc", "zones.json")
 
 
 def _folder_kind(folder: Path) -> str:
@@ -250,6 +251,7 @@ def write_ensemble_zones(store, table: ClassTable | None = None, *, confidence: 
                                f"intensity class reached by >= {confidence:g} of the members, {placement}")
             polys = class_polygons(cls, names, template.rio.transform(), template.rio.crs, what="intensity")
             polys.to_file(tmp / "zones.gpkg", layer=f"intensity_{placement}")
+            style_zones(tmp / "zones.gpkg", table, {f"intensity_{placement}": "intensity"})
         hm = template["max_flow_height"]
         ds = xr.Dataset(coords={c: hm.coords[c] for c in hm.coords})
         ds = ds.assign_coords(placement=("placement", list(placements)), intensity=("intensity", names))
