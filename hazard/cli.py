@@ -11,7 +11,8 @@
 - ``debrisflow verify ...`` and ``debrisflow bench ...`` are the core's (``python -m debrisflow.cli``);
 - ``debrisflow ensemble ...`` when :mod:`hazard.studies.ensemble` is installed: that module's ``add_parser(subparsers)``
   registers it and its ``main(args) -> int`` runs it; ``debrisflow zones ...`` (:mod:`hazard.studies.zones`) and
-  ``debrisflow fit ...`` (:mod:`hazard.studies.backanalysis`, back-analysis of an observed event) the same way.
+  ``debrisflow fit ...`` (:mod:`hazard.studies.backanalysis`, back-analysis of an observed event) the same way;
+- ``debrisflow qgis-install [--profile DIR]`` puts the QGIS plugin into a QGIS profile (:mod:`hazard.qgis.install`).
 
 Exit codes: 0 done, 2 bad input (the message names the file, the field and the fix), 1 solver failure (what
 failed, where and when in simulated time).
@@ -39,14 +40,17 @@ CORE_SUBCOMMANDS = ("verify", "bench")
 #: Optional subcommands: module name -> subcommand. The module provides ``add_parser(subparsers)`` and
 #: ``main(args) -> int``; it is registered when it can be imported.
 PLUGIN_SUBCOMMANDS = {"hazard.studies.ensemble": "ensemble", "hazard.studies.zones": "zones",
-                      "hazard.studies.backanalysis": "fit", "hazard.studies.optimise": "optimise"}
+                      "hazard.studies.backanalysis": "fit", "hazard.studies.optimise": "optimise",
+                      "hazard.qgis.install": "qgis-install"}
 #: The one-line help ``debrisflow --help`` shows for a plugin subcommand without importing its module (a test
 #: checks it against the module's own).
 PLUGIN_HELP = {"ensemble": "rank placements of screens and dams (and pairs ...) over many runs on Dask",
                "zones": "intensity classes and hazard zones of a run's (or an ensemble's) maps",
                "fit": "fit scene keys (friction angle, turbulence, Ru ...) to an observed event's footprint on Dask",
                "optimise": "search screen stations and lengths under a budget: coarse screening, fine confirmation, "
-                           "Pareto front"}
+                           "Pareto front",
+               "qgis-install": "install the QGIS plugin (a Processing provider for every command) into a QGIS "
+                               "profile"}
 
 #: The scene keys the command line can override: option -> (section, key). Checked as the scene file's keys.
 SCENE_OVERRIDES = {"node_spacing": ("run", "node_spacing"), "end_time": ("run", "end_time")}
@@ -105,6 +109,7 @@ examples:
   debrisflow fit hazard/data/kot/scene.toml --observed event.gpkg:affected --param friction_angle=22:36 --runs 16
                                                the friction angle that best reproduces an observed event
   debrisflow verify --quick                    the core's verification cases, smallest resolutions
+  debrisflow qgis-install                      the QGIS plugin: every command in the Processing toolbox
 
 """ + "\n" + EXIT_CODES + "\n"
 

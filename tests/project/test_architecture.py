@@ -16,7 +16,7 @@ PACKAGES = ("hazard", "debrisflow")
 #: The longest a module of hazard/ may be (lines).
 MAX_LINES = 700
 #: hazard's rooms (subpackages), each importing only from those before it (docs/code_map.md).
-ROOMS = ("common", "scene", "inputs", "pipeline", "studies")
+ROOMS = ("common", "scene", "inputs", "pipeline", "studies", "qgis")
 
 
 def _module_name(path: Path) -> str:
