@@ -92,7 +92,7 @@ def main(case_file):
         # Cancel as the dialog's button does, from another thread, once the run is under way
         def cancel():
             deadline = time.time() + 600
-            while time.time() < deadline and not any(p > case["cancel_after"] for p in progress):
+            while time.time() < deadline and not any(p >= case["cancel_after"] for p in progress):
                 time.sleep(0.05)
             feedback.cancel()
         threading.Thread(target=cancel, daemon=True).start()

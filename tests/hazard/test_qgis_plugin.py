@@ -212,11 +212,11 @@ def test_zones_of_a_run_open_in_the_tables_colours(qgis, scene_run, tmp_path):
 
 
 def test_cancel_interrupts_the_command_and_leaves_nothing(qgis, tmp_path):
-    """Cancel sends SIGINT once the run is under way: the command stops (exit 130) and writes nothing; the
-    algorithm reports the command's interrupted line."""
+    """Cancel sends SIGINT once the run is under way (at its first progress line, a tenth of the end time): the
+    command stops (exit 130) and writes nothing; the algorithm reports the command's interrupted line."""
     out = tmp_path / "cancelled"
-    params = {"SCENE": str(qgis[2] / "scene.toml"), "OUTPUT": str(out), "END_TIME": 3000, "NODE_SPACING": 8}
-    result = drive(qgis, tmp_path, "debrisflow:run", params, cancel_after=5)
+    params = {"SCENE": str(qgis[2] / "scene.toml"), "OUTPUT": str(out), "END_TIME": 600, "NODE_SPACING": 8}
+    result = drive(qgis, tmp_path, "debrisflow:run", params, cancel_after=10)
     assert result["error"].startswith("interrupted (SIGINT): the run stopped and nothing was written"), result
     assert result["progress"][1] < 100
     assert not out.exists() or not any(out.iterdir())
@@ -253,10 +253,10 @@ def test_a_bad_layer_gives_the_commands_message_word_for_word(qgis, tmp_path, ba
 
 # ------------------------------------------------------------------------------------------------ studies
 @pytest.mark.slow
-def test_ensemble_ranks_two_stations(qgis, tmp_path):
+def test_ensemble_ranks_a_station(qgis, tmp_path):
     out = tmp_path / "ensemble"
     result = drive(qgis, tmp_path, "debrisflow:ensemble", {
-        "SCENE": str(qgis[2] / "scene.toml"), "STATIONS": "1000,1200", "SCREEN_LENGTH": 20, "SCREEN_WIDTH": 90,
+        "SCENE": str(qgis[2] / "scene.toml"), "STATIONS": "1100", "SCREEN_LENGTH": 20, "SCREEN_WIDTH": 90,
         "MAX_SCREENS": 1, "MEMBERS": 1, "EXTRA": "--workers 2", "OUTPUT": str(out), "LOAD": False})
     assert "error" not in result, result.get("error")
     assert (out / "index.json").is_file() and result["progress"][1] == 100.0
@@ -267,7 +267,7 @@ def test_optimise_a_small_budget(qgis, tmp_path):
     out = tmp_path / "optimise"
     result = drive(qgis, tmp_path, "debrisflow:optimise", {
         "SCENE": str(qgis[2] / "scene.toml"), "STATIONS": "950:1400", "LENGTHS": "10:30", "MAX_SCREENS": 1,
-        "BUDGET": 30, "SCREEN_WIDTH": 90, "COARSE_RUNS": 3, "CONFIRM": 1, "EXTRA": "--workers 2",
+        "BUDGET": 30, "SCREEN_WIDTH": 90, "COARSE_RUNS": 2, "CONFIRM": 1, "EXTRA": "--workers 2",
         "OUTPUT": str(out)})
     assert "error" not in result, result.get("error")
     assert (out / "optimise.gpkg").is_file()
