@@ -60,6 +60,92 @@ def render(project, path, size=(1200, 900)):
     job.renderedImage().save(str(path), "PNG")
 
 
+def layout(project, path, title, dpi=110):
+    """The loaded group as a page: the maximum flow height (left) and the hazard levels (right), each with the
+    measures over the DTM's hillshade, and the legend of both, exported to ``path`` (PNG) — what QGIS shows after
+    a run and its zones, drawn without a screen."""
+    from qgis.core import (QgsLayerTree, QgsLayout, QgsLayoutExporter, QgsLayoutItemLabel, QgsLayoutItemLegend,
+                           QgsLayoutItemMap, QgsLayoutItemScaleBar, QgsLayoutPoint, QgsLayoutSize, QgsRectangle,
+                           QgsUnitTypes)
+    from qgis.PyQt.QtGui import QFont
+
+    group = project.layerTreeRoot().children()[0]
+    by_name = {n.layer().name(): n.layer() for n in group.findLayers()}
+    measures = [lyr for name, lyr in by_name.items() if name.startswith("measures:")]
+    base = [by_name["DTM hillshade"]]
+    panels = [("maximum flow height", [*measures, by_name["max_flow_height"], *base]),
+              ("hazard level, 100-year scenario", [*measures, by_name["hazard_level"], *base])]
+    extent = QgsRectangle()
+    from qgis.core import QgsBilinearRasterResampler
+
+    for lyr in by_name.values():  # smooth rasters when the page's map zooms in past their cells
+        if hasattr(lyr, "resampleFilter"):
+            lyr.resampleFilter().setZoomedInResampler(QgsBilinearRasterResampler())
+    for lyr in (by_name["zones: hazard"], *measures):  # what the flow reached, and the measures
+        extent.combineExtentWith(lyr.extent())
+    extent.scale(1.15)
+    page = QgsLayout(project)
+    page.initializeDefaults()
+    mm = QgsUnitTypes.LayoutMillimeters
+    width = 100.0
+    height = width * extent.height() / extent.width()
+    if height > 150:
+        width, height = width * 150 / height, 150.0
+    page.pageCollection().page(0).setPageSize(QgsLayoutSize(2 * width + 105, height + 24, mm))
+    for i, (label, layers) in enumerate(panels):
+        m = QgsLayoutItemMap(page)
+        m.attemptMove(QgsLayoutPoint(5 + i * (width + 5), 18, mm))
+        m.attemptResize(QgsLayoutSize(width, height, mm))
+        m.setLayers(layers)
+        m.setKeepLayerSet(True)
+        m.setExtent(extent)
+        m.setFrameEnabled(True)
+        page.addLayoutItem(m)
+        text = QgsLayoutItemLabel(page)
+        text.setText(label)
+        text.setFont(QFont("DejaVu Sans", 10))
+        text.attemptMove(QgsLayoutPoint(5 + i * (width + 5), 11, mm))
+        text.attemptResize(QgsLayoutSize(width, 6, mm))
+        page.addLayoutItem(text)
+        if i == 0:
+            bar = QgsLayoutItemScaleBar(page)
+            bar.setStyle("Single Box")
+            bar.setLinkedMap(m)
+            bar.applyDefaultSize()
+            bar.setNumberOfSegmentsLeft(0)
+            bar.setNumberOfSegments(2)
+            bar.setUnitsPerSegment(max(50.0, round(extent.width() / 4 / 50) * 50))
+            bar.update()
+            bar.attemptMove(QgsLayoutPoint(8, 18 + height - 12, mm))
+            page.addLayoutItem(bar)
+    heading = QgsLayoutItemLabel(page)
+    heading.setText(title)
+    heading.setFont(QFont("DejaVu Sans", 12))
+    heading.attemptMove(QgsLayoutPoint(5, 3, mm))
+    heading.attemptResize(QgsLayoutSize(2 * width + 95, 8, mm))
+    page.addLayoutItem(heading)
+    legend = QgsLayoutItemLegend(page)
+    legend.setTitle(group.name())
+    legend.setAutoUpdateModel(False)
+    tree = QgsLayerTree()
+    for lyr in [*measures, by_name["max_flow_height"], by_name["hazard_level"]]:
+        tree.addLayer(lyr)
+    legend.model().setRootGroup(tree)
+    from qgis.core import QgsMapLayerLegendUtils
+
+    # the rasters' first legend line is the band's long description: a short one instead
+    for node, text in ((tree.findLayer(by_name["max_flow_height"]), "metres"),
+                       (tree.findLayer(by_name["hazard_level"]), "Swiss debris-flow criteria")):
+        QgsMapLayerLegendUtils.setLegendNodeUserLabel(node, 0, text)
+        legend.model().refreshLayerLegend(node)
+    legend.attemptMove(QgsLayoutPoint(15 + 2 * width, 18, mm))
+    page.addLayoutItem(legend)
+    settings = QgsLayoutExporter.ImageExportSettings()
+    settings.dpi = dpi
+    QgsLayoutExporter(page).exportToImage(str(path), settings)
+    return tree  # the legend's tree must outlive the export
+
+
 def main(case_file):
     case = json.loads(Path(case_file).read_text())
     sys.path.insert(0, case["plugins"])
@@ -109,6 +195,8 @@ def main(case_file):
     out["layers"] = layers_of(project)
     if case.get("render") and out["layers"]:
         render(project, case["render"])
+    if case.get("layout") and out["layers"]:
+        layout(project, case["layout"], case.get("title", ""))
     print("DRIVER-RESULT " + json.dumps(out))
     sys.stdout.flush()
     app.exitQgis()

@@ -23,6 +23,16 @@ RAMP_STOPS = 9
 MAP_OPACITY = 0.85
 
 
+# the legend's numbers as the labels': three significant figures (QgsBasicNumericFormat, rounding_type 1)
+_NUMBER_FORMAT = ("<numericFormat id=\"basic\"><Option type=\"Map\">"
+                  "<Option name=\"decimals\" type=\"int\" value=\"3\"/>"
+                  "<Option name=\"rounding_type\" type=\"int\" value=\"1\"/>"
+                  "<Option name=\"show_plus\" type=\"bool\" value=\"false\"/>"
+                  "<Option name=\"show_thousand_separator\" type=\"bool\" value=\"true\"/>"
+                  "<Option name=\"show_trailing_zeros\" type=\"bool\" value=\"false\"/>"
+                  "</Option></numericFormat>")
+
+
 def _rgba(colour, alpha: float | None = None) -> tuple[int, int, int, int]:
     from matplotlib.colors import to_rgba
 
@@ -94,7 +104,7 @@ def raster_style(name: str, scale, *, unit: str, rule: str = "zero", threshold: 
             f"<prop k=\"stops\" v={quoteattr(gradient)}/></colorramp>\n"
             + items +
             f"          <rampLegendSettings minimumLabel=\"\" maximumLabel=\"\" prefix=\"\" suffix={quoteattr(u)} "
-            "direction=\"0\" useContinuousLegend=\"1\" orientation=\"2\"/>\n"
+            "direction=\"0\" useContinuousLegend=\"1\" orientation=\"2\">" + _NUMBER_FORMAT + "</rampLegendSettings>\n"
             "        </colorrampshader>\n"
             "      </rastershader>\n"
             "    </rasterrenderer>\n"
@@ -156,20 +166,22 @@ def fill_symbol(fill, edge, width_pt: float, *, alpha: float = 1.0, hatch: bool 
             f"{layers}</symbol>")
 
 
-def _labels(field: str, colour) -> str:
-    """Labels of ``field`` in ``colour`` with a white buffer, as the quicklook's names."""
+def _labels(field: str, colour, placement: int) -> str:
+    """Labels of ``field`` in ``colour`` with a white buffer, as the quicklook's names; ``placement`` QGIS's
+    (``QgsPalLayerSettings``: 2 along a line, 0 around a polygon's centre)."""
     return ("<labeling type=\"simple\"><settings calloutType=\"simple\">"
             f"<text-style fieldName={quoteattr(field)} isExpression=\"0\" fontSize=\"8\" fontSizeUnit=\"Point\" "
             f"textColor={quoteattr(_qcolour(_rgba(colour)))} textOpacity=\"1\">"
             "<text-buffer bufferDraw=\"1\" bufferSize=\"0.8\" bufferSizeUnits=\"MM\" bufferColor=\"255,255,255,255\" "
             "bufferOpacity=\"1\"/></text-style>"
-            "<placement placement=\"2\" dist=\"1\" distUnits=\"MM\"/>"
+            f"<placement placement=\"{placement}\" dist=\"1\" distUnits=\"MM\"/>"
             "<rendering obstacle=\"1\" scaleVisibility=\"0\"/></settings></labeling>")
 
 
 def vector_style(symbol: str, *, label_field: str | None = "name", label_colour="black") -> str:
     """A layer style (``.qml`` text) drawing every feature with ``symbol`` and labelling it by ``label_field``."""
-    labels = _labels(label_field, label_colour) if label_field else ""
+    placement = 2 if symbol.startswith("<symbol type=\"line\"") else 0
+    labels = _labels(label_field, label_colour, placement) if label_field else ""
     return (HEADER + f"<qgis version={quoteattr(VERSION)} styleCategories=\"AllStyleCategories\" "
             f"labelsEnabled={quoteattr('1' if label_field else '0')}>\n"
             f"  <renderer-v2 type=\"singleSymbol\" symbollevels=\"0\" enableorderby=\"0\" forceraster=\"0\">"

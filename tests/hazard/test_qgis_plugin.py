@@ -14,51 +14,31 @@ import json
 import os
 import re
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import hazard_scenes as hs
+import qgis_harness as qh
 
 ROOT = Path(__file__).resolve().parents[2]
-KOT = ROOT / "hazard" / "data" / "kot"
-DRIVER = ROOT / "tests" / "qgis_driver.py"
-#: QGIS's Python: the distribution's, which its bindings (python3-qgis) belong to.
-QGIS_PYTHON = os.environ.get("QGIS_PYTHON", "/usr/bin/python3")
+KOT = qh.KOT
 #: The coarse Kot scene: 12 m nodes, 60 s (a few seconds a run).
 SPACING, END = 12.0, 60.0
-
-
-def _qgis_present() -> bool:
-    try:
-        p = subprocess.run([QGIS_PYTHON, "-c", "import qgis.core"], capture_output=True, timeout=60,
-                           env=dict(os.environ, QT_QPA_PLATFORM="offscreen"))
-    except (OSError, subprocess.TimeoutExpired):
-        return False
-    return p.returncode == 0
 
 
 @pytest.fixture(scope="module")
 def qgis(tmp_path_factory):
     """A scratch profile with the plugin installed, a command running this tree's ``debrisflow``, and the coarse
     Kot scene: ``(plugins folder, command, scene folder)``."""
-    if not _qgis_present():
-        message = f"QGIS's Python bindings are not importable by {QGIS_PYTHON} (apt-get install python3-qgis)"
+    if not qh.qgis_present():
+        message = f"QGIS's Python bindings are not importable by {qh.QGIS_PYTHON} (apt-get install python3-qgis)"
         if os.environ.get("CI"):
             pytest.fail(message + "; in CI the QGIS tests must run")
         pytest.skip(message)
-    from hazard.qgis.install import install
-
     tmp = tmp_path_factory.mktemp("qgis")
-    # the command as an environment's console script: this tree on this Python, whatever QGIS's Python has
-    command = tmp / "debrisflow"
-    command.write_text(f"#!/bin/sh\nPYTHONPATH={ROOT} exec {sys.executable} -m hazard.cli \"$@\"\n")
-    command.chmod(0o755)
-    target, recorded = install(tmp / "profile", command=str(command))
-    assert target.is_symlink() and target.resolve() == ROOT / "hazard" / "qgis" and recorded == str(command)
+    plugins, command = qh.setup(tmp)
     kot = tmp / "kot"
     shutil.copytree(KOT, kot)
     text = (kot / "scene.toml").read_text()
@@ -66,23 +46,11 @@ def qgis(tmp_path_factory):
     text = re.sub(r"(?m)^node_spacing = .*$", f"node_spacing = {SPACING}", text)
     text = re.sub(r"(?m)^snapshot_times = .*$", "", text)
     (kot / "scene.toml").write_text(text)
-    return target.parent, command, kot
+    return plugins, command, kot
 
 
-def drive(qgis, tmp_path, algorithm=None, parameters=None, *, timeout=600, **extra) -> dict:
-    """Run ``algorithm`` with ``parameters`` in QGIS (tests/qgis_driver.py); its JSON result."""
-    plugins, command, _ = qgis
-    case = {"plugins": str(plugins), "command": str(command), "algorithm": algorithm,
-            "parameters": parameters or {}, **extra}
-    path = tmp_path / f"case-{len(list(tmp_path.glob('case-*')))}.json"
-    path.write_text(json.dumps(case))
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
-    env["QT_QPA_PLATFORM"] = "offscreen"
-    p = subprocess.run([QGIS_PYTHON, str(DRIVER), str(path)], capture_output=True, text=True, env=env,
-                       timeout=timeout, cwd=tmp_path)
-    lines = [ln for ln in p.stdout.splitlines() if ln.startswith("DRIVER-RESULT ")]
-    assert p.returncode == 0 and lines, p.stdout[-3000:] + p.stderr[-3000:]
-    return json.loads(lines[-1][len("DRIVER-RESULT "):])
+def drive(qgis, tmp_path, algorithm=None, parameters=None, **extra) -> dict:
+    return qh.drive(qgis[0], qgis[1], tmp_path, algorithm, parameters, **extra)
 
 
 def _by_name(result) -> dict:
@@ -156,19 +124,7 @@ def test_run_a_scene_file_and_open_its_styled_group(scene_run):
 
 
 def _layers_parameters(out, **changes) -> dict:
-    """``debrisflow:run_layers`` with the Kot scene's layers and keys (its erosion as a further section)."""
-    p = {"DTM": str(KOT / "dtm.tif"), "RELEASE": f"{KOT / 'features.gpkg'}|layername=release",
-         "THICKNESS_FIELD": "thickness", "RU": 0.8,
-         "SCREENS": f"{KOT / 'screens.gpkg'}|layername=screens", "SCREEN_K_FIELD": "hydraulic_conductivity",
-         "CHECKPOINTS": f"{KOT / 'screens.gpkg'}|layername=checkpoints", "CHECKPOINT_NAME": "name",
-         "PATH": f"{KOT / 'features.gpkg'}|layername=path", "LAW": 0, "DENSITY": 2000.0, "FRICTION_ANGLE": 30.0,
-         "TURBULENCE": 400.0, "MATERIAL_KEYS": "fluid_density = 1000", "POROSITY": 0.4, "CONDUCTIVITY": 1e-6,
-         "MODULUS": 5e7, "NODE_SPACING": SPACING, "END_TIME": END,
-         "SECTIONS": f'[erosion]\npath = "{KOT / "features.gpkg"}"\nlayer = "entrainment"\n'
-                     'depth_attribute = "thickness"\nrate = 0.005',
-         "OUTPUT": str(out)}
-    p.update(changes)
-    return p
+    return qh.kot_layers_parameters(out, SPACING, END, **changes)
 
 
 def test_run_from_layers_gives_the_scene_files_run_and_writes_its_scene(qgis, scene_run, tmp_path):
