@@ -159,7 +159,8 @@ def main(case_file):
 
     Processing.initialize()
     import processing
-    from debrisflow_qgis.provider import COMMAND_SETTING, DebrisflowProvider
+    from debrisflow_qgis.provider import DebrisflowProvider
+    from debrisflow_qgis.settings import COMMAND_SETTING
 
     provider = DebrisflowProvider()
     QgsApplication.processingRegistry().addProvider(provider)

@@ -5,8 +5,8 @@ environment as a separate process (``run`` from a scene file or from layers, ``z
 ``debrisflow qgis-install`` links this folder into a QGIS profile as the plugin ``debrisflow_qgis``
 (:mod:`hazard.qgis.install`). Inside QGIS the folder is a package of its own, run by QGIS's Python, which has
 neither ``hazard`` nor ``debrisflow``: its modules import only each other, the standard library and QGIS. Only
-:mod:`~hazard.qgis.plugin`, :mod:`~hazard.qgis.provider`, :mod:`~hazard.qgis.algorithms` and
-:mod:`~hazard.qgis.layers` import QGIS, and nothing imports them outside QGIS; ``import hazard`` never needs it.
+:mod:`~hazard.qgis.plugin`, :mod:`~hazard.qgis.provider`, :mod:`~hazard.qgis.settings`,
+:mod:`~hazard.qgis.algorithms` and :mod:`~hazard.qgis.layers` import QGIS, and nothing imports them outside QGIS; ``import hazard`` never needs it.
 """
 
 

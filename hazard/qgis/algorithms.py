@@ -30,7 +30,7 @@ from qgis.core import (
 
 from . import scenefile
 from .command import failure, run
-from .provider import command
+from .settings import command
 
 NUMBER = QgsProcessingParameterNumber.Double
 INTEGER = QgsProcessingParameterNumber.Integer

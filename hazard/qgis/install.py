@@ -23,7 +23,7 @@ HELP = "install the QGIS plugin (a Processing provider for every command) into a
 PLUGIN = "debrisflow_qgis"
 #: The files of this folder the plugin consists of (a copy takes these).
 PLUGIN_FILES = ("__init__.py", "metadata.txt", "plugin.py", "provider.py", "algorithms.py", "command.py",
-                "layers.py", "scenefile.py")
+                "layers.py", "scenefile.py", "settings.py")
 
 
 def default_profile() -> Path:
