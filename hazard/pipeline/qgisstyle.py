@@ -6,7 +6,8 @@ or without the plugin, and without QGIS at run time (the text of :mod:`hazard.co
   values above take the top colour), its labels and legend in the map's unit, and the cells the flow did not reach
   transparent (height and deposit below the run's arrival threshold, the other maps at 0, arrival time NaN);
 - the default styles of ``measures.gpkg``'s layers (:func:`style_measures`): checkpoint lines, screens, dams,
-  resistance areas and inflow lines drawn as :mod:`hazard.pipeline.mapstyle` draws them, labelled by name.
+  resistance areas and inflow lines drawn as :mod:`hazard.pipeline.mapstyle` draws them, labelled by name; and of
+  the optimiser's placements in ``optimise.gpkg`` (:func:`style_placements`), drawn as screens.
 
 The class rasters' and the zones' styles are written with them (:mod:`hazard.scene.intensity`).
 """
@@ -77,9 +78,17 @@ def measure_styles() -> dict[str, str]:
     }
 
 
+def style_placements(gpkg, layers=("best", "front", "confirmed")) -> list[str]:
+    """Style an optimiser's placements (``optimise.gpkg``: screens as polygons, labelled by their placement's
+    ``label``) as the quicklook draws screens; returns the layers styled."""
+    symbol = fill_symbol(ms.SCREEN["fc"], ms.SCREEN["ec"], ms.SCREEN["lw"], alpha=ms.SCREEN["alpha"])
+    style = vector_style(symbol, label_field="label", label_colour=ms.SCREEN["ec"])
+    return write_layer_styles(gpkg, {layer: style for layer in layers})
+
+
 def style_measures(gpkg) -> list[str]:
     """Style every layer of a run's ``measures.gpkg``; returns the layers styled."""
     return write_layer_styles(gpkg, measure_styles())
 
 
-__all__ = ["MAP_STYLES", "map_scale", "measure_styles", "style_measures", "write_map_styles"]
+__all__ = ["MAP_STYLES", "map_scale", "measure_styles", "style_measures", "style_placements", "write_map_styles"]

@@ -121,7 +121,8 @@ class _Command(QgsProcessingAlgorithm):
         if self._folder is not None and self._load and Path(self._folder).is_dir():
             from .layers import load_outputs
 
-            load_outputs(self._folder, context.project())
+            if load_outputs(self._folder, context.project()) is None:
+                feedback.pushInfo(f"nothing in {self._folder} to open as layers")
         return dict(self._results)
 
     def _finish(self, folder, parameters, context):

@@ -40,6 +40,7 @@ import numpy as np
 
 from ..common.errors import HazardInputError
 from ..common.options import add_cluster_options, add_output_options
+from ..pipeline.qgisstyle import style_placements
 
 HELP = "search screen stations and lengths under a budget: coarse screening, fine confirmation, Pareto front"
 OPTIMISE_FILES = ("optimise.json", "optimise.csv", "optimise.txt", "optimise.gpkg")
@@ -542,6 +543,7 @@ def write(res: OptimiseResult, folder) -> None:
             if gdf is not None:
                 gdf.to_file(tmp / "optimise.gpkg", layer=layer)
         if (tmp / "optimise.gpkg").exists():
+            style_placements(tmp / "optimise.gpkg")
             written.append("optimise.gpkg")
         folder.commit(tmp, written)
     res.out_dir = str(folder.path)

@@ -227,8 +227,15 @@ def test_optimise_a_small_budget(qgis, tmp_path):
         "OUTPUT": str(out)})
     assert "error" not in result, result.get("error")
     assert (out / "optimise.gpkg").is_file()
+    from hazard.pipeline.mapstyle import SCREEN
+    from matplotlib.colors import to_hex
+
     layers = _by_name(result)
     assert layers and all(lyr["valid"] for lyr in layers.values())
+    # the placements open as screens, the best one drawn
+    placements = {n: lyr for n, lyr in layers.items() if n.startswith("optimise: ")}
+    assert "optimise: best" in placements and placements["optimise: best"]["shown"]
+    assert {lyr["colour"] for lyr in placements.values()} == {to_hex(SCREEN["fc"])}
 
 
 @pytest.mark.slow
@@ -264,6 +271,12 @@ def test_convergence_at_two_spacings(qgis, tmp_path):
     out = tmp_path / "convergence"
     result = drive(qgis, tmp_path, "debrisflow:convergence", {
         "SCENE": str(qgis[2] / "scene.toml"), "LEVELS": 0, "NODE_SPACING": 16, "END_TIME": 30,
-        "EXTRA": "--workers 2", "OUTPUT": str(out), "LOAD": False})
+        "EXTRA": "--workers 2", "OUTPUT": str(out)})
     assert "error" not in result, result.get("error")
     assert (out / "convergence.json").is_file()
+    # each level a subgroup of the study's group, the finest drawn
+    layers = result["layers"]
+    assert layers and all(lyr["valid"] for lyr in layers)
+    assert {lyr["group"] for lyr in layers} == {"spacing-16.000m", "spacing-22.627m"}
+    shown = {lyr["group"] for lyr in layers if lyr["shown"]}
+    assert shown == {"spacing-16.000m"}
