@@ -33,7 +33,7 @@ def qgis(tmp_path_factory):
     """A scratch profile with the plugin installed, a command running this tree's ``debrisflow``, and the coarse
     Kot scene: ``(plugins folder, command, scene folder)``."""
     if not qh.qgis_present():
-        message = f"QGIS's Python bindings are not importable by {qh.QGIS_PYTHON} (apt-get install python3-qgis)"
+        message = f"QGIS's Python bindings are not importable by {qh.QGIS_PYTHON} (apt-get install python3-qgis qgis-providers)"
         if os.environ.get("CI"):
             pytest.fail(message + "; in CI the QGIS tests must run")
         pytest.skip(message)
