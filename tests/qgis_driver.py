@@ -164,7 +164,9 @@ def main(case_file):
 
     provider = DebrisflowProvider()
     QgsApplication.processingRegistry().addProvider(provider)
-    ProcessingConfig.setSettingValue(COMMAND_SETTING, case.get("command", ""))
+    # set as the options dialog stores it, without its check that the file exists: a command named once and
+    # since removed (an environment deleted) is what the provider must report
+    ProcessingConfig.settings[COMMAND_SETTING].value = case.get("command", "")
     out = {"algorithms": sorted(a.id() for a in provider.algorithms())}
     project = QgsProject.instance()
     for uri in case.get("open", []):

@@ -110,8 +110,13 @@ class _Command(QgsProcessingAlgorithm):
             if text.strip():
                 feedback.pushConsoleInfo(text)
 
-        outcome = run(argv, on_line=line, on_progress=lambda f: feedback.setProgress(100.0 * f),
-                      cancelled=feedback.isCanceled, cwd=cwd)
+        try:
+            outcome = run(argv, on_line=line, on_progress=lambda f: feedback.setProgress(100.0 * f),
+                          cancelled=feedback.isCanceled, cwd=cwd)
+        except OSError as exc:
+            raise QgsProcessingException(
+                f"cannot run {exe} ({exc.strerror or exc}): name the debrisflow command of the environment the "
+                "toolkit is installed in, in Processing > Options > Providers > debrisflow") from None
         message = failure(outcome)
         if message is not None:
             raise QgsProcessingException(message)

@@ -53,6 +53,14 @@ def drive(qgis, tmp_path, algorithm=None, parameters=None, **extra) -> dict:
     return qh.drive(qgis[0], qgis[1], tmp_path, algorithm, parameters, **extra)
 
 
+def test_a_command_that_is_not_there_is_named_with_the_fix(qgis, tmp_path):
+    result = qh.drive(qgis[0], tmp_path / "no-such-env" / "debrisflow", tmp_path, "debrisflow:run",
+                      {"SCENE": str(qgis[2] / "scene.toml"), "OUTPUT": str(tmp_path / "out")})
+    assert result["error"].startswith(f"cannot run {tmp_path / 'no-such-env' / 'debrisflow'} (No such file")
+    assert "Processing > Options > Providers > debrisflow" in result["error"]
+    assert not (tmp_path / "out").exists()
+
+
 def _by_name(result) -> dict:
     return {lyr["name"]: lyr for lyr in result["layers"]}
 
@@ -213,7 +221,7 @@ def test_ensemble_ranks_a_station(qgis, tmp_path):
     out = tmp_path / "ensemble"
     result = drive(qgis, tmp_path, "debrisflow:ensemble", {
         "SCENE": str(qgis[2] / "scene.toml"), "STATIONS": "1100", "SCREEN_LENGTH": 20, "SCREEN_WIDTH": 90,
-        "MAX_SCREENS": 1, "MEMBERS": 1, "EXTRA": "--workers 2", "OUTPUT": str(out), "LOAD": False})
+        "MAX_SCREENS": 1, "MEMBERS": 1, "EXTRA": "--workers 2 --threads", "OUTPUT": str(out), "LOAD": False})
     assert "error" not in result, result.get("error")
     assert (out / "index.json").is_file() and result["progress"][1] == 100.0
 
@@ -223,7 +231,7 @@ def test_optimise_a_small_budget(qgis, tmp_path):
     out = tmp_path / "optimise"
     result = drive(qgis, tmp_path, "debrisflow:optimise", {
         "SCENE": str(qgis[2] / "scene.toml"), "STATIONS": "950:1400", "LENGTHS": "10:30", "MAX_SCREENS": 1,
-        "BUDGET": 30, "SCREEN_WIDTH": 90, "COARSE_RUNS": 2, "CONFIRM": 1, "EXTRA": "--workers 2",
+        "BUDGET": 30, "SCREEN_WIDTH": 90, "COARSE_RUNS": 2, "CONFIRM": 1, "EXTRA": "--workers 2 --threads",
         "OUTPUT": str(out)})
     assert "error" not in result, result.get("error")
     assert (out / "optimise.gpkg").is_file()
@@ -261,7 +269,7 @@ def test_fit_to_an_observed_footprint(qgis, scene_run, tmp_path):
     out = tmp_path / "fit"
     result = drive(qgis, tmp_path, "debrisflow:fit", {
         "SCENE": str(qgis[2] / "scene.toml"), "OBSERVED": str(observed), "PARAMS": "friction_angle=26:34",
-        "RUNS": 2, "EXTRA": "--rounds 1 --workers 2", "OUTPUT": str(out), "LOAD": False})
+        "RUNS": 2, "EXTRA": "--rounds 1 --workers 2 --threads", "OUTPUT": str(out), "LOAD": False})
     assert "error" not in result, result.get("error")
     assert (out / "fit.txt").is_file()
 
@@ -271,7 +279,7 @@ def test_convergence_at_two_spacings(qgis, tmp_path):
     out = tmp_path / "convergence"
     result = drive(qgis, tmp_path, "debrisflow:convergence", {
         "SCENE": str(qgis[2] / "scene.toml"), "LEVELS": 0, "NODE_SPACING": 16, "END_TIME": 30,
-        "EXTRA": "--workers 2", "OUTPUT": str(out)})
+        "EXTRA": "--workers 2 --threads", "OUTPUT": str(out)})
     assert "error" not in result, result.get("error")
     assert (out / "convergence.json").is_file()
     # each level a subgroup of the study's group, the finest drawn
