@@ -15,6 +15,8 @@ from qgis.core import (
     QgsVectorLayer,
 )
 
+from .scenefile import LAYERS_FILE
+
 #: Rasters drawn when the group opens (the others are in it, unticked), top first.
 SHOWN = ("hazard_level", "intensity_class", "max_flow_height")
 #: Order of the rasters in the group, top first; rasters not named here follow in name order.
@@ -53,6 +55,8 @@ def _entries(folder: Path) -> list[tuple[object, bool]]:
     entries = []
     shown_vectors = set(VECTOR_ORDER) | {"best"}
     for gpkg in sorted(folder.glob("*.gpkg")):
+        if gpkg.name == LAYERS_FILE:  # the run's inputs, exported from layers already in the project
+            continue
         for layer in sorted(vector_layers(gpkg), key=lambda n: _rank(n, VECTOR_ORDER)):
             lyr = QgsVectorLayer(f"{gpkg}|layername={layer}", f"{gpkg.stem}: {layer}", "ogr")
             entries.append((lyr, layer in shown_vectors))

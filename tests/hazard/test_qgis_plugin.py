@@ -150,7 +150,8 @@ def test_run_from_layers_gives_the_scene_files_run_and_writes_its_scene(qgis, sc
     assert scene_file == out / "scene.toml" and scenefile.is_plugin_scene(scene_file.read_text())
     scene = Scene.from_toml(scene_file)
     assert scene.run.node_spacing == SPACING and scene.material.law == "voellmy"
-    _check_group(result, out)
+    layers = _check_group(result, out)
+    assert not [n for n in layers if n.startswith("scene-layers")]  # the inputs are the user's layers already
     with xr.open_dataset(out / "hazard.nc") as a, xr.open_dataset(scene_run[1] / "hazard.nc") as b:
         for name in ("max_flow_height", "max_flow_speed", "deposit_height"):
             np.testing.assert_allclose(a[name].values, b[name].values, rtol=1e-6, atol=1e-9, err_msg=name)
