@@ -147,3 +147,11 @@ def test_the_commands_help_lists_qgis_install():
 
     assert cli.PLUGIN_HELP["qgis-install"] == inst.HELP
     assert "qgis-install" in cli.build_parser(cli._plugins(["--help"])).format_help()
+
+
+def test_the_plugins_metadata_ships_with_the_package():
+    """QGIS loads a plugin only with its metadata.txt: a non-editable install must carry it (package data)."""
+    config = tomllib.loads((PLUGIN_DIR.parents[1] / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert "qgis/metadata.txt" in config["package-data"]["hazard"]
+    meta = (PLUGIN_DIR / "metadata.txt").read_text()
+    assert "name=debrisflow" in meta and "hasProcessingProvider=yes" in meta
