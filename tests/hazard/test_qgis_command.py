@@ -155,3 +155,6 @@ def test_the_plugins_metadata_ships_with_the_package():
     assert "qgis/metadata.txt" in config["package-data"]["hazard"]
     meta = (PLUGIN_DIR / "metadata.txt").read_text()
     assert "name=debrisflow" in meta and "hasProcessingProvider=yes" in meta
+    # the plugin is the toolkit's: one version (QGIS's plugin manager reads it from here)
+    project = tomllib.loads((PLUGIN_DIR.parents[1] / "pyproject.toml").read_text())["project"]
+    assert f"\nversion={project['version']}\n" in meta
