@@ -5,7 +5,8 @@ driver prints one JSON line: the algorithm's results or its error, and every lay
 renderer, CRS), and with ``render`` the map of the loaded group drawn to a PNG.
 
 It initialises QGIS as a standalone script does (``QgsApplication([], False)``, ``Processing.initialize()``) and
-registers the provider the way the plugin's ``initProcessing`` does."""
+starts the plugin as QGIS starts an enabled one (``qgis.utils.loadPlugin``, ``startPlugin``: its ``classFactory``
+and ``initGui``, which registers the provider)."""
 
 import json
 import sys
@@ -159,15 +160,17 @@ def main(case_file):
 
     Processing.initialize()
     import processing
-    from debrisflow_qgis.provider import DebrisflowProvider
+    import qgis.utils
+
+    # as QGIS starts an enabled plugin: import the package, classFactory(iface), initGui (no iface headless)
+    started = qgis.utils.loadPlugin("debrisflow_qgis") and qgis.utils.startPlugin("debrisflow_qgis")
     from debrisflow_qgis.settings import COMMAND_SETTING
 
-    provider = DebrisflowProvider()
-    QgsApplication.processingRegistry().addProvider(provider)
+    provider = QgsApplication.processingRegistry().providerById("debrisflow")
     # set as the options dialog stores it, without its check that the file exists: a command named once and
     # since removed (an environment deleted) is what the provider must report
     ProcessingConfig.settings[COMMAND_SETTING].value = case.get("command", "")
-    out = {"algorithms": sorted(a.id() for a in provider.algorithms())}
+    out = {"started": bool(started), "algorithms": sorted(a.id() for a in provider.algorithms())}
     project = QgsProject.instance()
     for uri in case.get("open", []):
         from qgis.core import QgsRasterLayer, QgsVectorLayer
@@ -200,6 +203,11 @@ def main(case_file):
         render(project, case["render"])
     if case.get("layout") and out["layers"]:
         layout(project, case["layout"], case.get("title", ""))
+    if case.get("unload"):
+        # the plugin's own unload, as qgis.utils.unloadPlugin calls it (whose module bookkeeping needs the GUI's
+        # import hook)
+        qgis.utils.plugins["debrisflow_qgis"].unload()
+        out["provider_after_unload"] = QgsApplication.processingRegistry().providerById("debrisflow") is not None
     print("DRIVER-RESULT " + json.dumps(out))
     sys.stdout.flush()
     app.exitQgis()

@@ -102,7 +102,10 @@ def scene_run(qgis, tmp_path_factory):
 
 
 def test_the_provider_has_an_algorithm_for_every_command(qgis, tmp_path):
-    result = drive(qgis, tmp_path)
+    """QGIS starts the installed plugin (classFactory, initGui), which registers the provider; unloading the
+    plugin removes it."""
+    result = drive(qgis, tmp_path, unload=True)
+    assert result["started"] and not result["provider_after_unload"]
     assert result["algorithms"] == sorted(f"debrisflow:{n}" for n in (
         "run", "run_layers", "zones", "ensemble", "optimise", "fit", "convergence"))
 
