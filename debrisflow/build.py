@@ -170,7 +170,7 @@ def build_run(terrain: Terrain, nodes: NodeSet | None, material: Material, end_t
               numerics: Numerics, output: Output, stopping: Stopping, path_length: float | None) -> Run:
     """The node rows, the model level and every feature's kernel record of a run (build state); raises
     :class:`InputError` for what does not fit."""
-    from .columns import no_columns, pore_pressure_columns, screen_conductances, screen_labels
+    from .columns import no_columns, pore_pressure_columns, screen_areas, screen_clogging, screen_labels
     from .erosion import entrainment
     from .inflow import feed_rows, split_inflow, solid_fraction, with_inflow
     from .levels import choose_level
@@ -220,7 +220,8 @@ def build_run(terrain: Terrain, nodes: NodeSet | None, material: Material, end_t
     rows = np.asfortranarray(rows)
     if pwp:
         cols = pore_pressure_columns(rows, nodes, inflow, pore_pressure, material, rho_sub, g, first, per_node, two,
-                                     screen_grid, screen_conductances(physics.screen_drainage, n_labels))
+                                     screen_grid, screen_clogging(physics.screen_drainage, n_labels, screen_areas(
+                                         screen_grid, n_labels, terrain.dx, terrain.dy, numerics.dimension)))
     else:
         cols = no_columns(screen_grid, n_labels, material.fluid_density)
     grids, gx0, gy0, gdx, gdy, pxf, pyf = terrain.kernel_args()

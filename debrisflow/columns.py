@@ -114,7 +114,19 @@ def pore_pressure_step(nodes, n, dt, cols, cw, bed, tp, g):
                 dv = scratch[6, i] * dt * nodes[i, VOL] / nodes[i, HV]
                 screen_volume[labels[i]] += dv
                 out += dv
+    clog_screens(screen_volume, cols.clogging, cols.conductance)
     return out
+
+
+@kernel
+def clog_screens(screen_volume, clogging, conductance):
+    """The clogging law (docs/model.md §6.1): per screen label ``k`` whose clogging volume ``A L_c`` is finite, the
+    conductance for the next step from the volume drained through it so far, ``C = C0 exp(-V / (A L_c))``
+    (``clogging`` rows: the clean conductance ``C0`` (1/s), ``A L_c`` (m³; ``inf`` a screen that does not clog,
+    left as it is). Explicit in time: the step's conductance is the one its start's volume gives."""
+    for lab in range(1, screen_volume.shape[0]):
+        if clogging[1, lab] < math.inf:
+            conductance[lab] = clogging[0, lab] * math.exp(-screen_volume[lab] / clogging[1, lab])
 
 
 def screen_labels(screens, shape: tuple[int, int]) -> tuple[np.ndarray, int]:
@@ -138,26 +150,58 @@ def screen_labels(screens, shape: tuple[int, int]) -> tuple[np.ndarray, int]:
     return labels, int(labels.max()) + 1
 
 
-def screen_conductances(drainage, n_labels: int) -> np.ndarray:
-    """Per screen label the conductance ``C = f k_s / d_s`` (1/s) of ``drainage`` (``Physics.screen_drainage``:
-    ``None``, one :class:`~debrisflow.ScreenDrainage` for every screen, or a sequence of them, one per label 1..;
-    docs/model.md §6); ``inf`` an ideal screen, entry 0 (no screen) unused (Python side)."""
+def screen_table(drainage, n_labels: int) -> list:
+    """``Physics.screen_drainage`` as one :class:`~debrisflow.ScreenDrainage` per screen label 1.. (``None``: every
+    screen ideal); raises :class:`InputError` for a list that does not match the labels (Python side)."""
     from .config import ScreenDrainage
 
-    out = np.full(n_labels, math.inf)
-    out[0] = 0.0
     if drainage is None:
-        return out
+        drainage = ScreenDrainage()
     if isinstance(drainage, ScreenDrainage):
-        out[1:] = drainage.conductance
-        return out
+        return [drainage] * (n_labels - 1)
     table = list(drainage)
     if not all(isinstance(d, ScreenDrainage) for d in table):
         raise InputError("screen_drainage must be a ScreenDrainage or a list of them, one per screen label 1..")
     if len(table) != n_labels - 1:
         raise InputError(f"screen_drainage lists {len(table)} screens but the screens mask has labels 1..{n_labels - 1}; "
                          "give one ScreenDrainage per label (or a single one for all)")
-    out[1:] = [d.conductance for d in table]
+    return table
+
+
+def screen_conductances(drainage, n_labels: int) -> np.ndarray:
+    """Per screen label the conductance ``C = f k_s / d_s`` (1/s) of ``drainage`` (``Physics.screen_drainage``:
+    ``None``, one :class:`~debrisflow.ScreenDrainage` for every screen, or a sequence of them, one per label 1..;
+    docs/model.md §6); ``inf`` an ideal screen, entry 0 (no screen) unused (Python side)."""
+    out = np.full(n_labels, math.inf)
+    out[0] = 0.0
+    out[1:] = [d.conductance for d in screen_table(drainage, n_labels)]
+    return out
+
+
+def screen_areas(screens: np.ndarray, n_labels: int, dx: float, dy: float, dimension: int) -> np.ndarray:
+    """Per screen label its plan area on the terrain grid (m²): its cells times ``dx dy``; in a flume
+    (``dimension`` 1, volumes per unit width) its length along the flume per unit width (m), the most cells it has
+    in one grid row times ``dx`` (Python side)."""
+    if dimension == 1:
+        per_row = np.stack([np.bincount(row, minlength=n_labels) for row in screens])
+        return per_row.max(axis=0) * abs(dx)
+    return np.bincount(screens.ravel(), minlength=n_labels) * abs(dx * dy)
+
+
+def screen_clogging(drainage, n_labels: int, areas) -> np.ndarray:
+    """Per screen label the clogging law's ``(2, n_labels)`` table (:func:`clog_screens`): row 0 the clean
+    conductance ``C0 = f0 k_s / d_s`` (1/s), row 1 the clogging volume ``A L_c`` (m³), with ``areas`` the screens'
+    plan areas ``A`` (:func:`screen_areas`); ``inf`` where a screen does not clog (Python side)."""
+    out = np.empty((2, n_labels))
+    out[0] = screen_conductances(drainage, n_labels)
+    out[1] = math.inf
+    table = screen_table(drainage, n_labels)
+    for lab, d in enumerate(table, start=1):
+        if d.clogs:
+            if not areas[lab] > 0:
+                raise InputError(f"screen {lab} clogs but covers no terrain cell: its area, and so its clogging "
+                                 "volume A L_c, is zero")
+            out[1, lab] = areas[lab] * d.clogging_depth
     return out
 
 
@@ -166,16 +210,16 @@ def no_columns(screens: np.ndarray, n_labels: int, rho_w: float) -> Columns:
     read, of the types a run with columns passes; Python side)."""
     basis, eig = column_operators(3)
     return Columns(False, np.zeros((1, 3)), np.zeros((3, 1)), screens, float(rho_w), 0, basis, eig,
-                   np.zeros(n_labels), np.zeros(n_labels))
+                   np.zeros(n_labels), np.zeros(n_labels), np.full((2, n_labels), math.inf))
 
 
 def pore_pressure_columns(rows, nodes, inflow, pore_pressure, material, rho_sub, g, first, per_node, two, screens,
-                          conductance) -> Columns:
+                          clogging) -> Columns:
     """The pore-pressure columns of the rows (docs/model.md §5) at their initial ratios ``Ru`` (the nodes' own,
     else the inflow's, else ``pore_pressure.initial_ratio``) and their coefficients cv, k, ρ' (``records.Columns``,
-    with the screens' label grid and their conductances per label, :func:`screen_conductances`); sets the rows'
-    ``DPB``, ``DPM`` (Python side)."""
-    n_labels = conductance.shape[0]
+    with the screens' label grid and their clogging table per label, :func:`screen_clogging`, whose clean
+    conductances start the run's); sets the rows' ``DPB``, ``DPM`` (Python side)."""
+    n_labels = clogging.shape[1]
     n0 = material.porosity
     rho_s = material.solid_density
     rho_w = material.fluid_density
@@ -203,4 +247,4 @@ def pore_pressure_columns(rows, nodes, inflow, pore_pressure, material, rho_sub,
     col[2] = rho_sub
     basis, eig = column_operators(nz)
     return Columns(True, dp, col, screens, float(rho_w), int(pore_pressure.scheme_code), basis, eig,
-                   np.zeros(n_labels), np.asarray(conductance, dtype=np.float64))
+                   np.zeros(n_labels), np.array(clogging[0], dtype=np.float64), np.asarray(clogging, dtype=np.float64))

@@ -332,17 +332,31 @@ class ScreenDrainage:
         ``k_s / d_s → ∞``; then ``open_fraction`` must stay 1). 0 closes the screen: the base is impermeable.
     thickness : d_s (m), > 0, the screen and filter cake the conductivity acts over; required with
         ``conductivity``.
+    clogging_depth : L_c (m), > 0, the clogging law's one parameter (docs/model.md §6.1): the open fraction falls
+        as ``f = f0 exp(-V / (A L_c))`` with the fluid volume ``V`` (m³) drained through the screen so far, ``A``
+        its plan area (m²) and ``f0 = open_fraction`` the clean screen's; ``None`` (or ``inf``) a screen that does
+        not clog. Needs ``conductivity``.
     """
 
     open_fraction: float = 1.0
     conductivity: float | None = None
     thickness: float | None = None
+    clogging_depth: float | None = field(default=None, metadata={"omit_unset": True})
 
     def __post_init__(self):
         f = check_finite_positive("open_fraction (f)", self.open_fraction)
         if f > 1.0:
             raise InputError(f"open_fraction (f) must lie in (0, 1], got {f}")
         object.__setattr__(self, "open_fraction", f)
+        if self.clogging_depth is not None:
+            lc = self.clogging_depth
+            if isinstance(lc, bool) or not isinstance(lc, (int, float, np.floating, np.integer)) or not lc > 0:
+                raise InputError(f"clogging_depth (L_c, m) must be a number > 0 (inf: no clogging), got {lc!r}")
+            if self.conductivity is None:
+                raise InputError("a clogging screen needs its conductivity (m/s) and thickness (m): an ideal screen "
+                                 "(conductivity None) drains its whole base and has no open fraction to lose")
+            # inf is the law's limit of a screen that never clogs: stored as None, so that it hashes as one
+            object.__setattr__(self, "clogging_depth", None if math.isinf(lc) else float(lc))
         if self.conductivity is None:
             if f != 1.0:
                 raise InputError("an open_fraction below 1 needs the screen's conductivity (m/s) and thickness (m): "
@@ -366,6 +380,10 @@ class ScreenDrainage:
         if self.conductivity is None:
             return math.inf
         return self.open_fraction * self.conductivity / self.thickness
+
+    @property
+    def clogs(self) -> bool:
+        return self.clogging_depth is not None
 
     def to_dict(self) -> dict:
         return {k: v for k, v in asdict(self).items() if v is not None}

@@ -152,7 +152,9 @@ class Columns(NamedTuple):
     density (kg/m³). scheme : the time scheme's code. basis, eig : the column operators
     (``porepressure.column_operators``). screen_volume : the volume drained per screen label (m³), updated.
     conductance : per screen label its conductance ``f k_s / d_s`` (1/s; ``inf`` an ideal, drained screen, 0 a
-    closed one; docs/model.md §6)."""
+    closed one; docs/model.md §6), updated by the clogging law. clogging : ``(2, labels)``, per label the clean
+    conductance (1/s) and the clogging volume ``A L_c`` (m³, ``inf`` a screen that does not clog;
+    ``columns.clog_screens``, docs/model.md §6.1)."""
 
     on: bool
     dp: np.ndarray
@@ -164,6 +166,7 @@ class Columns(NamedTuple):
     eig: np.ndarray
     screen_volume: np.ndarray
     conductance: np.ndarray
+    clogging: np.ndarray
 
 
 class Entrainment(NamedTuple):

@@ -14,6 +14,7 @@ import numpy as np
 
 from . import stepper
 from .build import Run, build_run, domain_of, periods, prepare_rows, split_phases
+from .columns import screen_table
 from .config import Material, Numerics, Output, Physics, Stopping, TwoPhase, config_hash, to_dict
 from .driver import Loop, drive, node_state_dict
 from .errors import InputError, check_finite_positive
@@ -269,6 +270,12 @@ def _result(run: Run, loop: Loop, t_wall) -> SimulationResult:
     if run.pwp:
         volume["drained"] = float(counters.totals[stepper.C_DRAINED])
         volume["drained_by_screen"] = {k: float(run.cols.screen_volume[k]) for k in range(1, run.n_labels)}
+        clogging = run.cols.clogging
+        if np.any(np.isfinite(clogging[1])):
+            # the clogging law's open fraction at the end, f = f0 C / C0 (docs/model.md §6.1)
+            volume["open_fraction_by_screen"] = {
+                k: float(d.open_fraction * run.cols.conductance[k] / clogging[0, k]) if d.clogs else d.open_fraction
+                for k, d in enumerate(screen_table(run.physics.screen_drainage, run.n_labels), start=1)}
     level = run.level
     attrs = {
         "model": level,

@@ -132,4 +132,69 @@ def run_limit_errors(points: int, run):
     return diff(wide, ideal), diff(tight, none), steps, ideal.node_count
 
 
-__all__ = ["column_run", "series_errors", "limit_errors", "run_limit_errors", "BIOT", "TIMES"]
+CLOG = dict(height=1.0, cv=10.0, k=1e-4, conductance=1e-5, open_fraction=0.8, depth=0.01, end_time=5000.0)
+"""The clogging check (:func:`clogging_errors`): a static column 1 m high, of consolidation time ``H²/cv`` = 0.1 s
+and ``Bi0 = C0 H / k = 0.1``, over a screen of clean conductance ``C0`` (1/s) and open fraction ``f0`` that clogs
+over ``L_c = depth`` (m) of drained water; ``L_c / q0`` ≈ 1100 s, the run 5000 s."""
+
+
+def clogging_reference(t: float, *, height: float, k: float, conductance: float, depth: float, **_) -> float:
+    """The depth of water drained per unit screen area by ``t`` (m) through a screen that clogs as
+    ``C = C0 exp(-D / L_c)`` (docs/model.md §6.1) under a static saturated column whose profile keeps up with the
+    screen (its consolidation time ``H²/cv`` short against the clogging's): the column and the screen in series
+    pass ``dD/dt = H / (1/C + H/k)``, so ``t(D) = L_c (e^{D/L_c} - 1) / (C0 H) + D / k``, inverted by Newton."""
+    d = 0.0
+    for _ in range(100):
+        e = math.exp(d / depth)
+        resid = depth * (e - 1.0) / (conductance * height) + d / k - t
+        step = resid / (e / (conductance * height) + 1.0 / k)
+        d -= step
+        if abs(step) <= 1e-15 * max(d, 1e-300):
+            break
+    return d
+
+
+def clogging_run(dt: float, *, height: float, cv: float, k: float, conductance: float, open_fraction: float,
+                 depth: float, end_time: float):
+    """The clogging column through the run's kernels: ``porepressure.step_columns`` over the screen, the volume
+    booked per unit plan area as ``columns.pore_pressure_step`` books it, ``columns.clog_screens`` after each step;
+    from the screen's steady profile at ``C0``. Returns ``(drained depth D (m), open fraction f at the end)``."""
+    from .columns import clog_screens
+
+    points = 11
+    dp = np.zeros((1, points))
+    h = np.full(1, height)
+    bi0 = conductance * height / k
+    base = -RHO_W * G * height
+    dp[0] = bi0 / (1.0 + bi0) * base * (1.0 - pp.zeta_nodes(points))
+    cond = np.array([0.0, conductance])
+    clogging = np.array([[0.0, conductance], [math.inf, depth * 1.0]])  # a plan area of 1 m²
+    volume = np.zeros(2)
+    node_cond = np.zeros(1)
+    load = pp.ColumnLoad(h, np.zeros(1), np.full(1, cv), np.full(1, RHO_SUB), h.copy(), np.full(1, k),
+                         np.zeros(1), np.full(1, True), node_cond)
+    out = (np.zeros(1), np.zeros(1), np.zeros(1))
+    work = pp.column_work(1, points)
+    basis, eig = pp.column_operators(points)
+    t = 0.0
+    while t < end_time * (1 - 1e-12):
+        step = min(dt, end_time - t)
+        node_cond[0] = cond[1]
+        pp.step_columns(dp, 1, step, G, RHO_W, load, out, work, (basis, eig, pp.EXPONENTIAL))
+        volume[1] += out[2][0] * step * 1.0
+        clog_screens(volume, clogging, cond)
+        t += step
+    return float(volume[1]), open_fraction * float(cond[1]) / conductance
+
+
+def clogging_errors(dt: float) -> tuple[float, float]:
+    """The clogging column at step ``dt`` (s) against :func:`clogging_reference`: ``(|D - D_ref| / D_ref,
+    |f - f_ref| / f_ref)`` at the end. The law is explicit in time (each step's conductance from its start's
+    volume), so both fall as ``dt``."""
+    d, f = clogging_run(dt, **CLOG)
+    d_ref = clogging_reference(CLOG["end_time"], **CLOG)
+    f_ref = CLOG["open_fraction"] * math.exp(-d_ref / CLOG["depth"])
+    return abs(d - d_ref) / d_ref, abs(f - f_ref) / f_ref
+
+
+__all__ = ["column_run", "clogging_reference", "clogging_run", "clogging_errors", "series_errors", "limit_errors", "run_limit_errors", "BIOT", "TIMES"]
