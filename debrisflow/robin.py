@@ -23,13 +23,18 @@ interior rows' recurrence run down from the top), with eigenvalue ``ℓ = -2 x /
 
 the characteristic polynomial of the column. Its roots interlace with those of ``U_{N-1}`` (the drained base's
 ``x = 1 - cos(mπ/N)``), one in each gap and the last below ``c = cos((N-1)π/N)`` down to Gershgorin's bound
-``c ≥ -1 - Δζ Bi``; each is bracketed and bisected to round-off. The modes are orthogonal in the weighted product
+``c ≥ -1 - Δζ Bi``. With ``c = cos θ`` (``U_m = sin((m+1)θ) / sin θ``) the first ``N - 1`` solve
+``tan(Nθ) = -sin θ / (Δζ Bi)``, one in each ``θ ∈ (kπ/N, (k+1)π/N)`` and monotone there: a few Newton steps of
+O(1) each; the last, which passes ``c = -1`` once ``Δζ Bi > 1/N``, by Newton's method on ``P`` itself kept inside
+its bracket. Both to round-off (within 7e-16 of the exact roots, computed in rational arithmetic, at 2 to 40
+segments and ``Δζ Bi`` from 1e-14 to 1e13). The modes are orthogonal in the weighted product
 ``Σ wj uj vj`` (``w0 = 1/2``, else 1), as the impermeable base's cosines are, so each mode advances exactly over the
 step as in ``porepressure`` (``exp(z)`` and ``φ1``, ``φ2`` for the step-averaged basal flux). The eigenvectors
-depend on ``Bi = C h / k``, which changes with the height, so they are found per column and step: ``N`` roots of
-~60 bisections of ``N`` operations each, then ``N²`` for the transforms. Measured per column and step: 74 µs
-against a drained column's 2.9 µs at 11 points, 1.4 ms against 18 µs at 41 — paid only over screens that are not
-ideal (a Newton step on the roots would cut most of it).
+depend on ``Bi = C h / k``, which changes with the height, so they are found per column and step: ``N`` roots of a
+few Newton steps each (the last ``N`` operations a step), ``N`` recurrences of ``N`` for the modes, ``N²`` for the
+transforms. Measured per column and step on one thread (a call from Python, ~1 µs of it the call): 5.5 µs against
+a drained column's 1.5 µs at 11 points, 9.4 against 3.2 µs at 21, 33 against 5.3 µs at 41 (the roots bisected
+took 35, 169 and 649 µs).
 """
 
 from __future__ import annotations
@@ -39,7 +44,8 @@ import math
 from ._jit import kernel
 
 _RESCALE = 1e150  # the recurrences grow like (2|c|)^m below c = -1: rescaled before they overflow
-_MAX_BISECTIONS = 400
+_MAX_ITERATIONS = 400  # Newton or bisection steps: the bracket halves at least every other one
+_NEWTON_TOL = 1e-10  # a relative Newton step this small leaves an error of its square: round-off
 
 
 @kernel
@@ -59,45 +65,105 @@ def phi2(z):
 
 
 @kernel
-def _characteristic_sign(x, n_seg, bi_dz):
-    """The sign of ``P(x) = U_{N-2}(c) - (c + Δζ Bi) U_{N-1}(c)``, ``c = 1 - x``. The recurrence
+def _characteristic(x, n_seg, bi_dz):
+    """``P(x) = U_{N-2}(c) - (c + Δζ Bi) U_{N-1}(c)``, ``c = 1 - x``, and ``P'(x)``. The recurrence
     ``U_{m+1} = 2c U_m - U_{m-1}`` runs on the differences ``D_m = U_m - U_{m-1}`` (``D_{m+1} = D_m - 2x U_m``),
-    which keeps ``x`` to full relative precision near ``c = 1`` (the slow modes)."""
+    which keeps ``x`` to full relative precision near ``c = 1``, and its derivative alongside; both are rescaled
+    together before they overflow (below ``c = -1`` they grow like ``(2|c|)^m``), so their signs and their ratio,
+    the Newton step, are what they give."""
     u_prev = 1.0  # U_0
-    d = 2.0 * (1.0 - x) - 1.0  # D_1 = U_1 - U_0, U_1 = 2c
+    du_prev = 0.0
+    d = 1.0 - 2.0 * x  # D_1 = U_1 - U_0
+    dd = -2.0
     u = u_prev + d  # U_1
+    du = du_prev + dd
     for _ in range(2, n_seg):
+        dd = dd - 2.0 * u - 2.0 * x * du
         d = d - 2.0 * x * u
-        u_prev = u
+        u_prev, du_prev = u, du
         u = u + d
-        if abs(u) > _RESCALE:
+        du = du + dd
+        if abs(u) > _RESCALE or abs(du) > _RESCALE:
             u /= _RESCALE
             u_prev /= _RESCALE
             d /= _RESCALE
-    return math.copysign(1.0, u_prev - ((1.0 - x) + bi_dz) * u)
+            du /= _RESCALE
+            du_prev /= _RESCALE
+            dd /= _RESCALE
+    c = (1.0 - x) + bi_dz
+    return u_prev - c * u, du_prev + u - c * du
+
+
+@kernel
+def _angle_root(k, n_seg, bi_dz):
+    """Root ``k < N - 1`` as an angle: with ``c = cos θ``, ``U_m = sin((m+1)θ) / sin θ``, and ``P = 0`` reads
+    ``tan(Nθ) = -sin θ / (Δζ Bi)``, one root in each bracket ``θ ∈ (kπ/N, (k+1)π/N)``:
+
+        g(θ) = Nθ - (k+1)π + atan(sin θ / (Δζ Bi)) = 0,      g'(θ) = N + Δζ Bi cos θ / ((Δζ Bi)² + sin² θ) > 0
+
+    (``|Δζ Bi cos θ / ((Δζ Bi)² + sin² θ)| ≤ 1 / (2 sin θ) < N`` there), solved by Newton's method from the
+    bracket's midpoint and kept in the bracket. Returns ``x = 1 - cos θ = 2 sin²(θ/2)`` (full relative precision
+    for the slow modes, whose ``θ`` is small)."""
+    lo = k * math.pi / n_seg
+    hi = (k + 1) * math.pi / n_seg
+    top = (k + 1) * math.pi
+    theta = (top - math.atan(math.sin(0.5 * (lo + hi)) / bi_dz)) / n_seg  # one fixed-point step from the middle
+    for _ in range(_MAX_ITERATIONS):
+        s = math.sin(theta)
+        g = n_seg * theta - top + math.atan(s / bi_dz)
+        dg = n_seg + bi_dz * math.cos(theta) / (bi_dz * bi_dz + s * s)
+        step = g / dg
+        nxt = theta - step
+        if g > 0.0:
+            hi = min(hi, theta)
+        else:
+            lo = max(lo, theta)
+        if abs(step) <= _NEWTON_TOL * theta:
+            theta = nxt
+            break
+        theta = nxt if lo < nxt < hi else 0.5 * (lo + hi)
+    half = math.sin(0.5 * theta)
+    return 2.0 * half * half
 
 
 @kernel
 def robin_root(k, n_seg, bi_dz):
     """The ``k``-th root ``x_k`` (k = 0..N-1, slowest first) of the characteristic polynomial of a column of ``N``
-    segments over a semi-permeable base with ``Δζ Bi = bi_dz`` > 0; ``ℓ_k = -2 x_k / Δζ²``. Bracketed between the
-    drained base's roots ``1 - cos(mπ/N)`` (0 and ``2 + Δζ Bi`` at the ends) and bisected to round-off. As
-    ``Bi`` grows each root but the last tends to the upper end of its bracket (the drained base's), the last to
-    ``1 + Δζ Bi`` (the base node's own decay)."""
-    lo = 0.0 if k == 0 else 1.0 - math.cos(k * math.pi / n_seg)
-    hi = 2.0 + bi_dz if k == n_seg - 1 else 1.0 - math.cos((k + 1) * math.pi / n_seg)
+    segments over a semi-permeable base with ``Δζ Bi = bi_dz`` > 0; ``ℓ_k = -2 x_k / Δζ²``. Each lies between the
+    drained base's roots ``1 - cos(mπ/N)``: all but the last from their angle (:func:`_angle_root`, a few Newton
+    steps of O(1) each); the last, in ``(1 - cos((N-1)π/N), 2 + Δζ Bi)`` and beyond ``c = -1`` once
+    ``Δζ Bi > 1/N``, by Newton's method on ``P`` kept inside its bracket (a step that would leave it bisects
+    instead; each evaluation's sign narrows it), to round-off. As ``Bi`` grows each root but the last tends to
+    the upper end of its bracket (the drained base's), the last to ``1 + Δζ Bi`` (the base node's own decay)."""
+    if k < n_seg - 1:
+        return _angle_root(k, n_seg, bi_dz)
+    lo = 1.0 - math.cos(k * math.pi / n_seg)
+    hi = 2.0 + bi_dz
     # The sign at the lower end from theory, U_{N-2} = (-1)^(k+1) where U_{N-1} vanishes: evaluated there, the
     # round-off of U_{N-1} times a large Δζ Bi can flip it, and the root of the bracket below lies just there.
     s_lo = -1.0 if k % 2 == 0 else 1.0
-    for _ in range(_MAX_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        if mid <= lo or mid >= hi:
-            break
-        if _characteristic_sign(mid, n_seg, bi_dz) == s_lo:
-            lo = mid
+    # from the large-Bi limit 1 + Δζ Bi when that lies in the bracket, else its middle
+    x = 1.0 + bi_dz if lo < 1.0 + bi_dz < hi else 0.5 * (lo + hi)
+    for _ in range(_MAX_ITERATIONS):
+        p, dp = _characteristic(x, n_seg, bi_dz)
+        if p == 0.0:
+            return x
+        if math.copysign(1.0, p) == s_lo:
+            lo = x
         else:
-            hi = mid
-    return 0.5 * (lo + hi)
+            hi = x
+        step = p / dp if dp != 0.0 else math.inf
+        nxt = x - step
+        if abs(step) <= _NEWTON_TOL * x:
+            # converged (quadratically: the step after this one would be round-off); a last step that the
+            # round-off of P pushes past the bracket's end is not taken
+            return nxt if lo <= nxt <= hi else x
+        if not (lo < nxt < hi):
+            nxt = 0.5 * (lo + hi)  # Newton left the bracket: bisect
+            if nxt <= lo or nxt >= hi:
+                return x
+        x = nxt
+    return x
 
 
 @kernel

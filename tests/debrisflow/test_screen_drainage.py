@@ -38,6 +38,32 @@ def test_robin_modes_are_the_eigenvectors_of_the_column_laplacian(nz, bi_dz):
         assert np.max(np.abs(resid)) < 1e-10 * max(1.0, roots[k])
 
 
+@pytest.mark.parametrize("n_seg", [2, 10, 20])
+@pytest.mark.parametrize("bi_dz", [1e-12, 0.03, 2.0, 1e9])
+def test_robin_roots_are_the_exact_roots_to_round_off(n_seg, bi_dz):
+    """Each root against the polynomial's root in rational arithmetic (bisected on the exact sign to 1e-21)."""
+    from fractions import Fraction
+
+    b = Fraction(bi_dz)
+
+    def poly(x):
+        c = 1 - x
+        u0, u1 = Fraction(1), 2 * c
+        for _ in range(2, n_seg):
+            u0, u1 = u1, 2 * c * u1 - u0
+        return u0 - (c + b) * u1
+
+    for k in range(n_seg):
+        x = robin_root(k, n_seg, bi_dz)
+        lo, hi = Fraction(x) * (1 - Fraction(1, 10**9)), Fraction(x) * (1 + Fraction(1, 10**9))
+        s_lo = poly(lo) > 0
+        assert (poly(hi) > 0) != s_lo, "the root is not within 1e-9 of x"
+        for _ in range(40):
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if (poly(mid) > 0) == s_lo else (lo, mid)
+        assert abs(float((Fraction(x) - lo) / lo)) < 2e-15
+
+
 @pytest.mark.parametrize("points", [11, 41])
 def test_column_over_a_semi_permeable_screen_follows_the_series(points):
     err, volume, _ = vs.series_errors(points)
