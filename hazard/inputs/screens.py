@@ -41,7 +41,7 @@ def screen_drainage(section, gdf, name) -> list:
     """One :class:`debrisflow.ScreenDrainage` per polygon of ``gdf`` from the ``[screens]`` keys (docs/model.md §6),
     or ``[]`` when no filter thickness is given (ideal screens; a conductivity alone is only recorded). The keys'
     combinations were checked with the scene (``hazard.scene.checks.screen_drainage_problems``); here the
-    attributes' values: k_s >= 0, d_s > 0, 0 < f <= 1."""
+    attributes' values: k_s >= 0, d_s > 0, 0 < f <= 1, L_c > 0 (docs/model.md §6.1)."""
     import debrisflow
 
     if section.filter_thickness is None and section.filter_thickness_attribute is None:
@@ -58,8 +58,9 @@ def screen_drainage(section, gdf, name) -> list:
     d = per_polygon(section.filter_thickness, section.filter_thickness_attribute, "screen filter thickness", "m")
     f = per_polygon(1.0 if section.open_fraction is None else section.open_fraction, section.open_fraction_attribute,
                     "screen open fraction", "-", upper=1.0)
-    return [debrisflow.ScreenDrainage(open_fraction=fi, conductivity=ki, thickness=di)
-            for ki, di, fi in zip(k, d, f, strict=True)]
+    lc = per_polygon(section.clogging_depth, section.clogging_depth_attribute, "screen clogging depth", "m")
+    return [debrisflow.ScreenDrainage(open_fraction=fi, conductivity=ki, thickness=di, clogging_depth=ci)
+            for ki, di, fi, ci in zip(k, d, f, lc, strict=True)]
 
 
 __all__ = ["prepare_screens"]

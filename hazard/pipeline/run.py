@@ -320,6 +320,9 @@ def _summary(p: PreparedScene, sim, maps, checkpoints, recorder, level, reason) 
                 d = p.screen_drainage[k]
                 screens[-1].update(hydraulic_conductivity_m_s=d.conductivity, filter_thickness_m=d.thickness,
                                    open_fraction=d.open_fraction, conductance_per_s=d.conductance)
+                if d.clogs:  # the clogging law (docs/model.md §6.1): its depth and the open fraction it left
+                    screens[-1].update(clogging_depth_m=d.clogging_depth,
+                                       open_fraction_final=float(vol["open_fraction_by_screen"][k + 1]))
         summary["screens"] = screens
     if p.dams:
         summary["dams"] = [dam.summary() for dam in p.dams]

@@ -271,12 +271,14 @@ def consistency_problems(scene, bad_sections=frozenset()) -> list[HazardInputErr
 
 def screen_drainage_problems(sc, src) -> list[HazardInputError]:
     """The ``[screens]`` drainage keys together (docs/model.md §6): one way to give each of conductivity, thickness
-    and open fraction; a thickness goes with a conductivity and the other way round (a conductivity named without a
-    thickness is only recorded: the screens drain ideally); an open fraction below 1 needs both."""
+    and open fraction (and clogging depth); a thickness goes with a conductivity and the other way round (a conductivity named without a
+    thickness is only recorded: the screens drain ideally); an open fraction below 1 or a clogging depth needs
+    both."""
     out: list[HazardInputError] = []
     for value_key, attribute_key in (("conductivity", "permeability_attribute"),
                                      ("filter_thickness", "filter_thickness_attribute"),
-                                     ("open_fraction", "open_fraction_attribute")):
+                                     ("open_fraction", "open_fraction_attribute"),
+                                     ("clogging_depth", "clogging_depth_attribute")):
         if getattr(sc, value_key) is not None and getattr(sc, attribute_key) is not None:
             out.append(HazardInputError(src, f"[screens] {value_key}", f"{value_key} and {attribute_key}: both given",
                                         "give one of them"))
@@ -295,6 +297,12 @@ def screen_drainage_problems(sc, src) -> list[HazardInputError]:
                                     "conductivity and thickness (an ideal screen drains its whole base)",
                                     "add conductivity (or permeability_attribute) and filter_thickness, or remove "
                                     "the open fraction"))
+    clogs = sc.clogging_depth is not None or sc.clogging_depth_attribute is not None
+    if clogs and not (has_k and has_d):
+        out.append(HazardInputError(src, "[screens] clogging_depth", "a clogging law needs the screens' conductivity "
+                                    "and thickness (an ideal screen has no open fraction to lose)",
+                                    "add conductivity (or permeability_attribute) and filter_thickness, or remove "
+                                    "the clogging depth"))
     return out
 
 

@@ -11,7 +11,7 @@ A scene file groups its keys by concern::
     [pore_pressure] points, hydraulic_conductivity | terminal_velocity + exponent,
                    stiffness + poisson_ratio | oedometer_modulus, consolidation_coefficient
     [screens]      path, layer, permeability_attribute | conductivity, filter_thickness | filter_thickness_attribute,
-                   open_fraction | open_fraction_attribute
+                   open_fraction | open_fraction_attribute, clogging_depth | clogging_depth_attribute
     [dams]         path, layer, height | height_attribute | the lines' Z, slope | slope_attribute, crest_width,
                    name_attribute
     [resistance]   path, layer, coefficient | coefficient_attribute, effective_height, name_attribute

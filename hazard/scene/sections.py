@@ -142,6 +142,12 @@ class ScreensSection:
                                        "below 1 it needs a conductivity and a filter thickness", "fraction1")
     open_fraction_attribute: str | None = _key(None, "-", "polygon attribute with each screen's f, instead of "
                                                "`open_fraction`", "str")
+    clogging_depth: float | None = _key(None, "m", "clogging law: each screen's open fraction falls as f exp(-V / "
+                                        "(A L_c)) with the water V (m³) it has drained, A its area, L_c this depth "
+                                        "(docs/model.md §6.1); default: the screens do not clog. Needs a "
+                                        "conductivity and a filter thickness", "pos")
+    clogging_depth_attribute: str | None = _key(None, "-", "polygon attribute with each screen's L_c (m), instead "
+                                                "of `clogging_depth`", "str")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -311,7 +317,8 @@ LATER_SECTIONS = ("dams", "resistance", "zones", "inflow")
 #: out of :meth:`Scene.hash` for the same reason.
 LATER_KEYS = {("run", "min_smoothing_ratio"): 0.25}
 LATER_KEYS.update({("screens", k): None for k in ("conductivity", "filter_thickness", "filter_thickness_attribute",
-                                                  "open_fraction", "open_fraction_attribute")})
+                                                  "open_fraction", "open_fraction_attribute", "clogging_depth",
+                                                  "clogging_depth_attribute")})
 #: Basal-law parameters the scene hash has held from the start; any other (a law added later) stays out of it
 #: while unset, so adding a law to the core keeps every scene's hash.
 _HASHED_LAW_PARAMETERS = ("friction_angle", "turbulence", "viscosity", "yield_stress")
@@ -341,7 +348,8 @@ EXCLUSIVE_KEYS = {"release": (("thickness", "thickness_attribute"),), "erosion":
                   "resistance": (("coefficient", "coefficient_attribute"),),
                   "screens": (("conductivity", "permeability_attribute"),
                               ("filter_thickness", "filter_thickness_attribute"),
-                              ("open_fraction", "open_fraction_attribute"))}
+                              ("open_fraction", "open_fraction_attribute"),
+                              ("clogging_depth", "clogging_depth_attribute"))}
 
 
 def key_owner(key: str) -> tuple[str | None, str]:

@@ -7,17 +7,18 @@ import math
 
 from ..common.errors import HazardInputError
 from . import placements as _placements
-from .scenarios import CONDUCTIVITY_COLUMN, THICKNESS_COLUMN, is_hazard_scene
+from .scenarios import CLOGGING_COLUMN, CONDUCTIVITY_COLUMN, OPEN_FRACTION_COLUMN, THICKNESS_COLUMN, is_hazard_scene
 
 
 def candidates_for(scene, screens: str | None = None, stations: str | None = None, *, length: float = 20.0,
                    width: float = 30.0, conductivity: float | None = None, offset: float | str = 0.0,
-                   required: bool = True, thickness: float | None = None):
+                   required: bool = True, thickness: float | None = None, open_fraction: float | None = None,
+                   clogging_depth: float | None = None):
     """The candidate screens of the command line: a layer (``FILE`` or ``FILE:LAYER``), generated stations, both,
     or the scene's own (None if it has none and not ``required``).
 
-    Generated screens drain as :func:`generated_drainage` says (``conductivity`` m/s and ``thickness`` m, by
-    default the scene's own screens'). ``offset`` moves them across the path (m, positive left of its
+    Generated screens drain as :func:`generated_drainage` says (``conductivity`` m/s, ``thickness`` m,
+    ``open_fraction`` and ``clogging_depth`` m, by default the scene's own screens'). ``offset`` moves them across the path (m, positive left of its
     direction; one value, or comma-separated one per station; :func:`hazard.studies.placements.flow_offsets` finds where
     a baseline run's flow crosses)."""
     import pandas as pd
@@ -46,7 +47,8 @@ def candidates_for(scene, screens: str | None = None, stations: str | None = Non
             offs = offset
         gen = _placements.along_path(line, st, length=length, width=width, crs=crs, offset=offs,
                                      source="--stations")
-        for column, value in generated_drainage(scene, conductivity, thickness).items():
+        for column, value in generated_drainage(scene, conductivity, thickness, open_fraction,
+                                                clogging_depth).items():
             gen[column] = value
         parts.append(gen)
     if not parts:
@@ -95,12 +97,15 @@ def _shared_value(scene, attr: str) -> float | None:
     return float(values.pop()) if len(values) == 1 else None
 
 
-def generated_drainage(scene, conductivity: float | None = None, thickness: float | None = None) -> dict:
+def generated_drainage(scene, conductivity: float | None = None, thickness: float | None = None,
+                       open_fraction: float | None = None, clogging_depth: float | None = None) -> dict:
     """The columns (name: value) that carry generated screens' drainage (docs/model.md §6): the hydraulic
     conductivity ``conductivity`` (m/s; default the one value the scene's own screens share) in the scene's
     ``permeability_attribute`` (or :data:`CONDUCTIVITY_COLUMN`); the filter thickness ``thickness`` (m) in the
     scene's ``filter_thickness_attribute`` (or :data:`THICKNESS_COLUMN`), by default the scene's own (a scene-wide
-    ``filter_thickness`` applies as it is); an ``open_fraction_attribute``'s shared value. A conductivity given
+    ``filter_thickness`` applies as it is); the open fraction ``open_fraction`` and the clogging depth
+    ``clogging_depth`` (m, docs/model.md §6.1) likewise (:data:`OPEN_FRACTION_COLUMN`, :data:`CLOGGING_COLUMN`), by
+    default an ``open_fraction_attribute``'s or ``clogging_depth_attribute``'s shared value. A conductivity given
     where no thickness is would change nothing (the screens stay ideal): a :class:`HazardInputError`."""
     for option, v, low in (("--screen-conductivity", conductivity, 0.0), ("--screen-thickness", thickness, None)):
         if v is not None and not (math.isfinite(v) and (v >= 0.0 if low is not None else v > 0.0)):
@@ -108,6 +113,12 @@ def generated_drainage(scene, conductivity: float | None = None, thickness: floa
                                    f"is {v}, must be finite and {'>= 0' if low is not None else '> 0'}",
                                    "give the screen's hydraulic conductivity in m/s (0 closes it)"
                                    if low is not None else "give the thickness of screen and filter cake in m")
+    if open_fraction is not None and not (math.isfinite(open_fraction) and 0.0 < open_fraction <= 1.0):
+        raise HazardInputError("--screen-open-fraction", "screen open fraction", f"is {open_fraction}, must lie in "
+                               "(0, 1]", "give the screens' open-area fraction, e.g. 0.5 for half blocked")
+    if clogging_depth is not None and not (clogging_depth > 0.0):
+        raise HazardInputError("--screen-clogging-depth", "screen clogging depth", f"is {clogging_depth}, must be "
+                               "> 0", "give the clogging law's depth L_c in m (docs/model.md §6.1), e.g. 0.1")
     sc = scene.screens if is_hazard_scene(scene) else None
     attr, value = own_conductivity(scene)
     if conductivity is not None:
@@ -119,9 +130,13 @@ def generated_drainage(scene, conductivity: float | None = None, thickness: floa
         out[d_attr or THICKNESS_COLUMN] = float(thickness)
     elif d_attr is not None and _shared_value(scene, d_attr) is not None:
         out[d_attr] = _shared_value(scene, d_attr)
-    f_attr = sc.open_fraction_attribute if sc is not None else None
-    if f_attr is not None and _shared_value(scene, f_attr) is not None:
-        out[f_attr] = _shared_value(scene, f_attr)
+    for given, attr_key, column in ((open_fraction, "open_fraction_attribute", OPEN_FRACTION_COLUMN),
+                                    (clogging_depth, "clogging_depth_attribute", CLOGGING_COLUMN)):
+        own_attr = getattr(sc, attr_key) if sc is not None else None
+        if given is not None:
+            out[own_attr or column] = float(given)
+        elif own_attr is not None and _shared_value(scene, own_attr) is not None:
+            out[own_attr] = _shared_value(scene, own_attr)
     has_thickness = thickness is not None or (sc is not None and (sc.filter_thickness is not None
                                                                   or d_attr is not None))
     if conductivity is not None and not has_thickness:

@@ -392,6 +392,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--screen-thickness", type=float, default=None, metavar="M",
                    help="filter thickness d_s of generated screens (m; default: the scene's [screens] "
                    "filter_thickness): they pass q = k_s/d_s pw,b/(ρw g) (docs/model.md §6)")
+    p.add_argument("--screen-open-fraction", type=float, default=None, metavar="F",
+                   help="open-area fraction of generated screens, 0 < f <= 1 (default: the scene's; 0.5 half "
+                   "blocked; --param open_fraction=uniform:0.1:1 samples it); needs a conductivity and a thickness")
+    p.add_argument("--screen-clogging-depth", type=float, default=None, metavar="M",
+                   help="clogging law's depth L_c of generated screens, m: the open fraction falls as "
+                   "f exp(-V/(A L_c)) with the water V drained (docs/model.md §6.1; default: the scene's, else none)")
     p.add_argument("--dams", default=None, metavar="FILE[:LAYER]",
                    help="candidate dams and walls: a line layer (a 'name' or 'Name' column names them; the crest "
                    "from --dam-height, a 'height' column, or the lines' Z), e.g. hazard/data/kot/features.gpkg:dam")
@@ -430,7 +436,8 @@ def main(args) -> int:
         scene = Scene.from_toml(args.scene)
         cands = candidates_for(scene, args.screens, args.stations, length=args.screen_length,
                                width=args.screen_width, conductivity=args.screen_conductivity,
-                               offset=args.offset, required=args.dams is None, thickness=args.screen_thickness)
+                               offset=args.offset, required=args.dams is None, thickness=args.screen_thickness,
+                               open_fraction=args.screen_open_fraction, clogging_depth=args.screen_clogging_depth)
         dams = None
         if args.dams is not None:
             dams = _placements.dam_candidates(args.dams, height=args.dam_height, slope=args.dam_slope)

@@ -272,7 +272,8 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
              coarse_factor: float = 2.0, best: int | None = None, objective: str = "volume_passed",
              checkpoint: str | None = None,
              members: int = 1, parameters: Mapping[str, tuple] | None = None, seed: int = 0,
-             conductivity: float | None = None, thickness: float | None = None, out_dir=None, client=None,
+             conductivity: float | None = None, thickness: float | None = None,
+             open_fraction: float | None = None, clogging_depth: float | None = None, out_dir=None, client=None,
              scheduler: str | None = None,
              n_workers: int | None = None, processes: bool = True, progress: bool = True,
              overwrite: bool = False) -> OptimiseResult:
@@ -281,8 +282,9 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
     ``n_coarse`` placements at ``coarse_factor`` times the scene's node spacing, the best and the Pareto front of
     them (at most ``confirm``; ``best`` of them the best objectives, default half, :func:`select`) again at the
     scene's spacing (docs/model.md §9.3). ``members`` samples of
-    ``parameters`` (:mod:`hazard.studies.sampling`) per placement; ``conductivity`` (m/s) and filter ``thickness``
-    (m) of the screens (default: the scene's own screens'; docs/model.md §6). On Dask (:func:`hazard.common.cluster.connect`). With ``out_dir`` writes
+    ``parameters`` (:mod:`hazard.studies.sampling`) per placement; ``conductivity`` (m/s), filter ``thickness``
+    (m), ``open_fraction`` and ``clogging_depth`` (m) of the screens (default: the scene's own screens'; docs/model.md
+    §6, §6.1; a clogging range as uncertain ``parameters``, e.g. ``{"open_fraction": ("uniform", 0.1, 1.0)}``). On Dask (:func:`hazard.common.cluster.connect`). With ``out_dir`` writes
     ``optimise.json``, ``optimise.csv`` and ``optimise.txt``. A failed run is recorded with its error; its
     placement has no objective at that stage, the others go on."""
     from ..common.cluster import connect, share
@@ -323,7 +325,7 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
                                "screens along", "add a [path] section (a polyline down the track)")
     crs = bases["fine"].prepared.grid.crs
     bounds = check_bounds(bounds, float(line.length))
-    cond = generated_drainage(scene, conductivity, thickness)
+    cond = generated_drainage(scene, conductivity, thickness, open_fraction, clogging_depth)
     if parameters:
         from .sampling import check_distributions
 
@@ -582,6 +584,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    "thickness (--screen-thickness or the scene's)")
     p.add_argument("--screen-thickness", type=float, default=None, metavar="M", help="screens' filter thickness "
                    "d_s, m (default: the scene's [screens] filter_thickness; docs/model.md §6)")
+    p.add_argument("--screen-open-fraction", type=float, default=None, metavar="F", help="screens' open-area "
+                   "fraction, 0 < f <= 1 (default: the scene's; 0.5 half blocked; --param open_fraction=uniform:0.1:1 "
+                   "samples it); needs a conductivity and a filter thickness")
+    p.add_argument("--screen-clogging-depth", type=float, default=None, metavar="M", help="clogging law's depth "
+                   "L_c, m: the open fraction falls as f exp(-V/(A L_c)) with the water V drained (docs/model.md "
+                   "§6.1; default: the scene's, else no clogging)")
     p.add_argument("--coarse-runs", type=int, default=24, help="placements in the coarse design (default 24)")
     p.add_argument("--confirm", type=int, default=4, help="most placements confirmed at the fine spacing")
     p.add_argument("--best", type=int, default=None, help="of those, how many are the coarse stage's best "
@@ -616,7 +624,9 @@ def main(args) -> int:
                        coarse_factor=args.coarse_factor, best=args.best, objective=args.objective,
                        checkpoint=args.checkpoint,
                        members=args.members, parameters=params, seed=args.seed,
-                       conductivity=args.screen_conductivity, thickness=args.screen_thickness, out_dir=args.out,
+                       conductivity=args.screen_conductivity, thickness=args.screen_thickness,
+                       open_fraction=args.screen_open_fraction, clogging_depth=args.screen_clogging_depth,
+                       out_dir=args.out,
                        scheduler=args.scheduler,
                        n_workers=args.workers, processes=not args.threads, progress=not args.quiet,
                        overwrite=args.overwrite)

@@ -60,6 +60,11 @@ def rank(ds: xr.Dataset, objective: str = "volume_passed") -> xr.Dataset:
     and ``rank`` (1 = best among placements with the same number of measures; 0 for the baseline; ties on the
     objective go to the shorter runout, then the smaller pressure area). Placements with no ok member get NaN
     metrics and rank -1.
+
+    Across the members, so that a placement that works only in some (a screen that helps only while it is clean,
+    under a clogging range) shows: ``objective_min``, ``objective_max``, ``objective_std`` (the members' spread,
+    standard deviation with ddof 0) and ``margin_worst``, the smallest of the per-member margins (baseline member
+    ``m`` minus the placement's member ``m``: the members share their samples, common random numbers).
     """
     combos = list(dict.fromkeys(ds["screens"].values.tolist()))
     ok = ds["status"].values == "ok"
@@ -79,12 +84,20 @@ def rank(ds: xr.Dataset, objective: str = "volume_passed") -> xr.Dataset:
             v = ds[m].values[screens == c] if m in COSTS else ds[m].values[sel]
             v = v[np.isfinite(v)]
             row[m] = float(v.mean()) if v.size else math.nan
+        v = ds[objective].values[sel]
+        members = ds["member"].values[sel][np.isfinite(v)]
+        v = v[np.isfinite(v)]
+        row["by_member"] = dict(zip(members.tolist(), v.tolist(), strict=True))
+        row["objective_min"], row["objective_max"], row["objective_std"] = (
+            (float(v.min()), float(v.max()), float(v.std())) if v.size else (math.nan,) * 3)
         rows.append(row)
     base = next((r for r in rows if r["placement"] == BASELINE), None)
     b = base[objective] if base else math.nan
     for r in rows:
         r["margin"] = b - r[objective]
         r["relative_margin"] = r["margin"] / b if b and np.isfinite(b) and b != 0 else math.nan
+        paired = [base["by_member"][m] - v for m, v in r["by_member"].items() if base and m in base["by_member"]]
+        r["margin_worst"] = float(min(paired)) if paired else math.nan
     def order(r):
         # Ties on the objective (e.g. several pairs that let nothing pass) go to the shorter runout, then the
         # smaller area above the pressure threshold.
@@ -111,6 +124,12 @@ def rank(ds: xr.Dataset, objective: str = "volume_passed") -> xr.Dataset:
                       {"units": units, "long_name": f"baseline {objective} minus the placement's (positive: better)"})
     data["relative_margin"] = ("placement", [r["relative_margin"] for r in rows],
                                {"units": "1", "long_name": "margin over the baseline's value"})
+    for key, what in (("min", "smallest"), ("max", "largest"), ("std", "standard deviation (ddof 0) of the")):
+        data[f"objective_{key}"] = ("placement", [r[f"objective_{key}"] for r in rows],
+                                    {"units": units, "long_name": f"{what} {objective} over the ok members"})
+    data["margin_worst"] = ("placement", [r["margin_worst"] for r in rows],
+                            {"units": units, "long_name": f"smallest per-member margin: baseline member m's "
+                                                          f"{objective} minus the placement's member m's"})
     data["rank"] = ("placement", [r["rank"] for r in rows],
                     {"long_name": "rank among placements with as many measures (1 best, 0 baseline, -1 failed)"})
     return xr.Dataset(data, coords={
@@ -180,8 +199,11 @@ def format_table(ranking: xr.Dataset, objective: str | None = None) -> str:
     cost_head = ""
     if has_costs:
         cost_head = f"  {'kind':<14} {'screens m2':>10}" + (f" {'dams m':>7} {'crest m':>7}" if with_dams else "")
+    # with several members, their spread: the objective's range and the worst per-member margin
+    spread = bool((ranking["members_ok"].values > 1).any()) and "objective_min" in ranking
+    spread_head = f" {'members min - max':>21} {'worst margin':>12}" if spread else ""
     head = (f"{'rank':>4}  {'measures' if with_dams else 'screens':<24} {'volume passed m3':>16} {'ratio':>7} "
-            f"{'speed m/s':>9} {'runout m':>9} {objective + ' margin':>24}{cost_head}")
+            f"{'speed m/s':>9} {'runout m':>9} {objective + ' margin':>24}{spread_head}{cost_head}")
     lines = [head, "-" * len(head)]
     group = None
     for i in range(ranking.sizes["placement"]):
@@ -210,13 +232,21 @@ def format_table(ranking: xr.Dataset, objective: str | None = None) -> str:
                 costs += (f" {_f(ranking['dam_length'].values[i], '7.0f')} "
                           + (_f(crest, "7.1f") if nd else f"{'-':>7}"))
         failed = f"  [{int(r['members_failed'])} failed]" if r["members_failed"] else ""
+        spread_cols = ""
+        if spread:
+            lo, hi = ranking["objective_min"].values[i], ranking["objective_max"].values[i]
+            worst = ranking["margin_worst"].values[i]
+            rng = f"{_g(lo)} - {_g(hi)}" if np.isfinite(lo) else "n/a"
+            spread_cols = f" {rng:>21} {'-' if name == BASELINE else (_signed(worst) if np.isfinite(worst) else 'n/a'):>12}"
         lines.append(f"{rk:>4}  {name:<24} {_f(r['volume_passed'], '16.1f')} {_f(r['passed_ratio'], '7.3f')} "
                      f"{_f(r['checkpoint_peak_speed'], '9.2f')} {_f(r['runout'], '9.1f')} {margin:>24}"
-                     f"{costs}{failed}")
+                     f"{spread_cols}{costs}{failed}")
     lines.append(f"ties on {objective} go to the shorter runout, then the smaller area above the pressure "
                  "threshold")
     if (ranking["members_ok"].values > 1).any():
-        lines.append("values are means over each placement's ok members")
+        lines.append("values are means over each placement's ok members"
+                     + (f"; min - max: {objective} over them; worst margin: the smallest of the per-member margins "
+                        "(a placement that helps only in some members shows here)" if spread else ""))
     sizes = sorted({int(n) for n in n_meas if n > 0})
     for n in sizes:
         b = best(ranking, n)
@@ -227,6 +257,10 @@ def format_table(ranking: xr.Dataset, objective: str | None = None) -> str:
             kind = f" ({_kind(int(n_meas[i]) - int(n_dams[i]), int(n_dams[i]))})" if with_dams else ""
             lines.append(f"best {_group_label(n, False, word)}: {b}{kind}, {objective} {tail} against the baseline")
     return "\n".join(lines)
+
+
+def _g(v: float) -> str:
+    return f"{v:,.0f}" if abs(v) >= 1000 else f"{v:.4g}"
 
 
 def _signed(v: float) -> str:

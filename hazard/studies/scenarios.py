@@ -24,6 +24,7 @@ from ..common.cluster import failure
 from ..common.errors import HazardInputError
 from ..common.store import jsonable, replace_atomically
 from ..inputs.grid import write_netcdf
+from ..scene.sections import key_owner
 from . import placements as _placements
 from .sampling import check_distributions, sample_member
 
@@ -195,28 +196,39 @@ def make_base(scene, runner=None) -> Base:
     return Base(base, prepared)
 
 
-#: The columns generated screens carry their conductivity and filter thickness in when the scene names no attribute
-#: of its own (``[screens] permeability_attribute``, ``filter_thickness_attribute``;
-#: :func:`hazard.studies.candidates.generated_drainage`).
+#: The columns generated screens carry their conductivity, filter thickness, open fraction and clogging depth in
+#: when the scene names no attribute of its own (``[screens] permeability_attribute``, ``filter_thickness_attribute``,
+#: ``open_fraction_attribute``, ``clogging_depth_attribute``; :func:`hazard.studies.candidates.generated_drainage`).
 CONDUCTIVITY_COLUMN, THICKNESS_COLUMN = "hydraulic_conductivity", "filter_thickness"
+OPEN_FRACTION_COLUMN, CLOGGING_COLUMN = "open_fraction", "clogging_depth"
+
+#: The ``[screens]`` drainage keys as (one value, per-polygon attribute, the generated screens' column).
+DRAINAGE_KEYS = (("conductivity", "permeability_attribute", CONDUCTIVITY_COLUMN),
+                 ("filter_thickness", "filter_thickness_attribute", THICKNESS_COLUMN),
+                 ("open_fraction", "open_fraction_attribute", OPEN_FRACTION_COLUMN),
+                 ("clogging_depth", "clogging_depth_attribute", CLOGGING_COLUMN))
 
 
 def screens_change(scene, gdf):
     """The ``screens=`` change that puts the candidates ``gdf`` (or none) in place.
 
-    For a :class:`hazard.Scene` the new section is the polygons alone (no ``layer``), keeping the scene's other
-    ``[screens]`` keys, with the scene's own ``permeability_attribute`` if the candidates carry that column (else
-    :data:`CONDUCTIVITY_COLUMN` if they carry that one), and ``filter_thickness_attribute`` likewise
-    (:data:`THICKNESS_COLUMN`): how generated screens drain (:func:`hazard.studies.candidates.generated_drainage`,
-    docs/model.md §6)."""
+    For a :class:`hazard.Scene` the new section is the polygons alone (no ``layer``) with the scene's own drainage
+    keys (docs/model.md §6): for each of conductivity, filter thickness, open fraction and clogging depth, the
+    scene's attribute if the candidates carry that column (else the column of :data:`DRAINAGE_KEYS` if they carry
+    that one), in place of the scene's one value; else the scene's one value, which then applies to the candidates
+    too (an ensemble's base scene has no ``[screens]`` of its own: without this a scene-wide ``filter_thickness``
+    was lost and the candidates drained ideally). How generated screens drain:
+    :func:`hazard.studies.candidates.generated_drainage`."""
     if gdf is None or not is_hazard_scene(scene):
         return gdf
     sc = scene.screens
-    k_attr = (sc.permeability_attribute if sc is not None else None) or CONDUCTIVITY_COLUMN
-    change = {"path": gdf, "layer": None, "permeability_attribute": k_attr if k_attr in gdf.columns else None}
-    d_attr = (sc.filter_thickness_attribute if sc is not None else None) or THICKNESS_COLUMN
-    if d_attr in gdf.columns:
-        change["filter_thickness_attribute"] = d_attr
+    change = {"path": gdf, "layer": None}
+    for value_key, attr_key, column in DRAINAGE_KEYS:
+        attr = (getattr(sc, attr_key) if sc is not None else None) or column
+        if attr in gdf.columns:
+            change[attr_key], change[value_key] = attr, None
+        else:
+            change[attr_key], change[value_key] = None, getattr(sc, value_key) if sc is not None else None
     return change
 
 
@@ -444,7 +456,12 @@ def run_scenario(base, task: dict, runner: Callable | None = None, store: str | 
         changes = {"screens": task.get("screens_change", screens)}
         if task.get("dams") is not None:
             changes["dams"] = task.get("dams_change", task["dams"])
-        scene = base.scene.replace(**changes, **task["parameters"])
+        parameters = dict(task["parameters"])
+        if screens is None:
+            # a member's screen drainage (open fraction, clogging depth ...) has no screens to act on here: the
+            # baseline and dam-only placements run as they are (their record keeps the member's values)
+            parameters = {k: v for k, v in parameters.items() if key_owner(k)[0] != "screens"}
+        scene = base.scene.replace(**changes, **parameters)
         record["scene_hash"] = scene.hash()
         if runner is not None:
             result = runner(scene)
