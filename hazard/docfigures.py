@@ -63,13 +63,23 @@ def replace_block(text: str, name: str, body: str) -> str:
     return text[:m.end()] + body.rstrip("\n") + "\n" + text[end:]
 
 
+def pages() -> list[Path]:
+    """The pages that hold figures: the user guide's, then the README (which repeats a few of them)."""
+    return sorted(DOCS.glob("*.md")) + [ROOT / "README.md"]
+
+
 def doc_blocks() -> dict[str, tuple[Path, str]]:
-    """Every figure block of the user guide: name -> (page, text)."""
+    """Every figure block of the user guide: name -> (page, text); a block the README repeats is the guide's."""
     out = {}
-    for page in sorted(DOCS.glob("*.md")):
+    for page in pages():
         for name, body in blocks(page.read_text(encoding="utf-8")).items():
-            out[name] = (page, body)
+            out.setdefault(name, (page, body))
     return out
+
+
+def readme_blocks() -> dict[str, str]:
+    """The figure blocks the README repeats: name -> text."""
+    return blocks((ROOT / "README.md").read_text(encoding="utf-8"))
 
 
 def _numbers_out(text: str) -> tuple[str, list[str]]:
@@ -255,6 +265,40 @@ def slow_ensemble_demo() -> dict:
     return out
 
 
+#: The screens of the clogging figure: the demo's two, draining through a filter cake as tight as the debris (k_s =
+#: the column's k = 1e-6 m/s over d_s = 0.1 m: Bi = f h / 0.1 m, about 20 f over 2 m of debris), at 8 m spacing.
+CLOG_SCREENS = dict(screens_conductivity=1e-6, screens_filter_thickness=0.1)
+CLOG_CONDITIONS = (("clean", 1.0), ("half clogged", 0.5), ("mostly clogged", 0.1))
+#: The ensemble's clogging range: the open fraction of every candidate screen, uniform, a sample per member.
+CLOG_RANGE = ("uniform", 0.02, 1.0)
+CLOG_MEMBERS = 3
+
+
+def slow_screen_clogging() -> dict:
+    from .studies.candidates import path_line_of
+    from .studies.ensemble import run_ensemble
+    from .studies.placements import along_path
+
+    scene = _kot().replace(node_spacing=ENSEMBLE_SPACING, snapshot_times=[])
+    out = {"ideal": _run(scene), "none": _run(scene.replace(screens=None))}
+    for label, f in CLOG_CONDITIONS:
+        out[label] = _run(scene.replace(**CLOG_SCREENS, screens_open_fraction=f))
+    line, crs = path_line_of(scene)
+    candidates = along_path(line, list(ENSEMBLE_STATIONS), length=20, width=90, crs=crs,
+                            offset=list(ENSEMBLE_OFFSETS))
+    with tempfile.TemporaryDirectory() as tmp:
+        res = run_ensemble(scene.replace(**CLOG_SCREENS), candidates, max_screens=1, members=CLOG_MEMBERS,
+                           parameters={"open_fraction": CLOG_RANGE}, out_dir=Path(tmp) / "ens", progress=False)
+    ds, r = res.scenarios, res.ranking
+    out["ensemble"] = {
+        "open_fraction": sorted({round(float(v), 4) for v in ds["param_open_fraction"].values}),
+        "status": sorted({str(v) for v in ds["status"].values}),
+        "ranking": [{k: (str(r[k].values[i]) if k == "placement" else float(r[k].values[i]))
+                     for k in ("placement", "volume_passed", "objective_min", "objective_max", "margin",
+                               "margin_worst", "runout", "rank")} for i in range(r.sizes["placement"])]}
+    return out
+
+
 def slow_convergence() -> dict:
     from .studies.convergence import map_lines, run_convergence
 
@@ -279,7 +323,8 @@ def slow_bench() -> dict:
 
 SLOW = {"demo-screens": slow_demo_screens, "demo-hydrograph": slow_demo_hydrograph,
         "demo-measures": slow_demo_measures, "fit-event": slow_fit_event,
-        "convergence-demo": slow_convergence, "ensemble-demo": slow_ensemble_demo, "bench": slow_bench}
+        "convergence-demo": slow_convergence, "ensemble-demo": slow_ensemble_demo, "bench": slow_bench,
+        "screen-clogging": slow_screen_clogging}
 
 
 def _m3(v) -> str:
@@ -343,6 +388,8 @@ def render_slow(name: str, data: dict) -> str:
         lines += [f"| {'no screen' if k == 'none' else k} | {_m3(rest[k])} | {_m3(cut.get(k, float('nan')))} |"
                   for k in order]
         return "\n".join(lines) + "\n"
+    if name == "screen-clogging":
+        return _clogging_tables(data)
     if name == "convergence-demo":
         return "```\n" + data["table"] + "\n\n" + "\n".join(data["maps"]) + "\n```\n"
     if name == "bench":
@@ -351,6 +398,32 @@ def render_slow(name: str, data: dict) -> str:
                   f"{r['node_steps_per_s'] / 1e6:.2f} M | {r['bytes_per_node']:,} |" for r in data["rows"]]
         return "\n".join(lines) + "\n"
     raise KeyError(name)
+
+
+def _clogging_tables(data: dict) -> str:
+    def drained(s):
+        sc = s.get("screens") or []
+        return " / ".join(f"{x['drained_volume_m3']:,.0f}" for x in sc) + " m³" if sc else "—"
+
+    heads = [("no screens", "none", "—"), ("ideal screens (the demo's)", "ideal", "1")]
+    heads += [(label, label, f"{f:g}") for label, f in CLOG_CONDITIONS]
+    lines = ["| screens | open fraction | passed at the checkpoint | runout along the path | drained, screen 1 / 2 |",
+             "|---|---|---|---|---|"]
+    lines += [f"| {label} | {f} | {_checkpoint(data[key])[0]} | {data[key]['runout']['runout_m']:,.0f} m | "
+              f"{drained(data[key])} |" for label, key, f in heads]
+    e = data["ensemble"]
+    fs = ", ".join(f"{v:.2f}" for v in e["open_fraction"])
+    lines += ["", f"Single screens at four stations, {len(e['open_fraction'])} members whose screens have open "
+              f"fractions {fs} (uniform from {CLOG_RANGE[1]:g} to {CLOG_RANGE[2]:g}, the same for every placement):",
+              "", "| placement | passed at the checkpoint, mean | members' min – max | margin, mean | worst member's "
+              "margin |", "|---|---|---|---|---|"]
+    for row in e["ranking"]:
+        name = "no screen" if row["placement"] == "none" else row["placement"]
+        margin = "—" if row["placement"] == "none" else f"{row['margin']:+,.0f} m³"
+        worst = "—" if row["placement"] == "none" else f"{row['margin_worst']:+,.0f} m³"
+        lines.append(f"| {name} | {_m3(row['volume_passed'])} | {row['objective_min']:,.0f} – "
+                     f"{row['objective_max']:,.0f} m³ | {margin} | {worst} |")
+    return "\n".join(lines) + "\n"
 
 
 def provenance() -> dict:
@@ -386,7 +459,7 @@ def load_slow() -> dict:
 def write_blocks(figures: dict[str, str]) -> list[str]:
     """Put ``figures`` (name -> text) into the pages that hold their markers; returns the names changed."""
     changed = []
-    for page in sorted(DOCS.glob("*.md")):
+    for page in pages():
         text = page.read_text(encoding="utf-8")
         new = text
         for name in blocks(text):

@@ -12,7 +12,7 @@ import pytest
 
 from hazard import HazardInputError, Scene, run_scene
 from hazard.pipeline.prepare import prepare
-from hazard.studies import ensemble, placements
+from hazard.studies import ensemble
 from hazard.studies.candidates import candidates_for
 from hazard.studies.scenarios import CLOGGING_COLUMN, OPEN_FRACTION_COLUMN, make_base, run_scenario, screens_change
 
@@ -136,28 +136,27 @@ def client():
 
 
 def test_an_ensemble_over_a_clogging_range_ranks_with_the_members_spread(scene, client, tmp_path):
-    """Members sample the screens' open fraction (a clogging range, common to every placement); the baseline
-    has no screens and ignores it. The spread is the members' own."""
-    own = scene.replace(**FINITE, **SHORT)
-    line, crs = ensemble.path_line_of(own)
-    cands = placements.along_path(line, [150.0], length=20.0, width=100.0, crs=crs)
-    res = ensemble.run_ensemble(own, cands, out_dir=tmp_path, client=client, progress=False, members=3,
-                                parameters={"open_fraction": ("uniform", 0.02, 1.0)}, objective="runout",
-                                checkpoint="lower")
+    """Members sample the open fraction of the scene's screen (a clogging range, common to every placement); the
+    baseline has no screens and ignores it. Measured (25 s, f from 0.001-0.2 uniform, seed 0): f = 0.189, 0.136,
+    0.168 give a peak speed at the checkpoint of 1.1527, 1.1581, 1.1548 m/s against 1.1722 without the screen."""
+    own = scene.replace(**FINITE)
+    res = ensemble.run_ensemble(own, candidates_for(own), out_dir=tmp_path, client=client, progress=False,
+                                members=3, parameters={"open_fraction": ("uniform", 0.001, 0.2)},
+                                objective="checkpoint_peak_speed", checkpoint="lower")
     assert res.failed == 0
     ds = res.scenarios
-    f = ds["param_open_fraction"].values
-    runout = ds["runout"].values
     screen = ds["screens"].values != "none"
-    base = ~screen
-    assert np.all(np.diff(runout[base]) == 0.0)  # the baseline ignores the open fraction
-    assert np.unique(runout[screen]).size == 3  # each member's open fraction changes the run
-    r = res.ranking
-    (p,) = [str(x) for x in r["placement"].values if x != "none"]
-    sel = r.sel(placement=p)
-    assert sel["objective_min"].item() == runout[screen].min() and sel["objective_max"].item() == runout[screen].max()
-    paired = runout[base][np.argsort(ds["member"].values[base])] - runout[screen][np.argsort(ds["member"].values[screen])]
-    assert sel["margin_worst"].item() == pytest.approx(paired.min())
-    # the more open the screen, the shorter the runout
-    order = np.argsort(f[screen])
-    assert np.all(np.diff(runout[screen][order]) <= 0.0), (f[screen][order], runout[screen][order])
+    member = ds["member"].values
+    f = ds["param_open_fraction"].values[screen][np.argsort(member[screen])]
+    speed = ds["checkpoint_peak_speed"].values
+    base = speed[~screen][np.argsort(member[~screen])]
+    with_screen = speed[screen][np.argsort(member[screen])]
+    assert np.all(base == base[0])  # the baseline ignores the open fraction
+    assert np.unique(with_screen).size == 3 and np.all(with_screen < base)
+    order = np.argsort(f)
+    assert np.all(np.diff(with_screen[order]) < 0.0), (f, with_screen)  # the more open, the slower it passes
+    sel = res.ranking.sel(placement="s1")
+    assert (sel["objective_min"].item(), sel["objective_max"].item()) == (with_screen.min(), with_screen.max())
+    assert sel["objective_std"].item() == pytest.approx(np.std(with_screen), rel=1e-12)
+    assert sel["margin_worst"].item() == pytest.approx(np.min(base - with_screen), rel=1e-12)
+    assert 0.01 < sel["margin_worst"].item() < sel["margin"].item()
