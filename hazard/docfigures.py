@@ -283,6 +283,9 @@ def slow_screen_clogging() -> dict:
     out = {"ideal": _run(scene), "none": _run(scene.replace(screens=None))}
     for label, f in CLOG_CONDITIONS:
         out[label] = _run(scene.replace(**CLOG_SCREENS, screens_open_fraction=f))
+    # the layer's own k_s (1e-3 m/s) over the same thickness, mostly clogged
+    out["open cake"] = _run(scene.replace(screens_filter_thickness=CLOG_SCREENS["screens_filter_thickness"],
+                                          screens_open_fraction=CLOG_CONDITIONS[-1][1]))
     line, crs = path_line_of(scene)
     candidates = along_path(line, list(ENSEMBLE_STATIONS), length=20, width=90, crs=crs,
                             offset=list(ENSEMBLE_OFFSETS))
@@ -407,6 +410,7 @@ def _clogging_tables(data: dict) -> str:
 
     heads = [("no screens", "none", "—"), ("ideal screens (the demo's)", "ideal", "1")]
     heads += [(label, label, f"{f:g}") for label, f in CLOG_CONDITIONS]
+    heads += [("mostly clogged, the layer's k_s = 1e-3 m/s", "open cake", f"{CLOG_CONDITIONS[-1][1]:g}")]
     lines = ["| screens | open fraction | passed at the checkpoint | runout along the path | drained, screen 1 / 2 |",
              "|---|---|---|---|---|"]
     lines += [f"| {label} | {f} | {_checkpoint(data[key])[0]} | {data[key]['runout']['runout_m']:,.0f} m | "
