@@ -1,4 +1,5 @@
-"""The figures the user guide quotes from runs, generated into ``docs/*.md`` between markers.
+"""The figures the user guide quotes from runs, generated into ``docs/*.md`` (and the README, which repeats a few)
+between markers.
 
 A figure is a block of a page between ``<!-- figure:NAME:start ... -->`` and ``<!-- figure:NAME:end -->``; its text
 is made here from what the code computes, never typed by hand. Two kinds:

@@ -66,6 +66,13 @@ def test_slow_figures_are_the_rendering_of_their_measurements(shown):
         assert p["commit"].split("+")[0] not in shown[name]
 
 
+def test_the_figures_the_readme_repeats_are_the_guides(shown):
+    repeated = dfig.readme_blocks()
+    assert "screen-clogging" in repeated
+    for name, body in repeated.items():
+        assert body == shown[name], f"{name}: the README's copy differs (python -m hazard.docfigures)"
+
+
 def test_a_figure_edited_by_hand_fails_the_check(shown):
     table = shown["demo-table"]
     runout = next(line for line in table.splitlines() if "runout along path" in line)
