@@ -266,13 +266,16 @@ def slow_ensemble_demo() -> dict:
     return out
 
 
-#: The screens of the clogging figure: the demo's two, draining through a filter cake as tight as the debris (k_s =
-#: the column's k = 1e-6 m/s over d_s = 0.1 m: Bi = f h / 0.1 m, about 20 f over 2 m of debris), at 8 m spacing.
-CLOG_SCREENS = dict(screens_conductivity=1e-6, screens_filter_thickness=0.1)
+#: The screens of the clogging figure: the demo's two, draining through a filter cake ten times as permeable as the
+#: debris (k_s = 1e-5 m/s, the column's k 1e-6 m/s, over d_s = 0.1 m: Bi = 100 f h/m, about 200 f over 2 m of
+#: debris), at 8 m spacing.
+CLOG_SCREENS = dict(screens_conductivity=1e-5, screens_filter_thickness=0.1)
 CLOG_CONDITIONS = (("clean", 1.0), ("half clogged", 0.5), ("mostly clogged", 0.1))
-#: The ensemble's clogging range: the open fraction of every candidate screen, uniform, a sample per member.
+#: The ensemble's clogging range: the open fraction of every candidate screen, uniform, a sample per member; seed 2,
+#: whose four members span it (0.94, 0.93, 0.35, 0.24; seed 0 draws none below 0.38).
 CLOG_RANGE = ("uniform", 0.02, 1.0)
-CLOG_MEMBERS = 3
+CLOG_MEMBERS = 4
+CLOG_SEED = 2
 
 
 def slow_screen_clogging() -> dict:
@@ -292,7 +295,8 @@ def slow_screen_clogging() -> dict:
                             offset=list(ENSEMBLE_OFFSETS))
     with tempfile.TemporaryDirectory() as tmp:
         res = run_ensemble(scene.replace(**CLOG_SCREENS), candidates, max_screens=1, members=CLOG_MEMBERS,
-                           parameters={"open_fraction": CLOG_RANGE}, out_dir=Path(tmp) / "ens", progress=False)
+                           parameters={"open_fraction": CLOG_RANGE}, seed=CLOG_SEED, out_dir=Path(tmp) / "ens",
+                           progress=False)
     ds, r = res.scenarios, res.ranking
     out["ensemble"] = {
         "open_fraction": sorted({round(float(v), 4) for v in ds["param_open_fraction"].values}),
