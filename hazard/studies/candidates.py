@@ -106,7 +106,8 @@ def generated_drainage(scene, conductivity: float | None = None, thickness: floa
     ``filter_thickness`` applies as it is); the open fraction ``open_fraction`` and the clogging depth
     ``clogging_depth`` (m, docs/model.md §6.1) likewise (:data:`OPEN_FRACTION_COLUMN`, :data:`CLOGGING_COLUMN`), by
     default an ``open_fraction_attribute``'s or ``clogging_depth_attribute``'s shared value. A conductivity given
-    where no thickness is would change nothing (the screens stay ideal): a :class:`HazardInputError`."""
+    where no thickness is would change nothing (the screens stay ideal), and an open fraction or a clogging depth
+    given for ideal screens would fail every screen scenario: a :class:`HazardInputError`."""
     for option, v, low in (("--screen-conductivity", conductivity, 0.0), ("--screen-thickness", thickness, None)):
         if v is not None and not (math.isfinite(v) and (v >= 0.0 if low is not None else v > 0.0)):
             raise HazardInputError(option, option.lstrip("-").replace("-", " "),
@@ -144,6 +145,15 @@ def generated_drainage(scene, conductivity: float | None = None, thickness: floa
                                "thickness of screen and filter cake it acts over (without one the screens drain "
                                "ideally and the conductivity changes nothing)",
                                "give --screen-thickness <m> (e.g. 0.05) or filter_thickness in the scene's [screens]")
+    has_k = (attr is not None and value is not None) or (sc is not None and sc.conductivity is not None)
+    for option, given in (("--screen-open-fraction", open_fraction), ("--screen-clogging-depth", clogging_depth)):
+        if given is not None and not (has_k and has_thickness):
+            # an ideal screen drains its whole base: every screen scenario would fail on it at run time
+            raise HazardInputError(option, option.lstrip("-").replace("-", " "), "acts on screens of a finite "
+                                   "conductance, and the generated screens are ideal (no conductivity and filter "
+                                   "thickness: they drain their whole base)",
+                                   "give --screen-conductivity <m/s> and --screen-thickness <m> (or [screens] "
+                                   "conductivity and filter_thickness in the scene), or drop the option")
     return out
 
 

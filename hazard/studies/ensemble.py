@@ -67,6 +67,7 @@ from ..inputs.grid import write_netcdf
 from . import placements as _placements
 from . import probability as _probability
 from .candidates import candidates_for, own_screens, path_line_of
+from .drainage_members import check_drainage_members
 from .ranking import best, best_few, format_table, notes_digest, rank, scenario_dataset
 from .sampling import parse_distribution
 from .scenarios import (
@@ -170,6 +171,8 @@ def run_ensemble(scene, candidates=None, *, max_screens: int | None = None, memb
         raise HazardInputError("ensemble", "objective", f"unknown objective {objective!r}",
                                f"choose one of {', '.join(OBJECTIVES)}")
     check_study_scene(scene, objective, screens=candidates is not None)
+    # members no screen scenario could run (an open fraction on ideal screens ...): refused before the store is made
+    check_drainage_members(scene, candidates, parameters, members=members, seed=seed, source="--param")
     from ..pipeline.outdir import check_output_folder
 
     folder = check_output_folder(out_dir or "ensemble-out", kind="ensemble", outputs=STORE_FILES,

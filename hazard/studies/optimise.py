@@ -290,6 +290,7 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
     from ..common.cluster import connect, share
     from . import scenarios as ens
     from .candidates import generated_drainage
+    from .drainage_members import check_drainage_members
     from .placements import flow_offsets
     from .sampling import sample_member
 
@@ -309,6 +310,16 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
                                f"{len(parameters or {})} uncertain parameter(s)",
                                "give --members >= 1, and --param KEY=DIST for more than one")
     ens.check_study_scene(scene, objective)  # before the baseline: a scene no placement could answer, or run
+    cond = generated_drainage(scene, conductivity, thickness, open_fraction, clogging_depth)
+    if ens.is_hazard_scene(scene):
+        # members no screen scenario could run (an open fraction on ideal screens ...), on a screen as generated
+        import geopandas as gpd
+        import shapely
+
+        probe = gpd.GeoDataFrame({"name": ["probe"], **{k: [v] for k, v in cond.items()}},
+                                 geometry=[shapely.box(0.0, 0.0, 1.0, 1.0)])
+        probe.attrs["source"] = "generated screens"
+        check_drainage_members(scene, probe, parameters, members=members, seed=seed, source="--param")
     folder = None
     if out_dir is not None:
         from ..pipeline.outdir import check_output_folder
@@ -325,7 +336,6 @@ def optimise(scene, *, bounds: Bounds, width: float = 30.0, n_coarse: int = 24, 
                                "screens along", "add a [path] section (a polyline down the track)")
     crs = bases["fine"].prepared.grid.crs
     bounds = check_bounds(bounds, float(line.length))
-    cond = generated_drainage(scene, conductivity, thickness, open_fraction, clogging_depth)
     if parameters:
         from .sampling import check_distributions
 

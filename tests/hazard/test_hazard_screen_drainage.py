@@ -58,6 +58,13 @@ def test_without_a_thickness_the_screens_stay_ideal_and_with_one_they_carry_thei
       "add a numeric field 'dd' (screen filter thickness, m)"]),
     (dict(d=[0.0]), dict(screens_filter_thickness_attribute="d"),
      ["feature 0 attribute 'd'", "screen filter thickness is 0.0"]),
+    (dict(), dict(screens_open_fraction_attribute="ff", screens_filter_thickness=0.02),
+     ["layers.gpkg", "attribute 'ff'", "missing from the layer", "add a numeric field 'ff' (screen open fraction)"]),
+    (dict(), dict(screens_permeability_attribute="kk", screens_filter_thickness=0.02),
+     ["layers.gpkg", "attribute 'kk'", "missing from the layer",
+      "add a numeric field 'kk' (screen hydraulic conductivity, m/s)"]),
+    (dict(lc=[-0.5]), dict(screens_clogging_depth_attribute="lc", screens_filter_thickness=0.02),
+     ["feature 0 attribute 'lc'", "screen clogging depth is -0.5", "> 0", "give screen clogging depth in m"]),
 ])
 def test_bad_drainage_attributes_name_the_file_the_field_and_the_fix(scene, columns, keys, words):
     bad = (_screens(scene, **columns) if columns else scene).replace(**keys)
@@ -75,6 +82,11 @@ def test_bad_drainage_attributes_name_the_file_the_field_and_the_fix(scene, colu
     (dict(screens_permeability_attribute=None, screens_filter_thickness=0.02),
      ["[screens] filter_thickness", "without a conductivity"]),
     (dict(screens_open_fraction=0.5), ["[screens] open_fraction", "needs the screens' conductivity"]),
+    (dict(screens_open_fraction=0.0, screens_filter_thickness=0.02), ["[screens] open_fraction", "(0, 1], got 0.0"]),
+    (dict(screens_clogging_depth=-0.5, screens_filter_thickness=0.02),
+     ["[screens] clogging_depth", "must be > 0, got -0.5"]),
+    (dict(screens_clogging_depth=0.5), ["[screens] clogging_depth", "needs the screens' conductivity",
+                                        "add conductivity (or permeability_attribute) and filter_thickness"]),
 ])
 def test_bad_drainage_keys_are_caught_with_the_scene(scene, tmp_path, keys, words):
     import tomllib
