@@ -9,7 +9,7 @@ is made here from what the code computes, never typed by hand. Two kinds:
   (or reads a demo's output folder, ``--from DIR``) and rewrites them; the test suite checks them against its own
   demo run (``tests/hazard/test_docfigures.py``).
 - **Slow** figures need runs of their own (the demo without screens, its variants, the event of the
-  back-analysis example, the convergence study, the benchmark). ``python -m hazard.docfigures --slow`` runs them
+  back-analysis example, the convergence study, the benchmark, the seed's chapter-4 screens clogged). ``python -m hazard.docfigures --slow`` runs them
   and stores what they measured, with the version, commit and machine, in ``docs/figures.json``; each block is
   rendered from that file and carries the provenance line. The default test suite checks that every block is
   the rendering of the file; ``python -m pytest -m study tests/hazard/test_docfigures.py`` runs them again and compares.
@@ -307,6 +307,30 @@ def slow_screen_clogging() -> dict:
     return out
 
 
+#: The seed's chapter-4 screen-length study (docs/model.md §10) at the clogging figure's three conditions: one screen
+#: for both permeabilities, a filter cake of k_s = 0.1 m/s over d_s = 0.1 m (conductance 1 /s: about the debris's own
+#: k at VT = 1 m/s, 0.09 m/s, and 1e5 times it at VT = 1e-5 m/s), at the case's coarse spacing (dx = 0.5 m).
+CH4_CLOG_SCREEN = dict(conductivity=0.1, thickness=0.1)
+CH4_CLOG_DX = 0.5
+CH4_CLOG_VT = (1.0, 1e-5)
+
+
+def slow_seed_chapter4_clogging() -> dict:
+    from debrisflow import ScreenDrainage
+    from debrisflow.verification import CH4_SCREENS, seed_chapter4_run
+
+    rows = []
+    for vt in CH4_CLOG_VT:
+        none = seed_chapter4_run(terminal_velocity=vt, dx=CH4_CLOG_DX)[1]
+        conditions = [("ideal", 1.0, None)] + [(label, f, ScreenDrainage(open_fraction=f, **CH4_CLOG_SCREEN))
+                                               for label, f in CLOG_CONDITIONS]
+        for label, f, drainage in conditions:
+            runout = [none] + [seed_chapter4_run(terminal_velocity=vt, screen_length=length, dx=CH4_CLOG_DX,
+                                                 screen_drainage=drainage)[1] for length in CH4_SCREENS[1:]]
+            rows.append({"terminal_velocity": vt, "condition": label, "open_fraction": f, "runout_m": runout})
+    return {"lengths_m": list(CH4_SCREENS), "rows": rows}
+
+
 def slow_convergence() -> dict:
     from .studies.convergence import map_lines, run_convergence
 
@@ -332,7 +356,7 @@ def slow_bench() -> dict:
 SLOW = {"demo-screens": slow_demo_screens, "demo-hydrograph": slow_demo_hydrograph,
         "demo-measures": slow_demo_measures, "fit-event": slow_fit_event,
         "convergence-demo": slow_convergence, "ensemble-demo": slow_ensemble_demo, "bench": slow_bench,
-        "screen-clogging": slow_screen_clogging}
+        "screen-clogging": slow_screen_clogging, "seed-chapter4-clogging": slow_seed_chapter4_clogging}
 
 
 def _m3(v) -> str:
@@ -398,6 +422,15 @@ def render_slow(name: str, data: dict) -> str:
         return "\n".join(lines) + "\n"
     if name == "screen-clogging":
         return _clogging_tables(data)
+    if name == "seed-chapter4-clogging":
+        lengths = data["lengths_m"]
+        heads = ["no screen" if v == 0 else f"{v:g} m screen" for v in lengths]
+        lines = ["| VT | screen | open fraction | " + " | ".join(heads) + " |", "|---" * (len(heads) + 3) + "|"]
+        for r in data["rows"]:
+            vt = f"{r['terminal_velocity']:g}".replace("e-0", "e-")
+            lines.append(f"| {vt} m/s | {r['condition']} | {r['open_fraction']:g} | "
+                         + " | ".join(f"{v:.1f} m" for v in r["runout_m"]) + " |")
+        return "\n".join(lines) + "\n"
     if name == "convergence-demo":
         return "```\n" + data["table"] + "\n\n" + "\n".join(data["maps"]) + "\n```\n"
     if name == "bench":

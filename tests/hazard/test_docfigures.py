@@ -12,6 +12,7 @@ from __future__ import annotations
 import shutil
 
 import hazard_scenes as hs
+import numpy as np
 import pytest
 
 from hazard import docfigures as dfig
@@ -97,6 +98,23 @@ def test_a_figure_edited_by_hand_fails_the_check(shown):
 ])
 def test_the_comparison(shown_text, fresh, ok):
     assert (dfig.compare(shown_text, fresh) == []) is ok
+
+
+def test_the_chapter4_clogging_figure_holds_on_the_code_now():
+    """Its 34 flume runs take a few seconds: run again in the default suite too. The more clogged the screen, the
+    further the flow runs, between the ideal screen and none; at VT = 1 m/s strictly so for every length."""
+    name = "seed-chapter4-clogging"
+    data = dfig.SLOW[name]()
+    stored = dfig.load_slow()[name]["data"]
+    assert dfig.compare(dfig.render_slow(name, stored), dfig.render_slow(name, data)) == []
+    conditions = ("ideal", "clean", "half clogged", "mostly clogged")
+    for vt in dfig.CH4_CLOG_VT:
+        rows = {r["condition"]: np.array(r["runout_m"]) for r in data["rows"] if r["terminal_velocity"] == vt}
+        assert sorted(rows) == sorted(conditions)
+        none = rows["ideal"][0]
+        assert all(r[0] == none for r in rows.values())  # no screen: one run
+        steps = np.diff(np.array([rows[c][1:] for c in conditions] + [np.full(4, none)]), axis=0)
+        assert np.all(steps > 0.0 if vt == 1.0 else steps >= 0.0), (vt, steps)
 
 
 @pytest.mark.study  # each slow figure's runs again (the back-analysis, the convergence study, the bench ...)
