@@ -1,4 +1,5 @@
-"""The figures the user guide quotes from runs, generated into ``docs/*.md`` between markers.
+"""The figures the user guide quotes from runs, generated into ``docs/*.md`` (and the README, which repeats a few)
+between markers.
 
 A figure is a block of a page between ``<!-- figure:NAME:start ... -->`` and ``<!-- figure:NAME:end -->``; its text
 is made here from what the code computes, never typed by hand. Two kinds:
@@ -8,7 +9,7 @@ is made here from what the code computes, never typed by hand. Two kinds:
   (or reads a demo's output folder, ``--from DIR``) and rewrites them; the test suite checks them against its own
   demo run (``tests/hazard/test_docfigures.py``).
 - **Slow** figures need runs of their own (the demo without screens, its variants, the event of the
-  back-analysis example, the convergence study, the benchmark). ``python -m hazard.docfigures --slow`` runs them
+  back-analysis example, the convergence study, the benchmark, the seed's chapter-4 screens clogged). ``python -m hazard.docfigures --slow`` runs them
   and stores what they measured, with the version, commit and machine, in ``docs/figures.json``; each block is
   rendered from that file and carries the provenance line. The default test suite checks that every block is
   the rendering of the file; ``python -m pytest -m study tests/hazard/test_docfigures.py`` runs them again and compares.
@@ -63,13 +64,23 @@ def replace_block(text: str, name: str, body: str) -> str:
     return text[:m.end()] + body.rstrip("\n") + "\n" + text[end:]
 
 
+def pages() -> list[Path]:
+    """The pages that hold figures: the user guide's, then the README (which repeats a few of them)."""
+    return sorted(DOCS.glob("*.md")) + [ROOT / "README.md"]
+
+
 def doc_blocks() -> dict[str, tuple[Path, str]]:
-    """Every figure block of the user guide: name -> (page, text)."""
+    """Every figure block of the user guide: name -> (page, text); a block the README repeats is the guide's."""
     out = {}
-    for page in sorted(DOCS.glob("*.md")):
+    for page in pages():
         for name, body in blocks(page.read_text(encoding="utf-8")).items():
-            out[name] = (page, body)
+            out.setdefault(name, (page, body))
     return out
+
+
+def readme_blocks() -> dict[str, str]:
+    """The figure blocks the README repeats: name -> text."""
+    return blocks((ROOT / "README.md").read_text(encoding="utf-8"))
 
 
 def _numbers_out(text: str) -> tuple[str, list[str]]:
@@ -255,6 +266,71 @@ def slow_ensemble_demo() -> dict:
     return out
 
 
+#: The screens of the clogging figure: the demo's two, draining through a filter cake ten times as permeable as the
+#: debris (k_s = 1e-5 m/s, the column's k 1e-6 m/s, over d_s = 0.1 m: Bi = 100 f h/m, about 200 f over 2 m of
+#: debris), at 8 m spacing.
+CLOG_SCREENS = dict(screens_conductivity=1e-5, screens_filter_thickness=0.1)
+CLOG_CONDITIONS = (("clean", 1.0), ("half clogged", 0.5), ("mostly clogged", 0.1))
+#: The ensemble's clogging range: the open fraction of every candidate screen, uniform, a sample per member; seed 2,
+#: whose four members span it (0.94, 0.93, 0.35, 0.24; seed 0 draws none below 0.38).
+CLOG_RANGE = ("uniform", 0.02, 1.0)
+CLOG_MEMBERS = 4
+CLOG_SEED = 2
+
+
+def slow_screen_clogging() -> dict:
+    from .studies.candidates import path_line_of
+    from .studies.ensemble import run_ensemble
+    from .studies.placements import along_path
+
+    scene = _kot().replace(node_spacing=ENSEMBLE_SPACING, snapshot_times=[])
+    out = {"ideal": _run(scene), "none": _run(scene.replace(screens=None))}
+    for label, f in CLOG_CONDITIONS:
+        out[label] = _run(scene.replace(**CLOG_SCREENS, screens_open_fraction=f))
+    # the layer's own k_s (1e-3 m/s) over the same thickness, mostly clogged
+    out["open cake"] = _run(scene.replace(screens_filter_thickness=CLOG_SCREENS["screens_filter_thickness"],
+                                          screens_open_fraction=CLOG_CONDITIONS[-1][1]))
+    line, crs = path_line_of(scene)
+    candidates = along_path(line, list(ENSEMBLE_STATIONS), length=20, width=90, crs=crs,
+                            offset=list(ENSEMBLE_OFFSETS))
+    with tempfile.TemporaryDirectory() as tmp:
+        res = run_ensemble(scene.replace(**CLOG_SCREENS), candidates, max_screens=1, members=CLOG_MEMBERS,
+                           parameters={"open_fraction": CLOG_RANGE}, seed=CLOG_SEED, out_dir=Path(tmp) / "ens",
+                           progress=False)
+    ds, r = res.scenarios, res.ranking
+    out["ensemble"] = {
+        "open_fraction": sorted({round(float(v), 4) for v in ds["param_open_fraction"].values}),
+        "status": sorted({str(v) for v in ds["status"].values}),
+        "ranking": [{k: (str(r[k].values[i]) if k == "placement" else float(r[k].values[i]))
+                     for k in ("placement", "volume_passed", "objective_min", "objective_max", "margin",
+                               "margin_worst", "runout", "rank")} for i in range(r.sizes["placement"])]}
+    return out
+
+
+#: The seed's chapter-4 screen-length study (docs/model.md §10) at the clogging figure's three conditions: one screen
+#: for both permeabilities, a filter cake of k_s = 0.1 m/s over d_s = 0.1 m (conductance 1 /s: about the debris's own
+#: k at VT = 1 m/s, 0.09 m/s, and 1e5 times it at VT = 1e-5 m/s), at the case's coarse spacing (dx = 0.5 m).
+CH4_CLOG_SCREEN = dict(conductivity=0.1, thickness=0.1)
+CH4_CLOG_DX = 0.5
+CH4_CLOG_VT = (1.0, 1e-5)
+
+
+def slow_seed_chapter4_clogging() -> dict:
+    from debrisflow import ScreenDrainage
+    from debrisflow.verification import CH4_SCREENS, seed_chapter4_run
+
+    rows = []
+    for vt in CH4_CLOG_VT:
+        none = seed_chapter4_run(terminal_velocity=vt, dx=CH4_CLOG_DX)[1]
+        conditions = [("ideal", 1.0, None)] + [(label, f, ScreenDrainage(open_fraction=f, **CH4_CLOG_SCREEN))
+                                               for label, f in CLOG_CONDITIONS]
+        for label, f, drainage in conditions:
+            runout = [none] + [seed_chapter4_run(terminal_velocity=vt, screen_length=length, dx=CH4_CLOG_DX,
+                                                 screen_drainage=drainage)[1] for length in CH4_SCREENS[1:]]
+            rows.append({"terminal_velocity": vt, "condition": label, "open_fraction": f, "runout_m": runout})
+    return {"lengths_m": list(CH4_SCREENS), "rows": rows}
+
+
 def slow_convergence() -> dict:
     from .studies.convergence import map_lines, run_convergence
 
@@ -279,7 +355,8 @@ def slow_bench() -> dict:
 
 SLOW = {"demo-screens": slow_demo_screens, "demo-hydrograph": slow_demo_hydrograph,
         "demo-measures": slow_demo_measures, "fit-event": slow_fit_event,
-        "convergence-demo": slow_convergence, "ensemble-demo": slow_ensemble_demo, "bench": slow_bench}
+        "convergence-demo": slow_convergence, "ensemble-demo": slow_ensemble_demo, "bench": slow_bench,
+        "screen-clogging": slow_screen_clogging, "seed-chapter4-clogging": slow_seed_chapter4_clogging}
 
 
 def _m3(v) -> str:
@@ -343,6 +420,17 @@ def render_slow(name: str, data: dict) -> str:
         lines += [f"| {'no screen' if k == 'none' else k} | {_m3(rest[k])} | {_m3(cut.get(k, float('nan')))} |"
                   for k in order]
         return "\n".join(lines) + "\n"
+    if name == "screen-clogging":
+        return _clogging_tables(data)
+    if name == "seed-chapter4-clogging":
+        lengths = data["lengths_m"]
+        heads = ["no screen" if v == 0 else f"{v:g} m screen" for v in lengths]
+        lines = ["| VT | screen | open fraction | " + " | ".join(heads) + " |", "|---" * (len(heads) + 3) + "|"]
+        for r in data["rows"]:
+            vt = f"{r['terminal_velocity']:g}".replace("e-0", "e-")
+            lines.append(f"| {vt} m/s | {r['condition']} | {r['open_fraction']:g} | "
+                         + " | ".join(f"{v:.1f} m" for v in r["runout_m"]) + " |")
+        return "\n".join(lines) + "\n"
     if name == "convergence-demo":
         return "```\n" + data["table"] + "\n\n" + "\n".join(data["maps"]) + "\n```\n"
     if name == "bench":
@@ -351,6 +439,33 @@ def render_slow(name: str, data: dict) -> str:
                   f"{r['node_steps_per_s'] / 1e6:.2f} M | {r['bytes_per_node']:,} |" for r in data["rows"]]
         return "\n".join(lines) + "\n"
     raise KeyError(name)
+
+
+def _clogging_tables(data: dict) -> str:
+    def drained(s):
+        sc = s.get("screens") or []
+        return " / ".join(f"{x['drained_volume_m3']:,.0f}" for x in sc) + " m³" if sc else "—"
+
+    heads = [("no screens", "none", "—"), ("ideal screens (the demo's)", "ideal", "1")]
+    heads += [(label, label, f"{f:g}") for label, f in CLOG_CONDITIONS]
+    heads += [("mostly clogged, the layer's k_s = 1e-3 m/s", "open cake", f"{CLOG_CONDITIONS[-1][1]:g}")]
+    lines = ["| screens | open fraction | passed at the checkpoint | runout along the path | drained, screen 1 / 2 |",
+             "|---|---|---|---|---|"]
+    lines += [f"| {label} | {f} | {_checkpoint(data[key])[0]} | {data[key]['runout']['runout_m']:,.0f} m | "
+              f"{drained(data[key])} |" for label, key, f in heads]
+    e = data["ensemble"]
+    fs = ", ".join(f"{v:.2f}" for v in e["open_fraction"])
+    lines += ["", f"Single screens at four stations, {len(e['open_fraction'])} members whose screens have open "
+              f"fractions {fs} (uniform from {CLOG_RANGE[1]:g} to {CLOG_RANGE[2]:g}, the same for every placement):",
+              "", "| placement | passed at the checkpoint, mean | members' min – max | margin, mean | worst member's "
+              "margin |", "|---|---|---|---|---|"]
+    for row in e["ranking"]:
+        name = "no screen" if row["placement"] == "none" else row["placement"]
+        margin = "—" if row["placement"] == "none" else f"{row['margin']:+,.0f} m³"
+        worst = "—" if row["placement"] == "none" else f"{row['margin_worst']:+,.0f} m³"
+        lines.append(f"| {name} | {_m3(row['volume_passed'])} | {row['objective_min']:,.0f} – "
+                     f"{row['objective_max']:,.0f} m³ | {margin} | {worst} |")
+    return "\n".join(lines) + "\n"
 
 
 def provenance() -> dict:
@@ -386,7 +501,7 @@ def load_slow() -> dict:
 def write_blocks(figures: dict[str, str]) -> list[str]:
     """Put ``figures`` (name -> text) into the pages that hold their markers; returns the names changed."""
     changed = []
-    for page in sorted(DOCS.glob("*.md")):
+    for page in pages():
         text = page.read_text(encoding="utf-8")
         new = text
         for name in blocks(text):
