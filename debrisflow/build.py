@@ -26,7 +26,7 @@ from .records import (Basal, Bed, Columns, Counters, Domain, Entrainment, Feed, 
 from .rheology import Rheology
 from .sph import ALIVE, ELL, FLUID, H, HV, ID, NCOL, PHASE, POR, RH, SAT, SOLID, SPEED, VOL, VX, VY, X, X0, Y, Y0, Z, \
     ZX, ZXX, ZXY, ZY, ZYY
-from .terrain import Terrain
+from .terrain import Terrain, crossing_reach
 
 
 def periods(terrain: Terrain) -> tuple[float, float]:
@@ -223,7 +223,7 @@ def build_run(terrain: Terrain, nodes: NodeSet | None, material: Material, end_t
                                      screen_grid, screen_conductances(physics.screen_drainage, n_labels))
     else:
         cols = no_columns(screen_grid, n_labels, material.fluid_density)
-    grids, gx0, gy0, gdx, gdy, pxf, pyf = terrain.kernel_args()
+    grids, gx0, gy0, gdx, gdy, pxf, pyf, gsx, gsy = terrain.kernel_args()
     cell = gdx if numerics.dimension == 1 else min(gdx, gdy)  # a flume's nodes move along x only
     ero, grids, erosion_bed = entrainment(physics.erosion, terrain, grids)
     table, rh = rheology_table(rows, nodes, inflow, material, physics.rheologies, n_block, first, two)
@@ -247,7 +247,8 @@ def build_run(terrain: Terrain, nodes: NodeSet | None, material: Material, end_t
     run = Run(terrain=terrain, material=material, physics=physics, numerics=numerics, output=output,
               stopping=stopping, end_time=end_time, choice=choice, table=table, rows=rows, n=n_live, first=first,
               released=released, n_labels=n_labels, ell_ref=ell_ref, dom=domain_of(terrain, numerics),
-              bed=Bed(grids, float(gx0), float(gy0), float(gdx), float(gdy), bool(pxf), bool(pyf), float(cell)),
+              bed=Bed(grids, float(gx0), float(gy0), float(gdx), float(gdy), bool(pxf), bool(pyf), float(gsx),
+                      float(gsy), float(cell), bed_reach(grids, terrain, numerics, cell, ell_max)),
               par=par, basal=Basal(rh, float(material.density), float(loading),
                                    *resistance_areas(physics.resistance, terrain.shape)),
               maps=Maps(bool(output.maps), acc, float(output.arrival_threshold)), cols=cols, tp=tp, ero=ero,
@@ -317,3 +318,12 @@ def split_phases(rows: np.ndarray, porosity: float) -> np.ndarray:
 
 __all__ = ["Run", "build_run", "domain_of", "periods", "prepare_rows", "split_phases", "loading_density",
            "rheology_table", "start_counters", "node_spacing"]
+
+
+def bed_reach(grids, terrain, numerics, cell: float, ell_max: float) -> np.ndarray:
+    """The bed-turning limit's reach map of the bed ``grids`` (m, ``terrain.crossing_reach``; docs/model.md §8.5):
+    how far a node in each cell may move in a step for the slope to turn by at most ``numerics.bed_turn``,
+    computed out to the farthest the bed-crossing limit allows, ``cell_crossing max(cell, ℓ_max)``."""
+    return crossing_reach(grids, terrain.x0, terrain.y0, terrain.dx, terrain.dy, terrain.periodic[0],
+                          terrain.periodic[1], *terrain.background_slope, numerics.bed_turn,
+                          numerics.cell_crossing * max(cell, ell_max))

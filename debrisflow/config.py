@@ -127,6 +127,11 @@ class Numerics:
         smaller of its sides) or of the node's smoothing length where that is longer; 0 < f <= 1. Keeps the
         bed slopes and curvatures a fast node samples resolved (``stepper.stable_step``, docs/model.md §8.5).
         Default 0.5: two samples per cell.
+    bed_turn : the most the bed's slope may turn, ``|Δ∇Z|`` (-), over the plan distance a node moves in one step,
+        on any path out of the cell it is in, 0 < β <= 1 (``terrain.crossing_reach``, ``stepper.stable_step``,
+        docs/model.md §8.5). The step's limit that sees the bed's curvature: near a kink or a spike a node takes
+        steps short enough to follow the bend, and one coming from a plane does not land in it from afar; on
+        terrain curved no more than the DTM cell resolves it is not the binding limit. Default 0.1.
     smoothing : κ in ``ℓ = κ sqrt(m / hv)`` (``κ m / hv`` in 1-D; docs/model.md §8.4), in [0.8, 3]. Default 1.2,
         about 18 neighbours on a hexagonal lattice: the cubic spline keeps the lattice a layer at rest starts
         from at rest there, and not at some larger κ.
@@ -176,6 +181,7 @@ class Numerics:
 
     cfl: float = 0.4
     cell_crossing: float = 0.5
+    bed_turn: float = 0.1
     smoothing: float = 1.2
     max_smoothing_growth: float | None = None
     min_smoothing_ratio: float = 0.25
@@ -210,6 +216,10 @@ class Numerics:
         if f > 1.0:
             raise InputError(f"cell_crossing must lie in (0, 1] (a fraction of a DTM cell), got {f}")
         object.__setattr__(self, "cell_crossing", f)
+        b = check_finite_positive("bed_turn", self.bed_turn)
+        if b > 1.0:
+            raise InputError(f"bed_turn must lie in (0, 1] (a change of the bed's slope), got {b}")
+        object.__setattr__(self, "bed_turn", b)
         k = check_finite_positive("smoothing", self.smoothing)
         if not 0.8 <= k <= 3.0:
             raise InputError(f"smoothing must lie in [0.8, 3.0], got {k}")

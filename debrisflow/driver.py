@@ -17,7 +17,7 @@ import numpy as np
 
 from . import stepper
 from ._jit import threads_for
-from .build import Run
+from .build import Run, bed_reach
 from .errors import SolverError
 from .fields import NODE_KEYS
 from .records import Clock, Lists
@@ -95,6 +95,7 @@ def drive(run: Run, max_steps: int, observer, observe_interval: float | None, t_
             # the bed the flow sees, lowered by what it eroded (slopes refilled on BED_REFRESH_STEPS' schedule)
             bed, valid = run.erosion_bed
             run.terrain.fill_grids(bed - run.ero.eroded, valid, run.bed.grids)
+            run.bed.reach[:] = bed_reach(run.bed.grids, run.terrain, run.numerics, run.bed.cell, run.par.ell_max)
             entrained_seen = counters.totals[stepper.C_ENTRAINED]
         if code == stepper.NOT_FINITE:
             live = rows[:n]

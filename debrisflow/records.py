@@ -41,8 +41,11 @@ class Bed(NamedTuple):
     """The terrain's grids as the kernels sample them (``terrain.sample_point``).
 
     grids : ``(ny, nx, 7)`` elevation, slopes, curvatures and validity (``Terrain.surface_grids``). x0, y0 :
-    the first grid point (m). dx, dy : the spacing (m). periodic_x, periodic_y : whether the grid wraps. cell :
-    the DTM cell the bed-crossing limit of the time step counts in (m; ``stepper.stable_step``)."""
+    the first grid point (m). dx, dy : the spacing (m). periodic_x, periodic_y : whether the grid wraps.
+    slope_x, slope_y : the background gradient added to the surface's own (``Terrain.background_slope``, -).
+    cell : the DTM cell the bed-crossing limit of the time step counts in (m; ``stepper.stable_step``). reach :
+    ``(ny, nx)`` the farthest a node in each cell may move in one step for the bed's slope to turn by at most
+    ``Numerics.bed_turn`` (m; ``terrain.crossing_reach``)."""
 
     grids: np.ndarray
     x0: float
@@ -51,7 +54,10 @@ class Bed(NamedTuple):
     dy: float
     periodic_x: bool
     periodic_y: bool
+    slope_x: float
+    slope_y: float
     cell: float
+    reach: np.ndarray
 
 
 class Params(NamedTuple):

@@ -51,7 +51,7 @@ from .records import CellList, ColumnWork, Scratch
 from .sph import (ALIVE, ELL, H, HEIGHT_FIELDS, NCOL, NPF, PHASE, POR, SOLID, SPEED, VOL, VX, VY,
                   X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY, gather_fields, pressure_acceleration, sum_heights, sum_other_phase,
                   w_cubic)
-from .terrain import sample_point
+from .terrain import locate, sample_point
 from .twophase import kick_two_phase, phase_state
 
 # Status codes returned by ``advance``, and the ``counters`` record shared between Python and the loop
@@ -67,21 +67,29 @@ NCOUNT = len(COUNTS)
 
 
 @parallel_kernel
-def stable_step(nodes, n, g, cfl, crossing, cell, approach, max_dt):
+def stable_step(nodes, n, g, cfl, crossing, bed, approach, max_dt):
     """The stable step (s): ``max_dt`` or the smallest over the live nodes of
 
     - the signal-speed limit ``C ℓ / (sqrt(g h) + a)``, ``a`` the fastest approach speed of a neighbour
       (``approach``, from ``sph.pressure_acceleration``; Monaghan's signal velocity). The bulk speed is no limit
       for a Lagrangian node: a layer sliding as one has ``a = 0`` whatever its speed;
-    - the bed-crossing limit: a node moves at most ``crossing`` (a fraction) of a DTM cell (``cell``, m) across
-      the plan per step, so the bed slopes and curvatures it samples stay resolved — or of its smoothing length
-      where that is longer: on a DTM finer than the nodes the flow resolves the bed only to ``ℓ`` anyway, and
-      stepping at the DTM's cells would cost steps for detail the heights and pressures smooth over.
+    - the bed-crossing limit: a node moves at most ``crossing`` (a fraction) of a DTM cell (``bed.cell``, m)
+      across the plan per step, so the bed slopes and curvatures it samples stay resolved — or of its smoothing
+      length where that is longer: on a DTM finer than the nodes the flow resolves the bed only to ``ℓ`` anyway,
+      and stepping at the DTM's cells would cost steps for detail the heights and pressures smooth over;
+    - the bed-turning limit: a node moves at most ``bed.reach`` of the cell it is in (m;
+      ``terrain.crossing_reach``), the distance over which the bed's slope may change by a set amount on every
+      path out of that cell, so that no step crosses a kink or a spike's flank in one stride, or lands in one
+      from afar (the kick there would use a curvature the step never resolved).
 
     The basal laws and the drag set no limit: they are applied implicitly or exactly (``rheology``,
     ``twophase.relax_drag``), as is the pore-pressure diffusion (``porepressure``). A minimum is exact in any
     order: the parallel reduction gives the serial loop's step."""
     step = max_dt
+    reach = bed.reach
+    ny = reach.shape[0]
+    nx = reach.shape[1]
+    cell = bed.cell
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             continue
@@ -90,6 +98,9 @@ def stable_step(nodes, n, g, cfl, crossing, cell, approach, max_dt):
         vy = nodes[i, VY]
         q = math.sqrt(vx * vx + vy * vy)
         far = crossing * max(cell, nodes[i, ELL])
+        ci, cj, _, _, _ = locate(nodes[i, X], nodes[i, Y], bed.x0, bed.y0, bed.dx, bed.dy, nx, ny,
+                                 bed.periodic_x, bed.periodic_y)
+        far = min(far, reach[cj, ci])
         if q * dt > far:
             dt = far / q
         step = min(step, dt)
@@ -108,6 +119,8 @@ def drift(nodes, n, dt, bed, dom, sample, lost, bad):
     gdy = bed.dy
     periodic_x = dom.periodic_x
     periodic_y = dom.periodic_y
+    slope_x = bed.slope_x
+    slope_y = bed.slope_y
     px0 = dom.x0
     py0 = dom.y0
     period_x = dom.period_x
@@ -128,7 +141,7 @@ def drift(nodes, n, dt, bed, dom, sample, lost, bad):
             continue
         nodes[i, X] = x
         nodes[i, Y] = y
-        sample_point(grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, x, y, sample[i])
+        sample_point(grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, slope_x, slope_y, x, y, sample[i])
         nodes[i, Z] = sample[i, 0]
         nodes[i, ZX] = sample[i, 1]
         nodes[i, ZY] = sample[i, 2]
@@ -268,7 +281,7 @@ def evaluate(nodes, n, dom, bed, par, cl, lists, work, tp):
     other set
     (``twophase.phase_state``). ``work`` (``records.Scratch``): ``nu`` receives each node's own-set number
     density, ``approach`` the nodes' approach speeds. Returns ``(dt, cl, lists)``: the stable step
-    (:func:`stable_step`, at most ``par.max_dt``; ``bed.cell`` the DTM cell of its crossing limit), the cell list
+    (:func:`stable_step`, at most ``par.max_dt``; ``bed.cell`` and ``bed.reach`` its bed limits), the cell list
     (``count`` the live nodes) and the neighbour list, its rows widened when the flow needed it
     (``neighbours.neighbour_list``)."""
     cl, lists = build_lists(nodes, n, dom, cl, lists)
@@ -302,7 +315,7 @@ def evaluate(nodes, n, dom, bed, par, cl, lists, work, tp):
     # node_state may have grown some ℓ (by at most ELL_GROWTH, which the list's support already allows for).
     pressure_acceleration(nodes, pf, n, nbr, nown, dom, par.g, par.alpha, two_phase and tp.pgrad,
                           tp.rho_s, tp.rho_w, nu, work.approach)
-    dt = stable_step(nodes, n, par.g, par.cfl, par.crossing, bed.cell, work.approach, par.max_dt)
+    dt = stable_step(nodes, n, par.g, par.cfl, par.crossing, bed, work.approach, par.max_dt)
     return dt, cl, lists
 
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from ._jit import kernel
 from .errors import InputError, check_finite_positive
+from .records import Bed
 from .sph import X, Y, Z, ZX, ZXX, ZXY, ZY, ZYY
 
 
@@ -150,11 +151,22 @@ class Terrain:
         out[..., 6] = valid
 
     def kernel_args(self) -> tuple:
-        """The plain values the kernels take: ``(grids, x0, y0, dx, dy, periodic_x, periodic_y)``."""
-        return (self.surface_grids(), self.x0, self.y0, self.dx, self.dy, self.periodic[0], self.periodic[1])
+        """The plain values the kernels take: ``(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x,
+        slope_y)``."""
+        return (self.surface_grids(), self.x0, self.y0, self.dx, self.dy, self.periodic[0], self.periodic[1],
+                *self.background_slope)
+
+    def bed_record(self, cell: float | None = None, reach: np.ndarray | None = None) -> Bed:
+        """The terrain as the kernels take it (``records.Bed``): ``cell`` (m) the crossing limit's cell (default
+        the smaller side), ``reach`` the bed-turning limit's map (default none: infinite everywhere)."""
+        grids, x0, y0, dx, dy, px, py, sx, sy = self.kernel_args()
+        return Bed(grids, float(x0), float(y0), float(dx), float(dy), bool(px), bool(py), float(sx), float(sy),
+                   float(min(dx, dy) if cell is None else cell),
+                   np.full(self.shape, np.inf) if reach is None else np.asarray(reach, dtype=np.float64))
 
     def sample(self, x, y) -> dict[str, np.ndarray]:
-        """Elevation, slope, curvature and validity at plan points ``(x, y)`` (m), by bilinear interpolation."""
+        """Elevation, slope, curvature and validity at plan points ``(x, y)`` (m) on the bed surface
+        (``sample_point``: bicubic, its slope and curvature the surface's own derivatives)."""
         x = np.ascontiguousarray(x, dtype=np.float64).ravel()
         y = np.ascontiguousarray(y, dtype=np.float64).ravel()
         out = np.empty((x.size, 7))
@@ -305,8 +317,29 @@ def nearest_cell(x, y, x0, y0, dx, dy, nx, ny, periodic_x, periodic_y):
 
 
 @kernel
-def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, x, y, out):
-    """Bilinear interpolation of every terrain grid at one point into ``out`` (7 values, see ``surface_grids``).
+def _hermite(t, h):
+    """The cubic Hermite basis on ``t`` in [0, 1] over a cell ``h`` (m) long, with its first and second
+    derivatives along the plan (per m, per m²): ``(a0, a1, c0, c1, a0', a1', c0', c1', a0'', a1'', c0'', c1'')``
+    for ``p = a0 p0 + a1 p1 + c0 p0' + c1 p1'`` (values ``p0, p1`` and slopes ``p0', p1'`` at the cell's ends)."""
+    t2 = t * t
+    t3 = t2 * t
+    return (2.0 * t3 - 3.0 * t2 + 1.0, -2.0 * t3 + 3.0 * t2, h * (t3 - 2.0 * t2 + t), h * (t3 - t2),
+            (6.0 * t2 - 6.0 * t) / h, (6.0 * t - 6.0 * t2) / h, 3.0 * t2 - 4.0 * t + 1.0, 3.0 * t2 - 2.0 * t,
+            (12.0 * t - 6.0) / (h * h), (6.0 - 12.0 * t) / (h * h), (6.0 * t - 4.0) / h, (6.0 * t - 2.0) / h)
+
+
+@kernel
+def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y, x, y, out):
+    """The bed surface at one plan point into ``out`` (7 values: ``Z, Zx, Zy, Zxx, Zxy, Zyy, valid``; see
+    ``surface_grids``), docs/model.md §1.
+
+    The surface is the bicubic Hermite patch of the cell: at its four corners it takes the grid's elevation, its
+    central-difference slopes and cross derivative ``Zxy`` (``fill_grids``), and its slope and Hessian are that
+    patch's own derivatives, so the gravity a node feels is the gradient of the elevation it has (C¹ across cell
+    edges; the Hessian may jump there). In the interior this is the tensor Catmull-Rom (Keys) cubic; at a
+    non-periodic edge the one-sided second-order slopes stand in, and the half cell beyond the last grid point
+    continues the edge cell's patch. ``slope_x, slope_y`` is the terrain's background gradient: the patch is
+    built on the periodic part and the plane added to the slope only (``Terrain.background_slope``).
 
     A point outside the extent, or in a cell with a nodata corner, gets ``valid = 0``.
     """
@@ -320,14 +353,67 @@ def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, x, y, out):
         i1 -= nx
     if j1 >= ny:
         j1 -= ny
+    # the patch's own coordinates, unclamped in the half cell past a non-periodic edge
+    u = fx
+    v = fy
+    if not periodic_x:
+        u = (x - x0) / dx - i
+        u = min(max(u, -0.5), 1.5)
+    if not periodic_y:
+        v = (y - y0) / dy - j
+        v = min(max(v, -0.5), 1.5)
+    if not (math.isfinite(u) and math.isfinite(v)):
+        u = fx
+        v = fy
+    (xa0, xa1, xc0, xc1, xa0d, xa1d, xc0d, xc1d, xa0dd, xa1dd, xc0dd, xc1dd) = _hermite(u, dx)
+    (ya0, ya1, yc0, yc1, ya0d, ya1d, yc0d, yc1d, ya0dd, ya1dd, yc0dd, yc1dd) = _hermite(v, dy)
+    z = 0.0
+    zx = 0.0
+    zy = 0.0
+    zxx = 0.0
+    zxy = 0.0
+    zyy = 0.0
+    for corner in range(4):
+        if corner == 0:
+            ci, cj, xa, xad, xadd, xc, xcd, xcdd = i, j, xa0, xa0d, xa0dd, xc0, xc0d, xc0dd
+            ya, yad, yadd, yc, ycd, ycdd = ya0, ya0d, ya0dd, yc0, yc0d, yc0dd
+        elif corner == 1:
+            ci, cj, xa, xad, xadd, xc, xcd, xcdd = i1, j, xa1, xa1d, xa1dd, xc1, xc1d, xc1dd
+            ya, yad, yadd, yc, ycd, ycdd = ya0, ya0d, ya0dd, yc0, yc0d, yc0dd
+        elif corner == 2:
+            ci, cj, xa, xad, xadd, xc, xcd, xcdd = i, j1, xa0, xa0d, xa0dd, xc0, xc0d, xc0dd
+            ya, yad, yadd, yc, ycd, ycdd = ya1, ya1d, ya1dd, yc1, yc1d, yc1dd
+        else:
+            ci, cj, xa, xad, xadd, xc, xcd, xcdd = i1, j1, xa1, xa1d, xa1dd, xc1, xc1d, xc1dd
+            ya, yad, yadd, yc, ycd, ycdd = ya1, ya1d, ya1dd, yc1, yc1d, yc1dd
+        f = grids[cj, ci, 0]
+        fx_ = grids[cj, ci, 1] - slope_x
+        fy_ = grids[cj, ci, 2] - slope_y
+        fxy = grids[cj, ci, 4]
+        # the corner's part along y (value, slope, curvature), for the value and for the x-slope data
+        p0 = ya * f + yc * fy_
+        p1 = yad * f + ycd * fy_
+        p2 = yadd * f + ycdd * fy_
+        q0 = ya * fx_ + yc * fxy
+        q1 = yad * fx_ + ycd * fxy
+        q2 = yadd * fx_ + ycdd * fxy
+        z += xa * p0 + xc * q0
+        zx += xad * p0 + xcd * q0
+        zxx += xadd * p0 + xcdd * q0
+        zy += xa * p1 + xc * q1
+        zxy += xad * p1 + xcd * q1
+        zyy += xa * p2 + xc * q2
+    out[0] = z
+    out[1] = zx + slope_x
+    out[2] = zy + slope_y
+    out[3] = zxx
+    out[4] = zxy
+    out[5] = zyy
+    # A node is over data only if the cell it lies in has data at all four corners it leans on.
     w00 = (1.0 - fx) * (1.0 - fy)
     w10 = fx * (1.0 - fy)
     w01 = (1.0 - fx) * fy
     w11 = fx * fy
-    for q in range(nq - 1):
-        out[q] = (w00 * grids[j, i, q] + w10 * grids[j, i1, q]
-                  + w01 * grids[j1, i, q] + w11 * grids[j1, i1, q])
-    # A node is over data only if the cell it interpolates from has data at all four corners it leans on.
     valid = inside
     if valid:
         if ((w00 > 0.0 and grids[j, i, nq - 1] < 0.5) or (w10 > 0.0 and grids[j, i1, nq - 1] < 0.5)
@@ -337,10 +423,10 @@ def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, x, y, out):
 
 
 @kernel
-def sample_surface(grids, x0, y0, dx, dy, periodic_x, periodic_y, xs, ys, out):
+def sample_surface(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y, xs, ys, out):
     """``sample_point`` for arrays of points; ``out`` has shape (n, 7)."""
     for k in range(xs.shape[0]):
-        sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, xs[k], ys[k], out[k])
+        sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y, xs[k], ys[k], out[k])
 
 
 @kernel
@@ -348,7 +434,8 @@ def place_node(nodes, i, x, y, bed, sample):
     """Node row ``i`` to plan ``(x, y)`` with the terrain sampled there (``bed`` a ``records.Bed``, ``sample`` a
     scratch of 7): position, elevation, slopes and curvatures. Returns False, and writes nothing, off the terrain
     (outside it or on a nodata cell)."""
-    sample_point(bed.grids, bed.x0, bed.y0, bed.dx, bed.dy, bed.periodic_x, bed.periodic_y, x, y, sample)
+    sample_point(bed.grids, bed.x0, bed.y0, bed.dx, bed.dy, bed.periodic_x, bed.periodic_y, bed.slope_x,
+                 bed.slope_y, x, y, sample)
     if sample[6] < 0.5:
         return False
     nodes[i, X] = x
@@ -360,3 +447,74 @@ def place_node(nodes, i, x, y, bed, sample):
     nodes[i, ZXY] = sample[4]
     nodes[i, ZYY] = sample[5]
     return True
+
+
+@kernel
+def _patch_curvature(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y, out):
+    """The largest Frobenius norm of the bed's Hessian (1/m) over each cell's patch, sampled at its corners,
+    edge midpoints and centre, into ``out`` (ny, nx): ``out[j, i]`` for the patch from grid point ``(i, j)`` to
+    ``(i + 1, j + 1)`` (the last row and column: the wrapping patch of a periodic direction, else a copy)."""
+    ny = grids.shape[0]
+    nx = grids.shape[1]
+    s = np.empty(7)
+    for j in range(ny):
+        for i in range(nx):
+            pi = i if (periodic_x or i < nx - 1) else nx - 2
+            pj = j if (periodic_y or j < ny - 1) else ny - 2
+            k = 0.0
+            for a in range(3):
+                for b in range(3):
+                    sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y,
+                                 x0 + (pi + 0.5 * a) * dx, y0 + (pj + 0.5 * b) * dy, s)
+                    k = max(k, math.sqrt(s[3] * s[3] + 2.0 * s[4] * s[4] + s[5] * s[5]))
+            out[j, i] = k
+
+
+@kernel
+def _dilate(a, periodic_x, periodic_y, out):
+    """``out[j, i]``: the largest of ``a`` over the 3 x 3 cells round ``(i, j)`` (wrapping periodic
+    directions, clipped at the others)."""
+    ny = a.shape[0]
+    nx = a.shape[1]
+    for j in range(ny):
+        for i in range(nx):
+            m = a[j, i]
+            for dj in range(-1, 2):
+                jj = j + dj
+                if periodic_y:
+                    jj = (jj + ny) % ny
+                elif jj < 0 or jj >= ny:
+                    continue
+                for di in range(-1, 2):
+                    ii = i + di
+                    if periodic_x:
+                        ii = (ii + nx) % nx
+                    elif ii < 0 or ii >= nx:
+                        continue
+                    m = max(m, a[jj, ii])
+            out[j, i] = m
+
+
+def crossing_reach(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y, turn: float,
+                   far: float) -> np.ndarray:
+    """How far (m) a node in each cell may move across the plan in one step so that the bed's slope changes by
+    at most ``turn`` along the way (docs/model.md §8.5): ``max over k of min(k Δ, turn / K_k)``, ``Δ`` the
+    smaller cell side and ``K_k`` the largest Hessian norm (1/m, :func:`_patch_curvature`) over the cells within
+    ``k`` cells — every cell a move of ``k Δ`` can reach or cross —, for ``k Δ`` up to ``far`` (m, the farthest
+    the other limits of the step allow); ``(ny, nx)``, indexed as ``_patch_curvature``. A plane gets ``far``."""
+    ny, nx = grids.shape[:2]
+    cell = min(dx, dy)
+    kmax = max(1, int(math.ceil(far / cell)))
+    curv = np.empty((ny, nx))
+    _patch_curvature(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y, curv)
+    reach = np.zeros((ny, nx))
+    dilated = np.empty((ny, nx))
+    for k in range(1, kmax + 1):
+        _dilate(curv, periodic_x, periodic_y, dilated)
+        curv, dilated = dilated, curv
+        with np.errstate(divide="ignore"):
+            allowed = np.minimum(k * cell, turn / curv)
+        np.maximum(reach, allowed, out=reach)
+        if np.all(turn / np.maximum(curv, 1e-300) < k * cell):
+            break  # no cell can reach farther
+    return np.minimum(reach, kmax * cell)

@@ -12,7 +12,7 @@ from debrisflow import Terrain, stepper
 from debrisflow.maps import ARRIVAL, COVERED, FINAL_HEIGHT, MAX_HEIGHT, MAX_PRESSURE, MAX_SPEED, new_accumulator
 from debrisflow.maps import to_dataset
 from debrisflow.neighbours import new_wide
-from debrisflow.records import Basal, Bed, Domain, Maps, empty_cell_list, row_buffers
+from debrisflow.records import Basal, Domain, Maps, empty_cell_list, row_buffers
 from debrisflow.sph import ALIVE, ELL, HV, NCOL, SIGMA2D, SPEED, VOL, X, Y, w_cubic
 
 DENSITY = 2000.0
@@ -23,8 +23,7 @@ def _terrain(slope_deg=0.0, size=40.0, d=0.05):
 
 
 def _pass(terrain, rows, t, acc, final=False, threshold=0.1):
-    grids, x0, y0, dx, dy, px, py = terrain.kernel_args()
-    bed = Bed(grids, x0, y0, dx, dy, px, py, dx)
+    bed = terrain.bed_record(cell=terrain.dx)
     xmin, _, ymin, _ = terrain.extent
     dom = Domain(False, False, xmin, ymin, 0.0, 0.0, 2)
     basal = Basal(np.zeros((1, 8)), DENSITY, DENSITY, False, math.inf, np.zeros((1, 1)))

@@ -9,7 +9,7 @@ import pytest
 
 from debrisflow import Rheology, Terrain
 from debrisflow.onephase import ELL_GROWTH, HV_FLOOR, accelerate, kick, node_state
-from debrisflow.records import Basal, Bed
+from debrisflow.records import Basal
 from debrisflow.sph import (ALIVE, AX, AY, ELL, H, HV, NCOL, NPF, PRES, PRESSURE_FIELDS, SPEED, VOL, VX, VY, ZX,
                             ZXX, ZY)
 
@@ -30,8 +30,7 @@ def _basal(rheology, density=2000.0, loading=None):
 
 
 def _bed():
-    grids, x0, y0, dx, dy, px, py = Terrain(np.zeros((4, 4))).kernel_args()
-    return Bed(grids, x0, y0, dx, dy, px, py, dx)
+    return Terrain(np.zeros((4, 4))).bed_record()
 
 
 def test_node_state_sets_height_pressure_and_smoothing_length():

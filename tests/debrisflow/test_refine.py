@@ -8,15 +8,14 @@ import pytest
 
 from debrisflow import Material, NodeSet, Numerics, Output, Rheology, Stopping, Terrain, simulate
 from debrisflow.errors import InputError
-from debrisflow.records import Bed, Counters, Params
+from debrisflow.records import Counters, Params
 from debrisflow.refine import C_NEXT_ID, C_SPLITS, C_SPLITS_REFUSED, merge_rows, split_rows
 from debrisflow.sph import ALIVE, AX, ELL, H, HV, ID, NCOL, SPEED, VOL, VX, VY, X, Y
 from debrisflow.stepper import NCOUNT, NTOTAL
 
 
 def _bed(terrain):
-    grids, x0, y0, dx, dy, px, py = terrain.kernel_args()
-    return Bed(grids, float(x0), float(y0), float(dx), float(dy), bool(px), bool(py), float(min(dx, dy)))
+    return terrain.bed_record()
 
 
 def _rows(points, *, ell, vol, v=(3.0, 0.0), cap=8):

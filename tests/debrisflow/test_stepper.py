@@ -10,7 +10,7 @@ import pytest
 
 import debrisflow as df
 from debrisflow import stepper
-from debrisflow.records import Bed, Counters, Domain
+from debrisflow.records import Counters, Domain
 from debrisflow.sph import ALIVE, ELL, H, NCOL, SPEED, VOL, VX, VY, X, Y, Z, ZX, ZY
 
 G = 9.81
@@ -60,8 +60,7 @@ def test_stable_step_keeps_a_fast_node_within_its_share_of_a_cell():
 
 def _plane(slope_deg, length=60.0, width=20.0, spacing=1.0):
     terrain = df.Terrain.inclined_plane(slope_deg=slope_deg, length=length, width=width, spacing=spacing)
-    grids, x0, y0, dx, dy, px, py = terrain.kernel_args()
-    return terrain, Bed(grids, x0, y0, dx, dy, px, py, dx)
+    return terrain, terrain.bed_record(cell=terrain.dx)
 
 
 def test_drift_moves_samples_the_bed_and_books_the_nodes_that_leave():
@@ -93,8 +92,7 @@ def test_drift_moves_samples_the_bed_and_books_the_nodes_that_leave():
 
 def test_drift_wraps_periodic_directions():
     terrain = df.Terrain(np.zeros((10, 10)), periodic=(True, True))
-    grids, x0, y0, dx, dy, px, py = terrain.kernel_args()
-    bed = Bed(grids, x0, y0, dx, dy, px, py, dx)
+    bed = terrain.bed_record(cell=terrain.dx)
     dom = Domain(True, True, -0.5, -0.5, 10.0, 10.0, 2)
     rows = _rows(1)
     rows[0, X], rows[0, Y], rows[0, VX], rows[0, VY] = 9.0, 0.0, 3.0, -2.0
