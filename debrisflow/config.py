@@ -131,7 +131,11 @@ class Numerics:
         on any path out of the cell it is in, 0 < β <= 1 (``terrain.crossing_reach``, ``stepper.stable_step``,
         docs/model.md §8.5). The step's limit that sees the bed's curvature: near a kink or a spike a node takes
         steps short enough to follow the bend, and one coming from a plane does not land in it from afar; on
-        terrain curved no more than the DTM cell resolves it is not the binding limit. Default 0.1.
+        terrain curved no more than the DTM cell resolves it is not the binding limit. Default 0.5: a lone
+        frictionless node keeps its head through a 30° kink to 0.005 m (0.02 m at 1, 0.002 m at 0.1) and loses
+        0.5 m of 11.5 m passing beside a 20 m one-cell spike (0.9 m at 1, 0.1 m at 0.1), first order in β; on
+        Kot (4.5 m) the maps move by 1 % between 0.3 and 1 while the steps halve from 0.5 to 1 and treble
+        from 0.3 to 0.1.
     smoothing : κ in ``ℓ = κ sqrt(m / hv)`` (``κ m / hv`` in 1-D; docs/model.md §8.4), in [0.8, 3]. Default 1.2,
         about 18 neighbours on a hexagonal lattice: the cubic spline keeps the lattice a layer at rest starts
         from at rest there, and not at some larger κ.
@@ -181,7 +185,7 @@ class Numerics:
 
     cfl: float = 0.4
     cell_crossing: float = 0.5
-    bed_turn: float = 0.1
+    bed_turn: float = 0.5
     smoothing: float = 1.2
     max_smoothing_growth: float | None = None
     min_smoothing_ratio: float = 0.25

@@ -106,8 +106,9 @@ def accelerate(nodes, i, dt, g):
     vx = nodes[i, VX]
     vy = nodes[i, VY]
     curv = nodes[i, ZXX] * vx * vx + 2.0 * nodes[i, ZXY] * vx * vy + nodes[i, ZYY] * vy * vy
-    fx = nodes[i, AX] - zx * (g + curv)
-    fy = nodes[i, AY] - zy * (g + curv)
+    # the bed's curvature turns the velocity in the drift (stepper.follow_bed), not here
+    fx = nodes[i, AX] - zx * g
+    fy = nodes[i, AY] - zy * g
     dot = (zx * fx + zy * fy) / gg
     vx += dt * (fx - zx * dot)
     vy += dt * (fy - zy * dot)

@@ -107,6 +107,34 @@ def stable_step(nodes, n, g, cfl, crossing, bed, approach, max_dt):
     return step
 
 
+@kernel
+def follow_bed(nodes, i, zx, zy):
+    """Turn node ``i``'s velocity along the bed onto the tangent plane of the bed it drifted to (slopes ``zx, zy``),
+    keeping its speed: the bed's reaction, normal to the bed, does no work (docs/model.md §3.3, §8.5). The velocity
+    ``V = (vx, vy, ∇Z0·v)`` on the old plane loses its component along the new normal and is scaled back to
+    ``|V|``; the plan velocity becomes that vector's plan part. This is the centripetal term ``-∇Z κ`` of the
+    motion on a curved bed, integrated over the drift as the turn of the bed actually crossed, so that a step
+    through a kink or over a spike's flank conserves ``s²/2 + g Z`` up to the gravity's quadrature, where the
+    pointwise ``κ = q̇ᵀ ∇∇Z q̇`` at the step's ends made it gain or lose at random."""
+    vx = nodes[i, VX]
+    vy = nodes[i, VY]
+    w = nodes[i, ZX] * vx + nodes[i, ZY] * vy
+    s2 = vx * vx + vy * vy + w * w
+    if s2 == 0.0:
+        return
+    gg = 1.0 + zx * zx + zy * zy
+    vn = (w - zx * vx - zy * vy) / gg  # (V · n) / |n| with n = (-zx, -zy, 1)
+    px = vx + vn * zx
+    py = vy + vn * zy
+    pz = w - vn
+    p2 = px * px + py * py + pz * pz
+    if p2 <= 0.0:
+        return
+    f = math.sqrt(s2 / p2)
+    nodes[i, VX] = f * px
+    nodes[i, VY] = f * py
+
+
 @parallel_kernel
 def drift(nodes, n, dt, bed, dom, sample, lost, bad):
     """Positions over ``dt`` at the half-step velocity; terrain at the new positions (``bed``, ``records.Bed``;
@@ -142,6 +170,7 @@ def drift(nodes, n, dt, bed, dom, sample, lost, bad):
         nodes[i, X] = x
         nodes[i, Y] = y
         sample_point(grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, slope_x, slope_y, x, y, sample[i])
+        follow_bed(nodes, i, sample[i, 1], sample[i, 2])
         nodes[i, Z] = sample[i, 0]
         nodes[i, ZX] = sample[i, 1]
         nodes[i, ZY] = sample[i, 2]

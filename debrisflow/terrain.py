@@ -136,18 +136,20 @@ class Terrain:
         return self._derived["grids"]
 
     def fill_grids(self, z: np.ndarray, valid: np.ndarray, out: np.ndarray) -> None:
-        """Write ``[z, zx, zy, zxx, zxy, zyy, valid]`` of the bed ``z`` (m, finite) into ``out`` (ny, nx, 7).
-        Used for the terrain itself and for a bed lowered by erosion (``z`` then the filled elevation minus the
-        eroded depth)."""
-        zx = _derivative(z, self.dx, axis=1, periodic=self.periodic[0]) + self.background_slope[0]
-        zy = _derivative(z, self.dy, axis=0, periodic=self.periodic[1]) + self.background_slope[1]
+        """Write ``[z, zx, zy, zxx, zxy, zyy, valid]`` of the bed ``z`` (m, finite) into ``out`` (ny, nx, 7): the
+        elevation and its central differences at the grid points (``zxy`` the x-slopes differenced along y), the
+        nodal data of the bicubic surface ``sample_point`` evaluates between them (docs/model.md §1). Used for the
+        terrain itself and for a bed lowered by erosion (``z`` then the filled elevation minus the eroded
+        depth)."""
+        px, py = self.periodic
+        zx = _derivative(z, self.dx, axis=1, periodic=px)
+        zy = _derivative(z, self.dy, axis=0, periodic=py)
         out[..., 0] = z
-        out[..., 1] = zx
-        out[..., 2] = zy
-        out[..., 3] = _derivative(zx, self.dx, axis=1, periodic=self.periodic[0])
-        out[..., 4] = 0.5 * (_derivative(zx, self.dy, axis=0, periodic=self.periodic[1])
-                             + _derivative(zy, self.dx, axis=1, periodic=self.periodic[0]))
-        out[..., 5] = _derivative(zy, self.dy, axis=0, periodic=self.periodic[1])
+        out[..., 1] = zx + self.background_slope[0]
+        out[..., 2] = zy + self.background_slope[1]
+        out[..., 3] = _derivative(zx, self.dx, axis=1, periodic=px)
+        out[..., 4] = 0.5 * (_derivative(zx, self.dy, axis=0, periodic=py) + _derivative(zy, self.dx, axis=1, periodic=px))
+        out[..., 5] = _derivative(zy, self.dy, axis=0, periodic=py)
         out[..., 6] = valid
 
     def kernel_args(self) -> tuple:

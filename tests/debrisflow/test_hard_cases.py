@@ -339,29 +339,30 @@ LONE_NODE = [
                                                    y0=-10.0), 5.0, 0.0, 0.0, 6.0, (5.0, 400.0), 1e-6,
                  id="30-degree plane"),
     pytest.param(ht.counter_slope, 2.0, 0.0, 0.0, 5.2, (56.0, 62.0), 0.05,
-                 id="concave 30-degree kink, 1 m cells"),  # -0.27 m: it loses a little
+                 id="concave 30-degree kink, 1 m cells"),  # +0.005 m
+    # At 23 m/s through the kink on 0.25 m cells the node gained 8.62 m of head while the centripetal term was
+    # sampled at the step's ends (0.5 m cells: 0.70 m); with that term as the turn of the bed crossed
+    # (stepper.follow_bed) and steps that follow the bend (Numerics.bed_turn), +0.001 m, and so at any release
+    # point (a fraction of a cell later it had gained up to 0.35 m with the bend followed but the term sampled;
+    # the bend not followed, bed_turn = 1, +0.009 m)
     pytest.param(lambda: ht.counter_slope(cell=0.25), 2.0, 0.0, 0.0, 5.2, (56.0, 62.0), 0.05,
-                 id="concave 30-degree kink, 0.25 m cells", marks=pytest.mark.xfail(
-                     strict=True, raises=AssertionError, reason=(
-                         "the node arrives at 23 m/s and leaves the kink with 8.62 m more head than it brought "
-                         "(0.5 m cells: 0.70 m; 1 m cells: -0.23 m; with the cap on ℓ at 2 ℓ0: 8.16 / 0.70 / -0.27 "
-                         "m). The bed-crossing limit of the step is a fraction of max(DTM cell, ℓ) (docs/model.md "
-                         "§8.5), and a lone node's ℓ grows past 2 ℓ0 = 2.2 m (the cap is 10 ℓ0), so it moves more "
-                         "than 1.1 m a step, across the whole kink, whose curvature lives on four 0.25 m cells; at "
-                         "cell_crossing = 0.1 it kept its energy (-0.13 m, with the old cap)."))),
+                 id="concave 30-degree kink, 0.25 m cells"),  # +0.001 m
+    pytest.param(lambda: ht.counter_slope(cell=0.25), 2.1, 0.0, 0.0, 5.2, (56.0, 62.0), 0.05,
+                 id="concave 30-degree kink, 0.25 m cells, released 0.1 m later"),  # +0.001 m
+    pytest.param(lambda: ht.counter_slope(cell=0.5), 2.3, 0.0, 0.0, 5.2, (56.0, 62.0), 0.05,
+                 id="concave 30-degree kink, 0.5 m cells, released 0.3 m later"),  # +0.001 m
     pytest.param(ht.rock_face, -8.0, 0.0, 10.0, 6.0, (5.0, 20.0), 0.1,
-                 id="convex top of the 50-degree face at 10 m/s"),  # +0.04 m
-    pytest.param(ht.spike_plane, 50.0, 50.0, 15.0, 8.0, (115.0, 400.0), 0.1,
-                 id="straight over a single-cell 20 m spike at 15 m/s"),  # -0.35 m
+                 id="convex top of the 50-degree face at 10 m/s"),  # -0.035 m
+    # The spike is a hill 20 m high on the bicubic bed: a node needs more than 20 m of head to pass over its top
+    # (at 15 m/s, 11.5 m, it comes back: test_lone_node_turns_back_below_a_spike_it_cannot_climb)
+    pytest.param(ht.spike_plane, 50.0, 50.0, 22.0, 8.0, (115.0, 400.0), 0.1,
+                 id="straight over a single-cell 20 m spike at 22 m/s"),  # +0.020 m
+    # 0.98 m gained while the node moved by slopes interpolated bilinearly from central differences, not the
+    # gradient of the elevation it had (the force was not conservative)
     pytest.param(ht.spike_plane, 50.0, 52.5, 15.0, 8.0, (115.0, 400.0), 0.1,
-                 id="past a single-cell 20 m spike at 15 m/s, 2.5 m beside its centre", marks=pytest.mark.xfail(
-                     strict=True, raises=AssertionError, reason=(
-                         "passing 2.5 m beside a 20 m single-cell spike (5 m cells) at 15 m/s (11.5 m of head), "
-                         "the node comes out on the flat with 0.98 m more head (5 m beside: 0.52 m; straight "
-                         "over: -0.35 m), the same at cell_crossing = 0.1, so not the time step. The node moves "
-                         "by slopes and curvatures interpolated bilinearly from central differences "
-                         "(docs/model.md §1); on the plan these are not the gradient and Hessian of one surface, "
-                         "and round a feature a few cells wide the force they give is not conservative."))),
+                 id="past a single-cell 20 m spike at 15 m/s, 2.5 m beside its centre"),  # -0.51 m
+    pytest.param(ht.spike_plane, 50.0, 55.0, 15.0, 8.0, (115.0, 400.0), 0.1,
+                 id="past a single-cell 20 m spike at 15 m/s, 5 m beside its centre"),  # +0.009 m
 ]
 
 
@@ -373,3 +374,20 @@ def test_lone_node_keeps_its_energy(build, x0, y0, v0, end_time, beyond, toleran
     gain = _excess(watch, beyond)
     assert watch.nonfinite == 0 and gain.size > 0
     assert gain.max() <= tolerance
+
+
+def test_lone_node_turns_back_below_a_spike_it_cannot_climb():
+    # Straight at the 20 m spike (a hill 20 m high on the bicubic bed) with 11.5 m of head: the node climbs its
+    # flank to about that height, stops, and slides back the way it came. Up and back down the same flank the
+    # step's error, first order in Numerics.bed_turn, adds up instead of cancelling as it does through a kink
+    # or past the spike: +0.34 m at the default 0.5 (+0.21 m at 0.3, +0.07 m at 0.1, +0.61 m at 1).
+    watch = _lone_node(ht.spike_plane(), 50.0, 50.0, 15.0, 8.0)
+    head = 15.0 ** 2 / (2 * G)
+    assert watch.nonfinite == 0
+    top = max(float(s["z"][0]) for _, s in watch.frames if s["x"].size)
+    assert 0.9 * head < top < head + 0.5  # 11.6 m against 11.47 m
+    back = [(t, s) for t, s in watch.frames if s["x"].size and t > 5.0 and s["x"][0] < 85.0]
+    assert back and np.all(np.diff([s["x"][0] for _, s in back]) <= 0.0)  # on the plane again, going back
+    assert back[0][1]["x"][0] - back[-1][1]["x"][0] > 10.0  # 84.3 m -> 68.6 m
+    gain = max(s["speed"][0] ** 2 / (2 * G) - (watch.z0[0] - s["z"][0]) for _, s in back) - head
+    assert gain <= 0.5  # +0.34 m

@@ -22,6 +22,12 @@ def _rows(n):
     return rows
 
 
+def _bed(cell, reach=np.inf):
+    """A flat bed of ``cell`` (m) cells round the origin, its bed-turning reach ``reach`` (m) everywhere."""
+    terrain = df.Terrain(np.zeros((4, 4)), x0=-1.5 * cell, y0=-1.5 * cell, dx=cell, dy=cell)
+    return terrain.bed_record(cell=cell, reach=np.full((4, 4), reach))
+
+
 def test_stable_step_is_the_smallest_signal_speed_limit():
     """``dt = min(max_dt, min_i C ℓ_i / (sqrt(g h_i) + a_i))`` over the live nodes; a removed node sets nothing."""
     rows = _rows(4)
@@ -31,15 +37,15 @@ def test_stable_step_is_the_smallest_signal_speed_limit():
     approach = np.array([0.0, 2.5, 1.0, 0.0])
     cfl = 0.4
     limits = cfl * rows[:3, ELL] / (np.sqrt(G * rows[:3, H]) + approach[:3])
-    dt = stepper.stable_step(rows, 4, G, cfl, 0.5, 1.0, approach, 10.0)
+    dt = stepper.stable_step(rows, 4, G, cfl, 0.5, _bed(1.0), approach, 10.0)
     assert dt == limits.min()
-    assert stepper.stable_step(rows, 4, G, cfl, 0.5, 1.0, approach, 0.01) == 0.01  # max_dt caps it
+    assert stepper.stable_step(rows, 4, G, cfl, 0.5, _bed(1.0), approach, 0.01) == 0.01  # max_dt caps it
     # the signal speed, not the bulk speed: a layer sliding as one (a = 0) keeps the step of one at rest
     rows[:, VX] = 3.0
-    assert stepper.stable_step(rows, 4, G, cfl, 0.5, 1e3, approach, 10.0) == dt
+    assert stepper.stable_step(rows, 4, G, cfl, 0.5, _bed(1e3), approach, 10.0) == dt
     # a node with neighbours closing in at 40 m/s sets a step 40 m/s shorter in its denominator
     approach[0] = 40.0
-    assert stepper.stable_step(rows, 4, G, cfl, 0.5, 1e3, approach, 10.0) == pytest.approx(
+    assert stepper.stable_step(rows, 4, G, cfl, 0.5, _bed(1e3), approach, 10.0) == pytest.approx(
         cfl * 2.0 / (math.sqrt(G) + 40.0), rel=1e-15)
 
 
@@ -48,14 +54,26 @@ def test_stable_step_keeps_a_fast_node_within_its_share_of_a_cell():
     rows = _rows(1)
     rows[0, ELL], rows[0, H], rows[0, VX], rows[0, VY] = 2.0, 1.0, 30.0, 40.0
     approach = np.zeros(1)
-    dt = stepper.stable_step(rows, 1, G, 0.4, 0.5, 5.0, approach, 10.0)
+    dt = stepper.stable_step(rows, 1, G, 0.4, 0.5, _bed(5.0), approach, 10.0)
     assert dt == pytest.approx(0.5 * 5.0 / 50.0, rel=1e-15)
     # on a DTM finer than the node, the node's ℓ is the length it may cross a share of
-    dt = stepper.stable_step(rows, 1, G, 0.4, 0.5, 0.5, approach, 10.0)
+    dt = stepper.stable_step(rows, 1, G, 0.4, 0.5, _bed(0.5), approach, 10.0)
     assert dt == pytest.approx(0.5 * 2.0 / 50.0, rel=1e-15)
     # slow: the signal-speed limit holds
     rows[0, VX], rows[0, VY] = 0.3, 0.4
-    assert stepper.stable_step(rows, 1, G, 0.4, 0.5, 5.0, approach, 10.0) == 0.4 * 2.0 / math.sqrt(G)
+    assert stepper.stable_step(rows, 1, G, 0.4, 0.5, _bed(5.0), approach, 10.0) == 0.4 * 2.0 / math.sqrt(G)
+
+
+def test_stable_step_keeps_a_node_within_the_reach_of_its_cell():
+    """Where the bed turns, the bed-turning reach of the node's cell (``terrain.crossing_reach``) is the farthest
+    it moves: ``dt = min(crossing max(cell, ℓ), reach) / |q̇|``."""
+    rows = _rows(1)
+    rows[0, ELL], rows[0, H], rows[0, VX], rows[0, VY] = 2.0, 1.0, 30.0, 40.0
+    approach = np.zeros(1)
+    assert stepper.stable_step(rows, 1, G, 0.4, 0.5, _bed(5.0, 0.3), approach, 10.0) == pytest.approx(
+        0.3 / 50.0, rel=1e-15)
+    assert stepper.stable_step(rows, 1, G, 0.4, 0.5, _bed(5.0, 7.0), approach, 10.0) == pytest.approx(
+        0.5 * 5.0 / 50.0, rel=1e-15)
 
 
 def _plane(slope_deg, length=60.0, width=20.0, spacing=1.0):
