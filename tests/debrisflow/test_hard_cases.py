@@ -173,7 +173,9 @@ def test_counter_slope_frictionless_stays_below_the_release_and_comes_back():
     assert len(whole) > 50
     energy = np.array([ht.energy(terrain, s) for s in whole])
     assert energy.max() <= energy[0]
-    assert energy[-1] < energy[0] - 100.0  # measured: 42.9 lost by 1 s, 402 by 7.7 s (of 28,479)
+    # measured: 21 lost by 7.7 s (of 28,479); 402 while the bed's curvature entered the kick sampled at the
+    # step's ends, whose error lost energy at the kinks (a lone node: -0.27 m of head through the first)
+    assert energy[-1] < energy[0] - 10.0
     start = watch.frames[0][1]
     highest = max(_highest_on_counter_slope(s) for _, s in watch.frames)
     assert 20.0 < highest < float(start["z"].max())  # 27.1 m against the release's 28.7 m
@@ -306,12 +308,16 @@ def fast_over_spike(tmp_path_factory):
 
 
 def test_fast_flow_over_a_spike_stays_finite_and_booked(fast_over_spike):
-    # φ = 10°: the flow meets the spike at up to 17 m/s and all of it runs off the DTM's far end (too little
-    # friction to stop on the 200 m flat). What a fast node does to its energy there: test_lone_node_keeps_its_energy
+    # φ = 10°: the flow meets the spike at up to 17 m/s. What a fast node does to its energy there:
+    # test_lone_node_keeps_its_energy
     result, watch = fast_over_spike
     assert len(watch.frames) >= 3 and watch.nonfinite == 0
     assert ht.volume_book(result.simulation) <= BOOK_TOL
-    assert result.simulation.status == "all nodes left the terrain"
+    # most of it runs off the DTM's far end (too little friction to stop on the 200 m flat); 12 % (its tail,
+    # slowed by the 20 m hill the spike is on the bicubic bed) comes to rest before it (all of it left while
+    # the bed's slopes were interpolated bilinearly)
+    volume = result.simulation.volume
+    assert volume["left_terrain"] > 0.8 * volume["released"]  # 2,321 of 2,648 m³
 
 
 # ------------------------------------------------------------------------------------------- a lone node
