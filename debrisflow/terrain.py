@@ -4,9 +4,13 @@ The grid holds elevations at points ``x = x0 + i dx``, ``y = y0 + j dy`` (``i`` 
 spacings positive, so row 0 is the southern edge). A node is on the terrain while it lies inside the grid's
 cell-centred extent ``[x0 - dx/2, x0 + (nx - 1/2) dx]`` (same in y) and not over a nodata cell.
 
-Slope and curvature are computed once on the grid by central differences and then interpolated bilinearly to the
-nodes, so the slope a node sees varies continuously as it crosses cell boundaries (bilinear interpolation of the
-elevation itself would give a slope that jumps at every cell edge, and no curvature at all).
+The bed is one surface: in each cell the bicubic Hermite patch through the grid elevations with their
+central-difference slopes and cross derivative at the corners (``sample_point``), and a node's slope and curvature are
+that patch's own derivatives, so gravity on the bed is the gradient of the elevation a node has (slopes
+interpolated bilinearly from central differences are not, and a lone node moved by them gained head beside a
+one-cell spike). The surface is C¹: elevation and slope are continuous across cell edges, the curvature may jump.
+``crossing_reach`` maps how far a node may move in one step for the bed's slope to turn by a set amount (the
+time step's bed-turning limit, docs/model.md §8.5).
 
 ``Terrain.with_wall`` raises the bed along a straight wall as a ``[dams]`` line does (``dam_raise``, the formula
 both share; docs/model.md §9), for idealised cases with walls.
@@ -196,7 +200,7 @@ class Terrain:
         """This terrain with a straight wall from plan point ``start`` to ``end`` (m): its crest ``height`` (m)
         above the ground along the segment, flanks at ``slope_deg``, raised as :func:`dam_raise` says (the same
         bed a ``[dams]`` line of :mod:`hazard.inputs.dams` gives). ``crest_width`` (m) defaults to, and is widened to,
-        the cell diagonal. The ground along the segment is sampled bilinearly every half cell, as the hazard
+        the cell diagonal. The ground along the segment is sampled on the bed surface every half cell, as the hazard
         layer does; beyond the segment's ends the wall ends in half cones."""
         height = check_finite_positive("wall height (m above ground)", height)
         if not 0.0 < float(slope_deg) < 90.0:

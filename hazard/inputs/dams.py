@@ -10,7 +10,7 @@ with ``d`` the plan distance (m) of a cell centre from the line, ``s`` the dista
 point nearest to it, ``crest(s)`` the crest elevation there (m), ``w`` the crest width (m) and ``β`` the flanks'
 slope. The crest is either the lines' own Z (a 3-D line carries the crest elevation at its vertices, as
 AvaFrame's dam lines do; linear between them) or the ground along the line plus a height (``height`` or
-``height_attribute``, m above the ground; the ground sampled bilinearly along the line). Beyond a line's ends the
+``height_attribute``, m above the ground; the ground sampled on the core's bed surface along the line). Beyond a line's ends the
 distance is to the end point, so a dam ends in a half cone.
 
 Why a raised bed: the flow then meets a dam as it meets any rise of the terrain. It is stopped where it lacks the
@@ -21,7 +21,7 @@ core to learn. A reflecting wall (nodes bounced off the line) would be sharper, 
 solver's step and a rule for overtopping of its own.
 
 What the grid resolves. The bed is the DTM's grid: the core takes its slopes by central differences over two cells
-and interpolates them bilinearly to the nodes, so a dam is felt over at least three cells across, whatever its
+and the bed between the grid points as the bicubic surface through them, so a dam is felt over at least three cells across, whatever its
 drawn slope: a crest one cell wide and ``H`` high shows a flank slope of ``H / (2Δ)`` (Δ the cell size; 0.3 for a
 3 m wall on a 5 m grid, though drawn at 60°). What it keeps is the rise the flow must climb: the crest cells are
 raised to the full crest, and the crest is widened to at least the cell's diagonal ``Δ √2`` (every cell the line
@@ -196,7 +196,7 @@ def _raise(label, line, s, z, slope_deg, width, terrain, cell, crest_from) -> tu
 
 
 def _ground_along(line, terrain) -> tuple[np.ndarray, np.ndarray]:
-    """Distances (m) every half cell along ``line`` and the DTM's elevation there (m, bilinear)."""
+    """Distances (m) every half cell along ``line`` and the DTM's elevation there (m, on the core's bed surface)."""
     import shapely
 
     step = 0.5 * min(terrain.dx, terrain.dy)
