@@ -53,7 +53,7 @@ def prepare_rows(terrain: Terrain, nodes: NodeSet, numerics: Numerics) -> tuple[
     """
     n = nodes.count
     rows = np.zeros((n, NCOL))
-    s = terrain.sample(nodes.x, nodes.y)
+    s = terrain.sample(nodes.x, nodes.y, cubic=numerics.bed_surface == "bicubic")
     if np.any(s["valid"] < 0.5):
         k = int(np.argmax(s["valid"] < 0.5))
         raise InputError(
@@ -248,7 +248,8 @@ def build_run(terrain: Terrain, nodes: NodeSet | None, material: Material, end_t
               stopping=stopping, end_time=end_time, choice=choice, table=table, rows=rows, n=n_live, first=first,
               released=released, n_labels=n_labels, ell_ref=ell_ref, dom=domain_of(terrain, numerics),
               bed=Bed(grids, float(gx0), float(gy0), float(gdx), float(gdy), bool(pxf), bool(pyf), float(gsx),
-                      float(gsy), float(cell), bed_reach(grids, terrain, numerics, cell, ell_max)),
+                      float(gsy), numerics.bed_surface == "bicubic", float(cell),
+                      bed_reach(grids, terrain, numerics, cell, ell_max)),
               par=par, basal=Basal(rh, float(material.density), float(loading),
                                    *resistance_areas(physics.resistance, terrain.shape)),
               maps=Maps(bool(output.maps), acc, float(output.arrival_threshold)), cols=cols, tp=tp, ero=ero,
@@ -323,7 +324,10 @@ __all__ = ["Run", "build_run", "domain_of", "periods", "prepare_rows", "split_ph
 def bed_reach(grids, terrain, numerics, cell: float, ell_max: float) -> np.ndarray:
     """The bed-turning limit's reach map of the bed ``grids`` (m, ``terrain.crossing_reach``; docs/model.md §8.5):
     how far a node in each cell may move in a step for the slope to turn by at most ``numerics.bed_turn``,
-    computed out to the farthest the bed-crossing limit allows, ``cell_crossing max(cell, ℓ_max)``."""
+    computed out to the farthest the bed-crossing limit allows, ``cell_crossing max(cell, ℓ_max)``; infinite
+    everywhere on the bilinear bed (``Numerics.bed_surface``), which has no such limit."""
+    if numerics.bed_surface != "bicubic":
+        return np.full(grids.shape[:2], np.inf)
     return crossing_reach(grids, terrain.x0, terrain.y0, terrain.dx, terrain.dy, terrain.periodic[0],
                           terrain.periodic[1], *terrain.background_slope, numerics.bed_turn,
                           numerics.cell_crossing * max(cell, ell_max))

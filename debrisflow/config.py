@@ -127,6 +127,16 @@ class Numerics:
         smaller of its sides) or of the node's smoothing length where that is longer; 0 < f <= 1. Keeps the
         bed slopes and curvatures a fast node samples resolved (``stepper.stable_step``, docs/model.md §8.5).
         Default 0.5: two samples per cell.
+    bed_surface : the bed between the DTM's grid points (docs/model.md §1, §3.3). ``"bicubic"``: one surface, the
+        bicubic patches through the grid elevations with their central-difference slopes, a node's slope and
+        curvature that surface's derivatives, the bed's reaction applied as the turn of the velocity over each
+        drift (``stepper.follow_bed``) and the step's bed-turning limit (``bed_turn``); a lone frictionless node
+        keeps ``s²/2g + Z`` through kinks and past spikes. ``"bilinear"``: the central-difference slopes and
+        curvatures interpolated bilinearly, the centripetal term sampled at the step's ends, no bed-turning limit
+        (a lone node gains head through a kink the step strides across and beside a spike). The default is
+        ``"bilinear"``: with ``"bicubic"`` the flows that meet a wall on a DTM (cases ``dam_overtopping``,
+        ``dam_deflection``) leave their verification bounds — a wall as high as the free flow holds back a
+        quarter of it — and the Kot case's map changes by a fifth (docs/model.md §8.10).
     bed_turn : the most the bed's slope may turn, ``|Δ∇Z|`` (-), over the plan distance a node moves in one step,
         on any path out of the cell it is in, 0 < β <= 1 (``terrain.crossing_reach``, ``stepper.stable_step``,
         docs/model.md §8.5). The step's limit that sees the bed's curvature: near a kink or a spike a node takes
@@ -185,6 +195,7 @@ class Numerics:
 
     cfl: float = 0.4
     cell_crossing: float = 0.5
+    bed_surface: str = "bilinear"
     bed_turn: float = 0.5
     smoothing: float = 1.2
     max_smoothing_growth: float | None = None
@@ -220,6 +231,8 @@ class Numerics:
         if f > 1.0:
             raise InputError(f"cell_crossing must lie in (0, 1] (a fraction of a DTM cell), got {f}")
         object.__setattr__(self, "cell_crossing", f)
+        if self.bed_surface not in ("bicubic", "bilinear"):
+            raise InputError(f"bed_surface must be 'bicubic' or 'bilinear', got {self.bed_surface!r}")
         b = check_finite_positive("bed_turn", self.bed_turn)
         if b > 1.0:
             raise InputError(f"bed_turn must lie in (0, 1] (a change of the bed's slope), got {b}")

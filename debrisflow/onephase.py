@@ -96,19 +96,21 @@ def law_of(nodes, i, rh):
 
 
 @kernel
-def accelerate(nodes, i, dt, g):
+def accelerate(nodes, i, dt, g, turned):
     """Trial plan velocity of node ``i`` after ``dt`` of every force but the basal one and drag: the pressure
-    acceleration (``AX, AY``) and gravity on the bed, projected by ``G⁻¹`` (module docstring). Returns
-    ``(vx, vy, κ, 1 + |∇Z|²)``."""
+    acceleration (``AX, AY``) and gravity on the bed, projected by ``G⁻¹`` (module docstring), with the
+    centripetal term ``-∇Z κ`` unless the drift applies it as the turn of the bed (``turned``,
+    ``stepper.follow_bed``). Returns ``(vx, vy, κ, 1 + |∇Z|²)``."""
     zx = nodes[i, ZX]
     zy = nodes[i, ZY]
     gg = 1.0 + zx * zx + zy * zy
     vx = nodes[i, VX]
     vy = nodes[i, VY]
     curv = nodes[i, ZXX] * vx * vx + 2.0 * nodes[i, ZXY] * vx * vy + nodes[i, ZYY] * vy * vy
-    # the bed's curvature turns the velocity in the drift (stepper.follow_bed), not here
-    fx = nodes[i, AX] - zx * g
-    fy = nodes[i, AY] - zy * g
+    # ``turned``: the bed's curvature turns the velocity in the drift (stepper.follow_bed), not here
+    k = 0.0 if turned else curv
+    fx = nodes[i, AX] - zx * (g + k)
+    fy = nodes[i, AY] - zy * (g + k)
     dot = (zx * fx + zy * fy) / gg
     vx += dt * (fx - zx * dot)
     vy += dt * (fy - zy * dot)
@@ -138,7 +140,7 @@ def kick(nodes, n, dt, g, basal, bed):
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             continue
-        vx, vy, curv, gg = accelerate(nodes, i, dt, g)
+        vx, vy, curv, gg = accelerate(nodes, i, dt, g, bed.cubic)
         drag = resistance_drag(nodes, i, basal, bed)
         basal_step(nodes, i, vx, vy, dt, g, curv, gg, law_of(nodes, i, rh), rh, density, loading_density,
                    nodes[i, H], drag)

@@ -43,7 +43,8 @@ class Bed(NamedTuple):
     grids : ``(ny, nx, 7)`` elevation, slopes, curvatures and validity (``Terrain.surface_grids``). x0, y0 :
     the first grid point (m). dx, dy : the spacing (m). periodic_x, periodic_y : whether the grid wraps.
     slope_x, slope_y : the background gradient added to the surface's own (``Terrain.background_slope``, -).
-    cell : the DTM cell the bed-crossing limit of the time step counts in (m; ``stepper.stable_step``). reach :
+    cubic : the bed as the bicubic surface, its curvature applied as the turn of the velocity over a drift
+    (``Numerics.bed_surface`` "bicubic"), or the slopes and curvatures interpolated bilinearly ("bilinear"). cell : the DTM cell the bed-crossing limit of the time step counts in (m; ``stepper.stable_step``). reach :
     ``(ny, nx)`` the farthest a node in each cell may move in one step for the bed's slope to turn by at most
     ``Numerics.bed_turn`` (m; ``terrain.crossing_reach``)."""
 
@@ -56,6 +57,7 @@ class Bed(NamedTuple):
     periodic_y: bool
     slope_x: float
     slope_y: float
+    cubic: bool
     cell: float
     reach: np.ndarray
 

@@ -149,6 +149,7 @@ def drift(nodes, n, dt, bed, dom, sample, lost, bad):
     periodic_y = dom.periodic_y
     slope_x = bed.slope_x
     slope_y = bed.slope_y
+    cubic = bed.cubic
     px0 = dom.x0
     py0 = dom.y0
     period_x = dom.period_x
@@ -169,8 +170,9 @@ def drift(nodes, n, dt, bed, dom, sample, lost, bad):
             continue
         nodes[i, X] = x
         nodes[i, Y] = y
-        sample_point(grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, slope_x, slope_y, x, y, sample[i])
-        follow_bed(nodes, i, sample[i, 1], sample[i, 2])
+        sample_point(grids, gx0, gy0, gdx, gdy, periodic_x, periodic_y, slope_x, slope_y, cubic, x, y, sample[i])
+        if cubic:
+            follow_bed(nodes, i, sample[i, 1], sample[i, 2])
         nodes[i, Z] = sample[i, 0]
         nodes[i, ZX] = sample[i, 1]
         nodes[i, ZY] = sample[i, 2]

@@ -162,21 +162,24 @@ class Terrain:
         return (self.surface_grids(), self.x0, self.y0, self.dx, self.dy, self.periodic[0], self.periodic[1],
                 *self.background_slope)
 
-    def bed_record(self, cell: float | None = None, reach: np.ndarray | None = None) -> Bed:
+    def bed_record(self, cell: float | None = None, reach: np.ndarray | None = None, cubic: bool = False) -> Bed:
         """The terrain as the kernels take it (``records.Bed``): ``cell`` (m) the crossing limit's cell (default
-        the smaller side), ``reach`` the bed-turning limit's map (default none: infinite everywhere)."""
+        the smaller side), ``reach`` the bed-turning limit's map (default none: infinite everywhere), ``cubic``
+        the bicubic surface (``sample_point``; default the bilinear one, as ``Numerics.bed_surface``)."""
         grids, x0, y0, dx, dy, px, py, sx, sy = self.kernel_args()
         return Bed(grids, float(x0), float(y0), float(dx), float(dy), bool(px), bool(py), float(sx), float(sy),
-                   float(min(dx, dy) if cell is None else cell),
+                   bool(cubic), float(min(dx, dy) if cell is None else cell),
                    np.full(self.shape, np.inf) if reach is None else np.asarray(reach, dtype=np.float64))
 
-    def sample(self, x, y) -> dict[str, np.ndarray]:
+    def sample(self, x, y, *, cubic: bool = False) -> dict[str, np.ndarray]:
         """Elevation, slope, curvature and validity at plan points ``(x, y)`` (m) on the bed surface
-        (``sample_point``: bicubic, its slope and curvature the surface's own derivatives)."""
+        (``sample_point``): with ``cubic`` the bicubic surface, its slope and curvature the surface's own
+        derivatives; by default the grids interpolated bilinearly (``Numerics.bed_surface``, whose default is
+        "bilinear")."""
         x = np.ascontiguousarray(x, dtype=np.float64).ravel()
         y = np.ascontiguousarray(y, dtype=np.float64).ravel()
         out = np.empty((x.size, 7))
-        sample_surface(*self.kernel_args(), x, y, out)
+        sample_surface(*self.kernel_args(), bool(cubic), x, y, out)
         names = ("elevation", "dzdx", "dzdy", "d2zdx2", "d2zdxdy", "d2zdy2", "valid")
         return {n: out[:, k] for k, n in enumerate(names)}
 
@@ -335,7 +338,7 @@ def _hermite(t, h):
 
 
 @kernel
-def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y, x, y, out):
+def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y, cubic, x, y, out):
     """The bed surface at one plan point into ``out`` (7 values: ``Z, Zx, Zy, Zxx, Zxy, Zyy, valid``; see
     ``surface_grids``), docs/model.md §1.
 
@@ -346,6 +349,9 @@ def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y
     non-periodic edge the one-sided second-order slopes stand in, and the half cell beyond the last grid point
     continues the edge cell's patch. ``slope_x, slope_y`` is the terrain's background gradient: the patch is
     built on the periodic part and the plane added to the slope only (``Terrain.background_slope``).
+
+    ``cubic`` False: every grid interpolated bilinearly instead (the slopes and curvatures of the central
+    differences, not those of the sampled elevation; the point clamped onto the grid in the edge half cells).
 
     A point outside the extent, or in a cell with a nodata corner, gets ``valid = 0``.
     """
@@ -359,6 +365,9 @@ def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y
         i1 -= nx
     if j1 >= ny:
         j1 -= ny
+    if not cubic:
+        _bilinear(grids, i, j, i1, j1, fx, fy, inside, out)
+        return
     # the patch's own coordinates, unclamped in the half cell past a non-periodic edge
     u = fx
     v = fy
@@ -415,7 +424,13 @@ def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y
     out[3] = zxx
     out[4] = zxy
     out[5] = zyy
-    # A node is over data only if the cell it lies in has data at all four corners it leans on.
+    out[nq - 1] = _valid(grids, i, j, i1, j1, fx, fy, inside)
+
+
+@kernel
+def _valid(grids, i, j, i1, j1, fx, fy, inside):
+    """1.0 if the point is on the extent and every grid point its bilinear weights use has data, else 0.0."""
+    nq = grids.shape[2]
     w00 = (1.0 - fx) * (1.0 - fy)
     w10 = fx * (1.0 - fy)
     w01 = (1.0 - fx) * fy
@@ -425,14 +440,29 @@ def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y
         if ((w00 > 0.0 and grids[j, i, nq - 1] < 0.5) or (w10 > 0.0 and grids[j, i1, nq - 1] < 0.5)
                 or (w01 > 0.0 and grids[j1, i, nq - 1] < 0.5) or (w11 > 0.0 and grids[j1, i1, nq - 1] < 0.5)):
             valid = False
-    out[nq - 1] = 1.0 if valid else 0.0
+    return 1.0 if valid else 0.0
 
 
 @kernel
-def sample_surface(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y, xs, ys, out):
+def _bilinear(grids, i, j, i1, j1, fx, fy, inside, out):
+    """Every grid interpolated bilinearly from the cell's four corners into ``out`` (``sample_point``,
+    ``cubic`` False)."""
+    nq = grids.shape[2]
+    w00 = (1.0 - fx) * (1.0 - fy)
+    w10 = fx * (1.0 - fy)
+    w01 = (1.0 - fx) * fy
+    w11 = fx * fy
+    for q in range(nq - 1):
+        out[q] = (w00 * grids[j, i, q] + w10 * grids[j, i1, q]
+                  + w01 * grids[j1, i, q] + w11 * grids[j1, i1, q])
+    out[nq - 1] = _valid(grids, i, j, i1, j1, fx, fy, inside)
+
+
+@kernel
+def sample_surface(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y, cubic, xs, ys, out):
     """``sample_point`` for arrays of points; ``out`` has shape (n, 7)."""
     for k in range(xs.shape[0]):
-        sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y, xs[k], ys[k], out[k])
+        sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y, cubic, xs[k], ys[k], out[k])
 
 
 @kernel
@@ -441,7 +471,7 @@ def place_node(nodes, i, x, y, bed, sample):
     scratch of 7): position, elevation, slopes and curvatures. Returns False, and writes nothing, off the terrain
     (outside it or on a nodata cell)."""
     sample_point(bed.grids, bed.x0, bed.y0, bed.dx, bed.dy, bed.periodic_x, bed.periodic_y, bed.slope_x,
-                 bed.slope_y, x, y, sample)
+                 bed.slope_y, bed.cubic, x, y, sample)
     if sample[6] < 0.5:
         return False
     nodes[i, X] = x
@@ -470,7 +500,7 @@ def _patch_curvature(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slo
             k = 0.0
             for a in range(3):
                 for b in range(3):
-                    sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y,
+                    sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y, True,
                                  x0 + (pi + 0.5 * a) * dx, y0 + (pj + 0.5 * b) * dy, s)
                     k = max(k, math.sqrt(s[3] * s[3] + 2.0 * s[4] * s[4] + s[5] * s[5]))
             out[j, i] = k

@@ -237,12 +237,12 @@ def drain_fluid(nodes, n, dt, labels, screen_volume, min_volume):
 
 
 @parallel_kernel
-def trial_all(nodes, n, dt, g, bend, pf):
+def trial_all(nodes, n, dt, g, turned, bend, pf):
     """Every node's trial velocity (``accelerate``) into ``VX, VY``; its ``(κ, 1 + |∇Z|²)`` into ``bend``; each
     row's ``sph.VELOCITY_FIELDS`` into ``pf`` (``sph.copy_fields``, for the velocity pass)."""
     for i in prange(n):
         if nodes[i, ALIVE] != 0.0:
-            vx, vy, curv, gg = accelerate(nodes, i, dt, g)
+            vx, vy, curv, gg = accelerate(nodes, i, dt, g, turned)
             nodes[i, VX] = vx
             nodes[i, VY] = vy
             bend[i, 0] = curv
@@ -287,7 +287,7 @@ def kick_two_phase(nodes, n, dt, g, basal, tp, lists, dom, bed, work):
     ``σ'b = (1-n) g_n h (ρs - a ρw) - Δpb``, acting on the solid and on the fluid the drag locks to it
     (``twophase.basal_inertia``). The fluid has no basal stress of its own (inviscid). ``work.bend`` is scratch.
     The neighbour list is the last evaluation's: positions have not moved since."""
-    trial_all(nodes, n, dt, g, work.bend, work.pf)
+    trial_all(nodes, n, dt, g, bed.cubic, work.bend, work.pf)
     sum_other_phase(nodes, work.pf, n, lists.nbr, lists.nown, lists.noth, dom, 1, True, work.nu, work.bend, work.nu)
     drag_and_basal(nodes, n, dt, g, basal, tp, work.bend, bed)
 

@@ -97,11 +97,13 @@ class Watch:
     is checked by its total energy instead (:func:`energy`).
 
     ``frames`` keeps ``(t, state)`` of every observation, the state with the bed elevation ``z`` (m) added
-    (copies of the live nodes; the cases are small).
+    (copies of the live nodes; the cases are small), sampled on the bed the run moves on (``cubic``: the
+    bicubic surface of ``Numerics(bed_surface="bicubic")``).
     """
 
-    def __init__(self, terrain: df.Terrain, head: float, g: float = G):
+    def __init__(self, terrain: df.Terrain, head: float, g: float = G, cubic: bool = False):
         self.terrain = terrain
+        self.cubic = cubic
         self.head = float(head)
         self.g = g
         self.z0: np.ndarray | None = None
@@ -115,7 +117,7 @@ class Watch:
             self.nonfinite += 1
             return
         ids = state["id"].astype(np.int64)
-        z = self.terrain.sample(state["x"], state["y"])["elevation"]
+        z = self.terrain.sample(state["x"], state["y"], cubic=self.cubic)["elevation"]
         if self.z0 is None:
             self.z0 = np.full(int(ids.max()) + 1 if ids.size else 0, np.nan)
             self.z0[ids] = z

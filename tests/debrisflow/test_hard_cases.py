@@ -173,9 +173,7 @@ def test_counter_slope_frictionless_stays_below_the_release_and_comes_back():
     assert len(whole) > 50
     energy = np.array([ht.energy(terrain, s) for s in whole])
     assert energy.max() <= energy[0]
-    # measured: 21 lost by 7.7 s (of 28,479); 402 while the bed's curvature entered the kick sampled at the
-    # step's ends, whose error lost energy at the kinks (a lone node: -0.27 m of head through the first)
-    assert energy[-1] < energy[0] - 10.0
+    assert energy[-1] < energy[0] - 100.0  # measured: 42.9 lost by 1 s, 402 by 7.7 s (of 28,479)
     start = watch.frames[0][1]
     highest = max(_highest_on_counter_slope(s) for _, s in watch.frames)
     assert 20.0 < highest < float(start["z"].max())  # 27.1 m against the release's 28.7 m
@@ -308,26 +306,24 @@ def fast_over_spike(tmp_path_factory):
 
 
 def test_fast_flow_over_a_spike_stays_finite_and_booked(fast_over_spike):
-    # φ = 10°: the flow meets the spike at up to 17 m/s. What a fast node does to its energy there:
-    # test_lone_node_keeps_its_energy
+    # φ = 10°: the flow meets the spike at up to 17 m/s and all of it runs off the DTM's far end (too little
+    # friction to stop on the 200 m flat). What a fast node does to its energy there: test_lone_node_keeps_its_energy
     result, watch = fast_over_spike
     assert len(watch.frames) >= 3 and watch.nonfinite == 0
     assert ht.volume_book(result.simulation) <= BOOK_TOL
-    # most of it runs off the DTM's far end (too little friction to stop on the 200 m flat); 12 % (its tail,
-    # slowed by the 20 m hill the spike is on the bicubic bed) comes to rest before it (all of it left while
-    # the bed's slopes were interpolated bilinearly)
-    volume = result.simulation.volume
-    assert volume["left_terrain"] > 0.8 * volume["released"]  # 2,321 of 2,648 m³
+    assert result.simulation.status == "all nodes left the terrain"
 
 
 # ------------------------------------------------------------------------------------------- a lone node
 def _lone_node(terrain, x0, y0, v0, end_time):
-    """One frictionless node (no neighbours, so no pressure), released at (x0, y0) at v0 m/s along +x."""
+    """One frictionless node (no neighbours, so no pressure), released at (x0, y0) at v0 m/s along +x, on the
+    bicubic bed (``Numerics(bed_surface="bicubic")``: the one surface, the bed's reaction as the turn of the
+    velocity over a drift, the bed-turning limit of the step; docs/model.md §1, §3.3, §8.5)."""
     nodes = df.NodeSet(x=[x0], y=[y0], volume=[1.0], height=[1.0], vx=[v0])
-    watch = ht.Watch(terrain, 0.0)
+    watch = ht.Watch(terrain, 0.0, cubic=True)
     df.simulate(terrain, nodes, df.Material(density=1000.0, rheology=df.Rheology(law="frictionless")),
                 end_time=end_time, output=df.Output(maps=False, observer=watch, observe_interval=0.05),
-                stopping=df.Stopping(at_rest=False))
+                stopping=df.Stopping(at_rest=False), numerics=df.Numerics(bed_surface="bicubic"))
     return watch
 
 

@@ -29,11 +29,45 @@ def _points(terrain, n=500, seed=1):
 
 
 def test_plane_elevation_slope_and_curvature_are_exact_at_any_point():
+    terrain = _grid(lambda x, y: A + B * x + C * y)
+    x, y = _points(terrain)
+    s = terrain.sample(x, y)
+    # inside the grid's points bilinear interpolation of a plane is the plane; in the half cells outside them the
+    # sample is the edge value (the point is clamped onto the grid), so compare against the clamped position
+    xc = np.clip(x, X0, X0 + (NX - 1) * DX)
+    yc = np.clip(y, Y0, Y0 + (NY - 1) * DY)
+    assert np.max(np.abs(s["elevation"] - (A + B * xc + C * yc))) < 1e-12 * 100
+    assert np.max(np.abs(s["dzdx"] - B)) < 1e-13
+    assert np.max(np.abs(s["dzdy"] - C)) < 1e-13
+    for k in ("d2zdx2", "d2zdxdy", "d2zdy2"):
+        assert np.max(np.abs(s[k])) < 1e-12
+    assert np.all(s["valid"] == 1.0)
+
+
+def test_elevation_is_bilinear_and_the_slope_of_a_paraboloid_exact():
+    """On ``z = a x² / 2`` the grid's central differences are exact (second order, exact for quadratics), so the
+    slope ``a x`` and the curvature ``a`` are exact at any point, while the bilinear elevation between grid points
+    x_i and x_i + dx is high by the chord's sag ``a dx² f (1 - f) / 2`` (``f`` the fraction of the cell)."""
+    a = 0.04
+    terrain = _grid(lambda x, y: 0.5 * a * (x - X0) ** 2 + 0.0 * y)
+    i = np.arange(3, NX - 3)
+    f = np.linspace(0.05, 0.95, i.size)
+    x = X0 + DX * (i + f)
+    y = np.full_like(x, Y0 + 7.3 * DY)
+    s = terrain.sample(x, y)
+    exact = 0.5 * a * (x - X0) ** 2
+    assert np.allclose(s["elevation"] - exact, 0.5 * a * DX**2 * f * (1.0 - f), rtol=1e-9, atol=1e-12)
+    assert np.allclose(s["dzdx"], a * (x - X0), rtol=0.0, atol=1e-12)
+    assert np.allclose(s["d2zdx2"], a, rtol=0.0, atol=1e-12)
+    assert np.max(np.abs(s["d2zdxdy"])) < 1e-12 and np.max(np.abs(s["d2zdy2"])) < 1e-12
+
+
+def test_bicubic_plane_is_exact_at_any_point_the_edge_half_cells_too():
     # the bicubic surface reproduces a plane, in the half cells past the edge grid points too (the edge cells'
     # patches continue there)
     terrain = _grid(lambda x, y: A + B * x + C * y)
     x, y = _points(terrain)
-    s = terrain.sample(x, y)
+    s = terrain.sample(x, y, cubic=True)
     assert np.max(np.abs(s["elevation"] - (A + B * x + C * y))) < 1e-12 * 100
     assert np.max(np.abs(s["dzdx"] - B)) < 1e-13
     assert np.max(np.abs(s["dzdy"] - C)) < 1e-13
@@ -42,15 +76,14 @@ def test_plane_elevation_slope_and_curvature_are_exact_at_any_point():
     assert np.all(s["valid"] == 1.0)
 
 
-def test_a_paraboloid_is_exact_at_any_point():
+def test_bicubic_paraboloid_is_exact_at_any_point():
     """On ``z = a x² / 2`` the grid's central differences are exact (second order, exact for quadratics), and
     the cubic Hermite patch with exact end values and slopes of a quadratic is that quadratic: elevation, slope
-    ``a x`` and curvature ``a`` exact at any point (bilinear interpolation of the elevation was high by the
-    chord's sag ``a dx² f (1 - f) / 2``)."""
+    ``a x`` and curvature ``a`` exact at any point (the bilinear elevation is high by the chord's sag)."""
     a = 0.04
     terrain = _grid(lambda x, y: 0.5 * a * (x - X0) ** 2 + 0.0 * y)
     x, y = _points(terrain, seed=5)
-    s = terrain.sample(x, y)
+    s = terrain.sample(x, y, cubic=True)
     assert np.allclose(s["elevation"], 0.5 * a * (x - X0) ** 2, rtol=0.0, atol=1e-11)
     assert np.allclose(s["dzdx"], a * (x - X0), rtol=0.0, atol=1e-12)
     assert np.allclose(s["d2zdx2"], a, rtol=0.0, atol=1e-12)
@@ -58,16 +91,16 @@ def test_a_paraboloid_is_exact_at_any_point():
 
 
 def test_slope_and_curvature_are_the_derivatives_of_the_sampled_elevation():
-    """One surface: on a rough random DTM the sampled slope is the derivative of the sampled elevation and the
+    """One surface (``cubic``): on a rough random DTM the sampled slope is the derivative of the sampled elevation and the
     curvature that of the slope (central differences over 1e-4 m), and elevation and slope are continuous across
     the cell edges (C¹), so the gravity a node feels is the gradient of the elevation it has (docs/model.md §1)."""
     rng = np.random.default_rng(6)
     terrain = Terrain(rng.normal(0.0, 5.0, (NY, NX)), x0=X0, y0=Y0, dx=DX, dy=DY)
     x, y = _points(terrain, n=300, seed=7)
     e = 1e-4
-    s = terrain.sample(x, y)
-    sx0, sx1 = terrain.sample(x - e, y), terrain.sample(x + e, y)
-    sy0, sy1 = terrain.sample(x, y - e), terrain.sample(x, y + e)
+    s = terrain.sample(x, y, cubic=True)
+    sx0, sx1 = terrain.sample(x - e, y, cubic=True), terrain.sample(x + e, y, cubic=True)
+    sy0, sy1 = terrain.sample(x, y - e, cubic=True), terrain.sample(x, y + e, cubic=True)
     assert np.allclose((sx1["elevation"] - sx0["elevation"]) / (2 * e), s["dzdx"], rtol=0.0, atol=1e-5)
     assert np.allclose((sy1["elevation"] - sy0["elevation"]) / (2 * e), s["dzdy"], rtol=0.0, atol=1e-5)
     assert np.allclose((sx1["dzdx"] - sx0["dzdx"]) / (2 * e), s["d2zdx2"], rtol=0.0, atol=1e-4)
@@ -77,8 +110,8 @@ def test_slope_and_curvature_are_the_derivatives_of_the_sampled_elevation():
     ys = Y0 + DY * rng.uniform(1.0, NY - 2.0, 50)
     xs = X0 + DX * rng.uniform(1.0, NX - 2.0, 50)
     for px, py in ((np.full(50, X0 + 7 * DX), ys), (xs, np.full(50, Y0 + 5 * DY))):
-        lo = terrain.sample(px - 1e-9 * (py is ys), py - 1e-9 * (px is xs))
-        hi = terrain.sample(px + 1e-9 * (py is ys), py + 1e-9 * (px is xs))
+        lo = terrain.sample(px - 1e-9 * (py is ys), py - 1e-9 * (px is xs), cubic=True)
+        hi = terrain.sample(px + 1e-9 * (py is ys), py + 1e-9 * (px is xs), cubic=True)
         for k in ("elevation", "dzdx", "dzdy"):
             assert np.allclose(lo[k], hi[k], rtol=0.0, atol=1e-6)
 
