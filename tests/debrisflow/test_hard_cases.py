@@ -8,7 +8,8 @@ Every flow runs at the model's defaults (``Numerics()``) and is watched at every
 The Coulomb flows must also keep within free fall from their release points, ``s² / 2g <= Δz + 2 h0 cos θ``, the
 allowance of the exact tip of a frictionless dam break (``hard_terrain.dam_break_head``); the frictionless flow,
 whose exact particles may exceed that on a slope, its total energy. Each case adds its own physical check. The
-lone node gains energy at two features; those tests are marked ``xfail(strict=True)`` with what was measured.
+lone node runs on the bicubic bed (``Numerics(bed_surface="bicubic")``, docs/model.md §1), the one on which a
+bead's motion is conservative, and keeps its energy through every feature.
 """
 
 import dataclasses
