@@ -77,7 +77,8 @@ def stable_step(nodes, n, g, cfl, crossing, bed, approach, max_dt):
       across the plan per step, so the bed slopes and curvatures it samples stay resolved — or of its smoothing
       length where that is longer: on a DTM finer than the nodes the flow resolves the bed only to ``ℓ`` anyway,
       and stepping at the DTM's cells would cost steps for detail the heights and pressures smooth over;
-    - the bed-turning limit: a node moves at most ``bed.reach`` of the cell it is in (m;
+    - on the bicubic bed (``bed.cubic``), the bed-turning limit: a node moves at most ``bed.reach`` of the cell
+      it is in (m;
       ``terrain.crossing_reach``), the distance over which the bed's slope may change by a set amount on every
       path out of that cell, so that no step crosses a kink or a spike's flank in one stride, or lands in one
       from afar (the kick there would use a curvature the step never resolved).
@@ -90,6 +91,7 @@ def stable_step(nodes, n, g, cfl, crossing, bed, approach, max_dt):
     ny = reach.shape[0]
     nx = reach.shape[1]
     cell = bed.cell
+    cubic = bed.cubic
     for i in prange(n):
         if nodes[i, ALIVE] == 0.0:
             continue
@@ -98,9 +100,10 @@ def stable_step(nodes, n, g, cfl, crossing, bed, approach, max_dt):
         vy = nodes[i, VY]
         q = math.sqrt(vx * vx + vy * vy)
         far = crossing * max(cell, nodes[i, ELL])
-        ci, cj, _, _, _ = locate(nodes[i, X], nodes[i, Y], bed.x0, bed.y0, bed.dx, bed.dy, nx, ny,
-                                 bed.periodic_x, bed.periodic_y)
-        far = min(far, reach[cj, ci])
+        if cubic:  # the bilinear bed has no bed-turning limit
+            ci, cj, _, _, _ = locate(nodes[i, X], nodes[i, Y], bed.x0, bed.y0, bed.dx, bed.dy, nx, ny,
+                                     bed.periodic_x, bed.periodic_y)
+            far = min(far, reach[cj, ci])
         if q * dt > far:
             dt = far / q
         step = min(step, dt)

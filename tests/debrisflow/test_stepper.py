@@ -22,10 +22,13 @@ def _rows(n):
     return rows
 
 
-def _bed(cell, reach=np.inf):
-    """A flat bed of ``cell`` (m) cells round the origin, its bed-turning reach ``reach`` (m) everywhere."""
+def _bed(cell, reach=None):
+    """A flat bed of ``cell`` (m) cells round the origin: bilinear, or bicubic with the bed-turning reach ``reach``
+    (m) everywhere."""
     terrain = df.Terrain(np.zeros((4, 4)), x0=-1.5 * cell, y0=-1.5 * cell, dx=cell, dy=cell)
-    return terrain.bed_record(cell=cell, reach=np.full((4, 4), reach))
+    if reach is None:
+        return terrain.bed_record(cell=cell)
+    return terrain.bed_record(cell=cell, reach=np.full((4, 4), reach), cubic=True)
 
 
 def test_stable_step_is_the_smallest_signal_speed_limit():
@@ -65,14 +68,17 @@ def test_stable_step_keeps_a_fast_node_within_its_share_of_a_cell():
 
 
 def test_stable_step_keeps_a_node_within_the_reach_of_its_cell():
-    """Where the bed turns, the bed-turning reach of the node's cell (``terrain.crossing_reach``) is the farthest
-    it moves: ``dt = min(crossing max(cell, ℓ), reach) / |q̇|``."""
+    """On the bicubic bed, where it turns, the bed-turning reach of the node's cell (``terrain.crossing_reach``) is
+    the farthest it moves: ``dt = min(crossing max(cell, ℓ), reach) / |q̇|``; the bilinear bed has no such limit."""
     rows = _rows(1)
     rows[0, ELL], rows[0, H], rows[0, VX], rows[0, VY] = 2.0, 1.0, 30.0, 40.0
     approach = np.zeros(1)
     assert stepper.stable_step(rows, 1, G, 0.4, 0.5, _bed(5.0, 0.3), approach, 10.0) == pytest.approx(
         0.3 / 50.0, rel=1e-15)
     assert stepper.stable_step(rows, 1, G, 0.4, 0.5, _bed(5.0, 7.0), approach, 10.0) == pytest.approx(
+        0.5 * 5.0 / 50.0, rel=1e-15)
+    bilinear = _bed(5.0)._replace(reach=np.full((4, 4), 0.3))
+    assert stepper.stable_step(rows, 1, G, 0.4, 0.5, bilinear, approach, 10.0) == pytest.approx(
         0.5 * 5.0 / 50.0, rel=1e-15)
 
 
