@@ -68,7 +68,7 @@ def test_gravity_on_a_plane_accelerates_along_the_fall_line_at_g_sin_theta(dip_d
     zx, zy = -math.tan(th) * math.cos(al), -math.tan(th) * math.sin(al)
     rows = _rows(1, zx, zy)
     dt = 0.013
-    vx, vy, curv, gg = accelerate(rows, 0, dt, G)
+    vx, vy, curv, gg = accelerate(rows, 0, dt, G, False)
     assert curv == 0.0 and gg == pytest.approx(1.0 / math.cos(th) ** 2, rel=1e-14)
     plan = G * math.sin(th) * math.cos(th) * dt
     assert vx == pytest.approx(plan * math.cos(al), rel=1e-13, abs=1e-16)
@@ -82,12 +82,12 @@ def test_the_pressure_acceleration_is_projected_onto_the_bed():
     scaled by ``cos²θ`` (``G⁻¹``) and the one along the contours passes unchanged."""
     rows = _rows(1)
     rows[0, AX], rows[0, AY] = 0.7, -0.4
-    vx, vy, _, _ = accelerate(rows, 0, 0.1, G)
+    vx, vy, _, _ = accelerate(rows, 0, 0.1, G, False)
     assert (vx, vy) == pytest.approx((0.07, -0.04), rel=1e-15)
     th = math.radians(40.0)
     rows = _rows(1, zx=-math.tan(th))
     rows[0, AX], rows[0, AY] = 0.7, -0.4
-    vx, vy, _, _ = accelerate(rows, 0, 0.1, 0.0)  # without gravity: the pressure term alone
+    vx, vy, _, _ = accelerate(rows, 0, 0.1, 0.0, False)  # without gravity: the pressure term alone
     assert vx == pytest.approx(0.07 * math.cos(th) ** 2, rel=1e-14)
     assert vy == pytest.approx(-0.04, rel=1e-15)
 

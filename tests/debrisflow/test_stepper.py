@@ -172,3 +172,23 @@ def test_a_lone_frictionless_node_slides_down_a_plane_at_g_sin_theta(slope_deg):
     assert f[VX] == pytest.approx(g * math.sin(th) * math.cos(th) * t, rel=1e-12)
     assert f[X] == pytest.approx(20.0 + 0.5 * g * math.sin(th) * math.cos(th) * t * t, rel=1e-12)
     assert f[Y] == 20.0 and f[VY] == 0.0
+
+
+def test_follow_bed_turns_the_velocity_onto_the_new_plane_and_keeps_the_speed():
+    """From a flat bed at 10 m/s along x onto a plane of slope ``Zx = -0.5``: the velocity ``(10, 0, 0)`` loses its
+    component along the new normal ``(0.5, 0, 1) / sqrt(1.25)``, ``(8, 0, -4)``, and is scaled back to 10 m/s, so
+    the plan velocity is ``sqrt(80)`` along x and the speed along the new bed, ``|q̇| sqrt(1 + Zx²)``, is 10 m/s
+    (the bed's reaction does no work; docs/model.md §3.3)."""
+    rows = _rows(2)
+    rows[:, VX] = [10.0, 3.0]
+    rows[:, VY] = [0.0, -4.0]
+    rows[:, ZX] = [0.0, 0.2]
+    rows[:, ZY] = [0.0, -0.1]
+    stepper.follow_bed(rows, 0, -0.5, 0.0)
+    assert rows[0, VX] == pytest.approx(math.sqrt(80.0), rel=1e-14) and rows[0, VY] == 0.0
+    # any turn: the speed along the bed is kept and the velocity is tangent to the new plane
+    w0 = 0.2 * 3.0 - 0.1 * -4.0
+    before = math.sqrt(3.0 ** 2 + 4.0 ** 2 + w0 ** 2)
+    stepper.follow_bed(rows, 1, -0.7, 0.4)
+    vx, vy = rows[1, VX], rows[1, VY]
+    assert math.sqrt(vx * vx + vy * vy + (-0.7 * vx + 0.4 * vy) ** 2) == pytest.approx(before, rel=1e-14)
