@@ -127,6 +127,25 @@ class Numerics:
         smaller of its sides) or of the node's smoothing length where that is longer; 0 < f <= 1. Keeps the
         bed slopes and curvatures a fast node samples resolved (``stepper.stable_step``, docs/model.md §8.5).
         Default 0.5: two samples per cell.
+    bed_surface : the bed between the DTM's grid points (docs/model.md §1, §3.3). ``"bicubic"``: one surface, the
+        bicubic patches through the grid elevations with their central-difference slopes, a node's slope and
+        curvature that surface's derivatives, the bed's reaction applied as the turn of the velocity over each
+        drift (``stepper.follow_bed``) and the step's bed-turning limit (``bed_turn``); a lone frictionless node
+        keeps ``s²/2g + Z`` through kinks and past spikes. ``"bilinear"``: the central-difference slopes and
+        curvatures interpolated bilinearly, the centripetal term sampled at the step's ends, no bed-turning limit
+        (a lone node gains head through a kink the step strides across and beside a spike). The default is
+        ``"bilinear"``: with ``"bicubic"`` the flows that meet a wall on a DTM (cases ``dam_overtopping``,
+        ``dam_deflection``) leave their verification bounds — a wall as high as the free flow holds back a
+        quarter of it — and the Kot case's map changes by a fifth (docs/model.md §8.10).
+    bed_turn : the most the bed's slope may turn, ``|Δ∇Z|`` (-), over the plan distance a node moves in one step,
+        on any path out of the cell it is in, 0 < β <= 1 (``terrain.crossing_reach``, ``stepper.stable_step``,
+        docs/model.md §8.5). The step's limit that sees the bed's curvature: near a kink or a spike a node takes
+        steps short enough to follow the bend, and one coming from a plane does not land in it from afar; on
+        terrain curved no more than the DTM cell resolves it is not the binding limit. Default 0.5: a lone
+        frictionless node keeps its head through a 30° kink to 0.005 m (0.02 m at 1, 0.002 m at 0.1) and loses
+        0.5 m of 11.5 m passing beside a 20 m one-cell spike (0.9 m at 1, 0.1 m at 0.1), first order in β; on
+        Kot (4.5 m) the maps move by 1 % between 0.3 and 1 while the steps halve from 0.5 to 1 and treble
+        from 0.3 to 0.1.
     smoothing : κ in ``ℓ = κ sqrt(m / hv)`` (``κ m / hv`` in 1-D; docs/model.md §8.4), in [0.8, 3]. Default 1.2,
         about 18 neighbours on a hexagonal lattice: the cubic spline keeps the lattice a layer at rest starts
         from at rest there, and not at some larger κ.
@@ -176,6 +195,8 @@ class Numerics:
 
     cfl: float = 0.4
     cell_crossing: float = 0.5
+    bed_surface: str = "bilinear"
+    bed_turn: float = 0.5
     smoothing: float = 1.2
     max_smoothing_growth: float | None = None
     min_smoothing_ratio: float = 0.25
@@ -210,6 +231,12 @@ class Numerics:
         if f > 1.0:
             raise InputError(f"cell_crossing must lie in (0, 1] (a fraction of a DTM cell), got {f}")
         object.__setattr__(self, "cell_crossing", f)
+        if self.bed_surface not in ("bicubic", "bilinear"):
+            raise InputError(f"bed_surface must be 'bicubic' or 'bilinear', got {self.bed_surface!r}")
+        b = check_finite_positive("bed_turn", self.bed_turn)
+        if b > 1.0:
+            raise InputError(f"bed_turn must lie in (0, 1] (a change of the bed's slope), got {b}")
+        object.__setattr__(self, "bed_turn", b)
         k = check_finite_positive("smoothing", self.smoothing)
         if not 0.8 <= k <= 3.0:
             raise InputError(f"smoothing must lie in [0.8, 3.0], got {k}")

@@ -10,7 +10,7 @@ import pytest
 
 import debrisflow as df
 from debrisflow import stepper
-from debrisflow.records import Bed, Counters, Domain
+from debrisflow.records import Counters, Domain
 from debrisflow.sph import ALIVE, ELL, H, NCOL, SPEED, VOL, VX, VY, X, Y, Z, ZX, ZY
 
 G = 9.81
@@ -22,6 +22,15 @@ def _rows(n):
     return rows
 
 
+def _bed(cell, reach=None):
+    """A flat bed of ``cell`` (m) cells round the origin: bilinear, or bicubic with the bed-turning reach ``reach``
+    (m) everywhere."""
+    terrain = df.Terrain(np.zeros((4, 4)), x0=-1.5 * cell, y0=-1.5 * cell, dx=cell, dy=cell)
+    if reach is None:
+        return terrain.bed_record(cell=cell)
+    return terrain.bed_record(cell=cell, reach=np.full((4, 4), reach), cubic=True)
+
+
 def test_stable_step_is_the_smallest_signal_speed_limit():
     """``dt = min(max_dt, min_i C ℓ_i / (sqrt(g h_i) + a_i))`` over the live nodes; a removed node sets nothing."""
     rows = _rows(4)
@@ -31,15 +40,15 @@ def test_stable_step_is_the_smallest_signal_speed_limit():
     approach = np.array([0.0, 2.5, 1.0, 0.0])
     cfl = 0.4
     limits = cfl * rows[:3, ELL] / (np.sqrt(G * rows[:3, H]) + approach[:3])
-    dt = stepper.stable_step(rows, 4, G, cfl, 0.5, 1.0, approach, 10.0)
+    dt = stepper.stable_step(rows, 4, G, cfl, 0.5, _bed(1.0), approach, 10.0)
     assert dt == limits.min()
-    assert stepper.stable_step(rows, 4, G, cfl, 0.5, 1.0, approach, 0.01) == 0.01  # max_dt caps it
+    assert stepper.stable_step(rows, 4, G, cfl, 0.5, _bed(1.0), approach, 0.01) == 0.01  # max_dt caps it
     # the signal speed, not the bulk speed: a layer sliding as one (a = 0) keeps the step of one at rest
     rows[:, VX] = 3.0
-    assert stepper.stable_step(rows, 4, G, cfl, 0.5, 1e3, approach, 10.0) == dt
+    assert stepper.stable_step(rows, 4, G, cfl, 0.5, _bed(1e3), approach, 10.0) == dt
     # a node with neighbours closing in at 40 m/s sets a step 40 m/s shorter in its denominator
     approach[0] = 40.0
-    assert stepper.stable_step(rows, 4, G, cfl, 0.5, 1e3, approach, 10.0) == pytest.approx(
+    assert stepper.stable_step(rows, 4, G, cfl, 0.5, _bed(1e3), approach, 10.0) == pytest.approx(
         cfl * 2.0 / (math.sqrt(G) + 40.0), rel=1e-15)
 
 
@@ -48,20 +57,34 @@ def test_stable_step_keeps_a_fast_node_within_its_share_of_a_cell():
     rows = _rows(1)
     rows[0, ELL], rows[0, H], rows[0, VX], rows[0, VY] = 2.0, 1.0, 30.0, 40.0
     approach = np.zeros(1)
-    dt = stepper.stable_step(rows, 1, G, 0.4, 0.5, 5.0, approach, 10.0)
+    dt = stepper.stable_step(rows, 1, G, 0.4, 0.5, _bed(5.0), approach, 10.0)
     assert dt == pytest.approx(0.5 * 5.0 / 50.0, rel=1e-15)
     # on a DTM finer than the node, the node's ℓ is the length it may cross a share of
-    dt = stepper.stable_step(rows, 1, G, 0.4, 0.5, 0.5, approach, 10.0)
+    dt = stepper.stable_step(rows, 1, G, 0.4, 0.5, _bed(0.5), approach, 10.0)
     assert dt == pytest.approx(0.5 * 2.0 / 50.0, rel=1e-15)
     # slow: the signal-speed limit holds
     rows[0, VX], rows[0, VY] = 0.3, 0.4
-    assert stepper.stable_step(rows, 1, G, 0.4, 0.5, 5.0, approach, 10.0) == 0.4 * 2.0 / math.sqrt(G)
+    assert stepper.stable_step(rows, 1, G, 0.4, 0.5, _bed(5.0), approach, 10.0) == 0.4 * 2.0 / math.sqrt(G)
+
+
+def test_stable_step_keeps_a_node_within_the_reach_of_its_cell():
+    """On the bicubic bed, where it turns, the bed-turning reach of the node's cell (``terrain.crossing_reach``) is
+    the farthest it moves: ``dt = min(crossing max(cell, ℓ), reach) / |q̇|``; the bilinear bed has no such limit."""
+    rows = _rows(1)
+    rows[0, ELL], rows[0, H], rows[0, VX], rows[0, VY] = 2.0, 1.0, 30.0, 40.0
+    approach = np.zeros(1)
+    assert stepper.stable_step(rows, 1, G, 0.4, 0.5, _bed(5.0, 0.3), approach, 10.0) == pytest.approx(
+        0.3 / 50.0, rel=1e-15)
+    assert stepper.stable_step(rows, 1, G, 0.4, 0.5, _bed(5.0, 7.0), approach, 10.0) == pytest.approx(
+        0.5 * 5.0 / 50.0, rel=1e-15)
+    bilinear = _bed(5.0)._replace(reach=np.full((4, 4), 0.3))
+    assert stepper.stable_step(rows, 1, G, 0.4, 0.5, bilinear, approach, 10.0) == pytest.approx(
+        0.5 * 5.0 / 50.0, rel=1e-15)
 
 
 def _plane(slope_deg, length=60.0, width=20.0, spacing=1.0):
     terrain = df.Terrain.inclined_plane(slope_deg=slope_deg, length=length, width=width, spacing=spacing)
-    grids, x0, y0, dx, dy, px, py = terrain.kernel_args()
-    return terrain, Bed(grids, x0, y0, dx, dy, px, py, dx)
+    return terrain, terrain.bed_record(cell=terrain.dx)
 
 
 def test_drift_moves_samples_the_bed_and_books_the_nodes_that_leave():
@@ -93,8 +116,7 @@ def test_drift_moves_samples_the_bed_and_books_the_nodes_that_leave():
 
 def test_drift_wraps_periodic_directions():
     terrain = df.Terrain(np.zeros((10, 10)), periodic=(True, True))
-    grids, x0, y0, dx, dy, px, py = terrain.kernel_args()
-    bed = Bed(grids, x0, y0, dx, dy, px, py, dx)
+    bed = terrain.bed_record(cell=terrain.dx)
     dom = Domain(True, True, -0.5, -0.5, 10.0, 10.0, 2)
     rows = _rows(1)
     rows[0, X], rows[0, Y], rows[0, VX], rows[0, VY] = 9.0, 0.0, 3.0, -2.0
@@ -150,3 +172,23 @@ def test_a_lone_frictionless_node_slides_down_a_plane_at_g_sin_theta(slope_deg):
     assert f[VX] == pytest.approx(g * math.sin(th) * math.cos(th) * t, rel=1e-12)
     assert f[X] == pytest.approx(20.0 + 0.5 * g * math.sin(th) * math.cos(th) * t * t, rel=1e-12)
     assert f[Y] == 20.0 and f[VY] == 0.0
+
+
+def test_follow_bed_turns_the_velocity_onto_the_new_plane_and_keeps_the_speed():
+    """From a flat bed at 10 m/s along x onto a plane of slope ``Zx = -0.5``: the velocity ``(10, 0, 0)`` loses its
+    component along the new normal ``(0.5, 0, 1) / sqrt(1.25)``, ``(8, 0, -4)``, and is scaled back to 10 m/s, so
+    the plan velocity is ``sqrt(80)`` along x and the speed along the new bed, ``|q̇| sqrt(1 + Zx²)``, is 10 m/s
+    (the bed's reaction does no work; docs/model.md §3.3)."""
+    rows = _rows(2)
+    rows[:, VX] = [10.0, 3.0]
+    rows[:, VY] = [0.0, -4.0]
+    rows[:, ZX] = [0.0, 0.2]
+    rows[:, ZY] = [0.0, -0.1]
+    stepper.follow_bed(rows, 0, -0.5, 0.0)
+    assert rows[0, VX] == pytest.approx(math.sqrt(80.0), rel=1e-14) and rows[0, VY] == 0.0
+    # any turn: the speed along the bed is kept and the velocity is tangent to the new plane
+    w0 = 0.2 * 3.0 - 0.1 * -4.0
+    before = math.sqrt(3.0 ** 2 + 4.0 ** 2 + w0 ** 2)
+    stepper.follow_bed(rows, 1, -0.7, 0.4)
+    vx, vy = rows[1, VX], rows[1, VY]
+    assert math.sqrt(vx * vx + vy * vy + (-0.7 * vx + 0.4 * vy) ** 2) == pytest.approx(before, rel=1e-14)
