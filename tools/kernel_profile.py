@@ -15,6 +15,7 @@ Threads: numba's (``NUMBA_NUM_THREADS``); one thread gives CPU times that machin
 from __future__ import annotations
 
 import argparse
+import inspect
 import time
 from dataclasses import replace
 
@@ -53,6 +54,7 @@ def profile(n_nodes=100_000, steps=30, warm=20):
     bad = np.empty(cap, dtype=np.int64)
     work = Scratch(np.empty(cap), np.empty(cap), np.empty(cap), np.zeros((1, 4)), np.zeros((1, 2)),
                    np.empty((cap, NPF)))
+    split_args = len(inspect.signature(split_rows.py_func).parameters)
     entering = np.empty(7)
     merge_flags = np.zeros(cap, dtype=np.bool_)
     split_flags = np.zeros(cap, dtype=np.bool_)
@@ -85,8 +87,9 @@ def profile(n_nodes=100_000, steps=30, warm=20):
             cpu[name].append(0.0)
         timed("kick (x2)", kick, rows, n, 0.5 * dt, g, basal, bed)
         timed("drift", st.drift, rows, n, dt, bed, dom, sample, lost, bad)
+        flags = (split_flags, merge_flags) if split_args > 10 else ()  # (the split pass before it took flags)
         n = timed("split", split_rows, rows, n, n, run.feed.first + run.counters.counts[C_INFLOW_NODES], par,
-                  lists.nbr, lists.nown, bed, entering, run.counters, split_flags, merge_flags)
+                  lists.nbr, lists.nown, bed, entering, run.counters, *flags)
         cl, lists = timed("cell list + neighbour list", st.build_lists, rows, n, dom, cl, lists)
         timed("gather fields", gather_fields, rows, n, HEIGHT_FIELDS, work.pf)
         if par.normalise:
