@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ._jit import kernel, parallel_kernel, prange
+from ._jit import inline_kernel, kernel, parallel_kernel, prange
 from .fields import COUNTS
 from .sph import AX, AY, ALIVE, ELL, H, HV, ID, NCOL, PRES, RH, SPEED, VOL, VX, VY, X, X0, Y, Y0
 from .terrain import place_node
@@ -28,7 +28,7 @@ C_SPLITS_REFUSED = COUNTS["C_SPLITS_REFUSED"].index
 C_NEXT_ID = COUNTS["C_NEXT_ID"].index
 
 
-@kernel
+@inline_kernel
 def _is_front(nodes, i, nbr, nown, split_ell, split_vol, split_h, ahead):
     """Whether live node ``i`` is a split candidate of :func:`split_rows`: wider than ``split_ell``, holding at
     least ``2 split_vol``, thinner than ``split_h``, moving, no neighbour of its set more than ``ahead ℓ`` ahead
@@ -63,7 +63,7 @@ def _front_flags(nodes, listed, nbr, nown, split_ell, split_vol, split_h, ahead,
         moved[i] = False
 
 
-@kernel
+@inline_kernel
 def _neighbour_moved(i, nbr, nown, moved):
     for k in range(nown[i]):
         if moved[nbr[i, k]]:

@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 
-from ._jit import kernel, parallel_kernel, prange
+from ._jit import inline_kernel, kernel, parallel_kernel, prange
 from .columns import pore_pressure_step
 from .erosion import erode
 from .fields import COUNTS, STATUS, TOTALS
@@ -110,7 +110,7 @@ def stable_step(nodes, n, g, cfl, crossing, bed, approach, max_dt):
     return step
 
 
-@kernel
+@inline_kernel
 def follow_bed(nodes, i, zx, zy):
     """Turn node ``i``'s velocity along the bed onto the tangent plane of the bed it drifted to (slopes ``zx, zy``),
     keeping its speed: the bed's reaction, normal to the bed, does no work (docs/model.md §3.3, §8.5). The velocity

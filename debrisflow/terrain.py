@@ -325,7 +325,7 @@ def nearest_cell(x, y, x0, y0, dx, dy, nx, ny, periodic_x, periodic_y):
     return i, j, inside
 
 
-@kernel
+@inline_kernel
 def _hermite(t, h):
     """The cubic Hermite basis on ``t`` in [0, 1] over a cell ``h`` (m) long, with its first and second
     derivatives along the plan (per m, per m²): ``(a0, a1, c0, c1, a0', a1', c0', c1', a0'', a1'', c0'', c1'')``
@@ -427,7 +427,7 @@ def sample_point(grids, x0, y0, dx, dy, periodic_x, periodic_y, slope_x, slope_y
     out[nq - 1] = _valid(grids, i, j, i1, j1, fx, fy, inside)
 
 
-@kernel
+@inline_kernel
 def _valid(grids, i, j, i1, j1, fx, fy, inside):
     """1.0 if the point is on the extent and every grid point its bilinear weights use has data, else 0.0."""
     nq = grids.shape[2]
@@ -443,7 +443,7 @@ def _valid(grids, i, j, i1, j1, fx, fy, inside):
     return 1.0 if valid else 0.0
 
 
-@kernel
+@inline_kernel
 def _bilinear(grids, i, j, i1, j1, fx, fy, inside, out):
     """Every grid interpolated bilinearly from the cell's four corners into ``out`` (``sample_point``,
     ``cubic`` False)."""

@@ -55,6 +55,7 @@ def profile(n_nodes=100_000, steps=30, warm=20):
     work = Scratch(np.empty(cap), np.empty(cap), np.empty(cap), np.zeros((1, 4)), np.zeros((1, 2)),
                    np.empty((cap, NPF)))
     split_args = len(inspect.signature(split_rows.py_func).parameters)
+    step_takes_bed = "bed" in inspect.signature(st.stable_step.py_func).parameters  # (the bicubic bed's reach)
     entering = np.empty(7)
     merge_flags = np.zeros(cap, dtype=np.bool_)
     split_flags = np.zeros(cap, dtype=np.bool_)
@@ -102,8 +103,8 @@ def profile(n_nodes=100_000, steps=30, warm=20):
               work.pf)
         timed("pressure acceleration", pressure_acceleration, rows, work.pf, n, lists.nbr, lists.nown, dom, g,
               par.alpha, False, 0.0, 0.0, work.nu, work.approach)
-        dt_next = timed("stable step", st.stable_step, rows, n, g, par.cfl, par.crossing, bed.cell, work.approach,
-                        par.max_dt)
+        dt_next = timed("stable step", st.stable_step, rows, n, g, par.cfl, par.crossing,
+                        bed if step_takes_bed else bed.cell, work.approach, par.max_dt)
         timed("kick (x2)", kick, rows, n, 0.5 * dt, g, basal, bed)
         timed("tally", st.tally, rows, n, run.counters, ke_node)
         t += dt
