@@ -28,7 +28,9 @@ Public modules besides these names (:data:`PUBLIC_MODULES`): ``debrisflow.fields
 node columns, counters, status codes, map layers; ``docs/fields.md``), ``debrisflow.resources`` (memory and time
 estimates before a run), ``debrisflow.rheology`` (the table of basal laws, ``LAWS``, with their parameters, units
 and ranges; docs/model.md §4.1), ``debrisflow.bench`` (the throughput benchmark, ``run_bench``), ``debrisflow.fvref`` (an
-independent finite-volume solver of the one-phase equations, for verification; docs/reference_solver.md) and
+independent finite-volume solver of the one-phase equations, for verification; docs/reference_solver.md),
+``debrisflow.verification`` (the verification cases and their runs, such as the seed's chapter-4 dam break,
+``seed_chapter4_run``, which the notebooks and the documents' figures use; docs/verification.md) and
 ``debrisflow.cli`` (the ``verify``, ``bench`` and ``demo`` commands).
 Everything else is the core's inside and may change; ``hazard`` uses only what is public.
 
@@ -50,7 +52,7 @@ from .terrain import Terrain, dam_raise
 __version__ = "0.1.0"
 
 #: The submodules that are public API, beside the names of ``__all__``.
-PUBLIC_MODULES = ("bench", "cli", "fields", "fvref", "resources", "rheology")
+PUBLIC_MODULES = ("bench", "cli", "fields", "fvref", "resources", "rheology", "verification")
 
 __all__ = [
     "Terrain", "dam_raise", "NodeSet", "lattice_cell_area", "Rheology", "Material", "Numerics", "Output",
