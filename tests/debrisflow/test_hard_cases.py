@@ -370,16 +370,6 @@ LONE_NODE = [
 ]
 
 
-@pytest.mark.parametrize("build,x0,y0,v0,end_time,beyond,tolerance", LONE_NODE)
-def test_lone_node_keeps_its_energy(build, x0, y0, v0, end_time, beyond, tolerance):
-    # Alone and frictionless, a node moves on the bed as a bead on a wire: s²/2g + Z is constant. Checked where
-    # the bed is plane again beyond the feature (``beyond``: x range, m), the feature itself crossed.
-    watch = _lone_node(build(), x0, y0, v0, end_time)
-    gain = _excess(watch, beyond)
-    assert watch.nonfinite == 0 and gain.size > 0
-    assert gain.max() <= tolerance
-
-
 def test_lone_node_turns_back_below_a_spike_it_cannot_climb():
     # Straight at the 20 m spike (a hill 20 m high on the bicubic bed) with 11.5 m of head: the node climbs its
     # flank to about that height, stops, and slides back the way it came. Up and back down the same flank the
@@ -415,10 +405,17 @@ DEFAULT_BED_GAINS = [
 ]
 
 
-@pytest.mark.parametrize("build,x0,y0,v0,end_time,beyond,tolerance", DEFAULT_BED_GAINS)
-def test_lone_node_on_the_default_bed(build, x0, y0, v0, end_time, beyond, tolerance):
-    # The default bed (bilinear, the model's surface at Numerics()'s defaults): the same check as above
-    watch = _lone_node(build(), x0, y0, v0, end_time, bed_surface="bilinear")
+def _on(bed_surface, params):
+    """The cases of ``params`` on the bed ``bed_surface``, named by it."""
+    return [pytest.param(*p.values, bed_surface, id=f"{bed_surface}: {p.id}", marks=p.marks) for p in params]
+
+
+@pytest.mark.parametrize("build,x0,y0,v0,end_time,beyond,tolerance,bed_surface",
+                         _on("bicubic", LONE_NODE) + _on("bilinear", DEFAULT_BED_GAINS))
+def test_lone_node_keeps_its_energy(build, x0, y0, v0, end_time, beyond, tolerance, bed_surface):
+    # Alone and frictionless, a node moves on the bed as a bead on a wire: s²/2g + Z is constant. Checked where
+    # the bed is plane again beyond the feature (``beyond``: x range, m), the feature itself crossed.
+    watch = _lone_node(build(), x0, y0, v0, end_time, bed_surface=bed_surface)
     gain = _excess(watch, beyond)
     assert watch.nonfinite == 0 and gain.size > 0
     assert gain.max() <= tolerance
