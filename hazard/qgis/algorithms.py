@@ -258,10 +258,15 @@ class RunLayers(_Command):
         if foreign and not self.parameterAsBoolean(parameters, "OVERWRITE", context):
             raise QgsProcessingException(f"{out} holds other files: pick a new or empty folder, or tick 'Write into "
                                          "a folder that holds other files' (they are kept)")
-        out.mkdir(parents=True, exist_ok=True)
         gpkg = out / scenefile.LAYERS_FILE
+        theirs = [p.name for p in (scene_path, gpkg) if p.exists() and not own]
+        if theirs:
+            # the plugin writes these two itself: never over a file it did not write
+            raise QgsProcessingException(f"{out} holds {' and '.join(theirs)}, which this plugin did not write: pick "
+                                         "a new or empty folder")
+        out.mkdir(parents=True, exist_ok=True)
         if gpkg.exists():
-            gpkg.unlink()  # the plugin's own export of an earlier run
+            gpkg.unlink()  # the plugin's own export of an earlier run (its scene.toml is the plugin's)
         layers, attrs = {}, {}
         for role, param in (("release", "RELEASE"), ("screens", "SCREENS"), ("dams", "DAMS"), ("inflow", "INFLOW"),
                             ("resistance", "RESISTANCE"), ("checkpoints", "CHECKPOINTS"), ("path", "PATH")):
@@ -448,8 +453,10 @@ class Fit(_Command):
         out = Path(self._out(parameters, context))
         out.parent.mkdir(parents=True, exist_ok=True)
         observed = out.parent / f"{out.name}-observed.gpkg"
-        if observed.exists():
-            observed.unlink()
+        k = 1
+        while observed.exists():  # an earlier export, or a file of the user's: kept either way
+            k += 1
+            observed = out.parent / f"{out.name}-observed-{k}.gpkg"
         _export(self.parameterAsVectorLayer(parameters, "OBSERVED", context), observed, "observed", context)
         args = ["fit", self.parameterAsFile(parameters, "SCENE", context), "--out", str(out),
                 "--observed", f"{observed}:observed", "--runs", str(self.parameterAsInt(parameters, "RUNS", context))]
